@@ -1,0 +1,43 @@
+"""Numba configuration shared by every kernel.
+
+Why a module of its own: numba keys its on-disk cache on the source file and the function
+signature, but not on `fastmath`/`parallel` flags or on changes in other files (numba issues
+#6845, #10821). Keying the cache directory on the package version makes a new release never
+load a stale kernel. Snakemake sets OMP_NUM_THREADS from `threads:` but not
+NUMBA_NUM_THREADS; `set_threads` ties numba to the caller's thread budget.
+"""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+
+def _default_cache_dir() -> Path:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        ver = version("turbnav")
+    except PackageNotFoundError:
+        ver = "dev"
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "turbnav" / f"numba-{ver}"
+
+
+if "NUMBA_CACHE_DIR" not in os.environ:
+    os.environ["NUMBA_CACHE_DIR"] = str(_default_cache_dir())
+
+
+def set_threads(n: int | None) -> int:
+    """Set the number of numba threads (None: leave numba's default). Returns the count used.
+
+    The count is clipped to numba's maximum (NUMBA_NUM_THREADS at import, usually the core
+    count). Results of every turbnav kernel are independent of this number: parallel loops run
+    over swimmers or points and never reduce across threads.
+    """
+    import numba
+
+    if n is None:
+        return numba.get_num_threads()
+    n = max(1, min(int(n), numba.config.NUMBA_NUM_THREADS))
+    numba.set_num_threads(n)
+    return n
