@@ -1,0 +1,25 @@
+# turbnav: regenerate every figure of "Guided navigation in turbulence" (Qiu & Gustavsson).
+#   snakemake --cores 2                                  # default config (embedded DNS flow)
+#   snakemake --cores 2 --configfile config/smoke.yaml   # tiny end-to-end run (CI)
+from pathlib import Path
+
+import turbnav
+from turbnav.config import load_schema, validate_config
+
+configfile: "config/config.yaml"
+
+# Validated at start-up so a bad value stops the workflow before any job runs.
+validate_config(config, load_schema(Path(workflow.basedir) / "workflow/schemas/config.schema.yaml"))
+
+
+include: "workflow/rules/common.smk"
+include: "workflow/rules/flow.smk"
+include: "workflow/rules/local.smk"
+include: "workflow/rules/figures.smk"
+
+
+rule all:
+    input:
+        FLOW_CARD,
+        FIGURES,
+    default_target: True

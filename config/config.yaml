@@ -1,0 +1,38 @@
+# turbnav default configuration: regenerates every figure from the embedded DNS flow on a
+# 2-core machine. Units are the paper's: speeds in u_rms (3-D norm), lengths in eta, times in
+# tau_eta, horizons in T_E. The flow card of the flow in use converts them.
+# The paper-sized run is one edit away: see config/paper.yaml.
+
+flow:
+  name: dns64             # results/flow/<name>/
+  source: dns             # dns | store  (jhtdb comes with its own issue)
+  dns:
+    n: 64                 # grid points per side (2*pi box)
+    nu: 0.012             # viscosity (simulation units); k_max eta ~ 1.4 at n = 64
+    power: 0.1            # constant energy injection rate into 0 < |k| <= k_force
+    k_force: 2.0
+    cfl: 0.5
+    seed: 1
+    dt_store_tau_eta: 0.15   # frame interval; linear-in-time error ~0.2 % of u_rms here
+    duration_T_L: 5.0        # recorded duration in large-eddy times T_L = L/u'
+  store:
+    path: null            # for source: store, a turbnav flow store made elsewhere
+
+swimmers:
+  n_swimmers: 1000        # per (v_s, strategy, parameter) run; paper: 1000
+  seed: 20261213
+  dt_ctrl_tau_eta: 0.05   # control / sampling interval (paper: ~0.05 tau_eta)
+  substeps: 10            # Adams-Bashforth steps per control interval (paper: 10)
+  sampling: every_step    # every_step | paper
+  duration_tau_eta: null  # null: the whole stored flow
+
+local:
+  v_s: [0.22, 0.44, 0.89, 1.33, 2.0, 3.0, 4.0]          # u_rms
+  theta_c_deg: [10, 20, 30, 45, 60, 75]                  # clamped gradient ascent
+  tau_surf_tau_eta: [0.25, 0.5, 1.0, 2.0, 4.0, 8.0]     # surfing
+  distributions_at: [0.22, 2.0]                          # Fig. 1 c, d
+
+targets:
+  n_target: 1000          # targets per v_s (paper ~1000)
+
+threads: 2                # numba threads per simulation job

@@ -1,0 +1,33 @@
+# Tiny end-to-end run of the whole chain (CI): merged over config/config.yaml with
+#   snakemake --cores 2 --configfile config/smoke.yaml
+flow:
+  name: smoke24
+  source: dns
+  dns:
+    n: 24
+    nu: 0.04
+    power: 0.1
+    k_force: 2.0
+    cfl: 0.5
+    seed: 3
+    dt_store_tau_eta: 0.3
+    duration_T_L: 1.0
+
+swimmers:
+  n_swimmers: 64
+  seed: 5
+  dt_ctrl_tau_eta: 0.1
+  substeps: 5
+  sampling: every_step
+  duration_tau_eta: null
+
+local:
+  v_s: [0.5, 2.0]
+  theta_c_deg: [30, 60]
+  tau_surf_tau_eta: [0.5, 2.0]
+  distributions_at: [0.5, 2.0]
+
+targets:
+  n_target: 20
+
+threads: 1

@@ -1,0 +1,119 @@
+"""Statistics of chi_z, optimal local-strategy parameters, and the target population."""
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+
+def chi_stats(chi) -> dict:
+    """Mean, standard deviation (ddof=1), standard error and count of chi_z values."""
+    chi = np.asarray(chi, dtype=np.float64)
+    n = chi.size
+    std = float(chi.std(ddof=1)) if n > 1 else float("nan")
+    return {"mean": float(chi.mean()), "std": std, "se": std / np.sqrt(n) if n > 1 else float("nan"),
+            "n": int(n)}
+
+
+def summarize_runs(datasets) -> pd.DataFrame:
+    """One row per run: v_s [u_rms], strategy, param [deg or tau_eta], chi_z statistics."""
+    rows = []
+    for ds in datasets:
+        st = chi_stats(ds["chi_z"].values)
+        rows.append({"v_s": float(ds.attrs["v_s_u_rms"]), "strategy": ds.attrs["strategy"],
+                     "param": float(ds.attrs["param"]), **st, "run_key": ds.attrs["run_key"]})
+    df = pd.DataFrame(rows)
+    return df.sort_values(["v_s", "strategy", "param"], ignore_index=True)
+
+
+def optimum_table(summary: pd.DataFrame, z: float = 2.0) -> pd.DataFrame:
+    """Optimal parameter per v_s for ``cga`` and ``surf``, and the baseline choice.
+
+    The optimum is the parameter with the largest mean chi_z. Its uncertainty is given two
+    ways: ``se`` of that mean, and the range ``[param_lo, param_hi]`` of parameters whose
+    mean is within ``z`` combined standard errors of the best (statistically not separable
+    from it at the given ensemble size). ``baseline`` per v_s is the better of the two
+    optimized strategies (the paper's n^baseline).
+    """
+    rows = []
+    for (v_s, strat), g in summary[summary.strategy.isin(["cga", "surf"])].groupby(["v_s", "strategy"]):
+        g = g.sort_values("param")
+        ib = int(np.argmax(g["mean"].to_numpy()))
+        best = g.iloc[ib]
+        comb = np.sqrt(g["se"].to_numpy() ** 2 + best["se"] ** 2)
+        close = g["mean"].to_numpy() >= best["mean"] - z * comb
+        rows.append({"v_s": v_s, "strategy": strat, "param_opt": best["param"],
+                     "mean": best["mean"], "std": best["std"], "se": best["se"], "n": best["n"],
+                     "param_lo": g["param"].to_numpy()[close].min(),
+                     "param_hi": g["param"].to_numpy()[close].max(),
+                     "at_grid_edge": bool(ib in (0, len(g) - 1))})
+    opt = pd.DataFrame(rows)
+    if opt.empty:
+        return opt
+    opt["baseline"] = False
+    for v_s, g in opt.groupby("v_s"):
+        opt.loc[g["mean"].idxmax(), "baseline"] = True
+    return opt.sort_values(["v_s", "strategy"], ignore_index=True)
+
+
+def select_targets(chi, n_target: int):
+    """Indices of the ``n_target`` largest chi_z (best first) and the threshold.
+
+    The threshold is the ``n_target``-th largest value, so exactly ``n_target`` trajectories
+    have chi_z >= threshold when values are distinct; ties at the threshold are broken by
+    position (stable sort) so the count is always exact.
+    """
+    chi = np.asarray(chi, dtype=np.float64)
+    if not 1 <= n_target <= chi.size:
+        raise ValueError(f"n_target = {n_target}: must be between 1 and the pool size {chi.size}")
+    order = np.argsort(-chi, kind="stable")[:n_target]
+    return order, float(chi[order[-1]])
+
+
+def build_target_population(datasets, n_target: int):
+    """Target dataset from baseline runs at one v_s: the ``n_target`` best trajectories.
+
+    Returns an ``xarray.Dataset`` with dims ``(target, time)``: unwrapped positions and
+    swimmer velocities every dt_ctrl, chi_z, and for each target the run and trajectory
+    it came from. All runs must share the time axis (same flow, dt_ctrl, duration).
+    """
+    import xarray as xr
+
+    datasets = list(datasets)
+    if not datasets:
+        raise ValueError("no baseline runs given for the target population")
+    v_s = {float(d.attrs["v_s_u_rms"]) for d in datasets}
+    if len(v_s) != 1:
+        raise ValueError(f"target population mixes speeds {sorted(v_s)}")
+    t_ref = datasets[0]["time"].values
+    for d in datasets[1:]:
+        if d.sizes["time"] != t_ref.size or not np.allclose(d["time"].values, t_ref):
+            raise ValueError(f"run {d.attrs['run_key']} has a different time axis")
+    chi_all = np.concatenate([d["chi_z"].values for d in datasets])
+    run_of = np.concatenate([np.full(d.sizes["trajectory"], i) for i, d in enumerate(datasets)])
+    traj_of = np.concatenate([np.arange(d.sizes["trajectory"]) for d in datasets])
+    order, threshold = select_targets(chi_all, n_target)
+    keys = ("x", "y", "z", "v_x", "v_y", "v_z")
+    src_run, src_traj = run_of[order], traj_of[order]
+    arrays = {k: np.empty((n_target, t_ref.size), dtype=datasets[0][k].dtype) for k in keys}
+    for i, d in enumerate(datasets):
+        ranks = np.flatnonzero(src_run == i)
+        if ranks.size:
+            for k in keys:
+                arrays[k][ranks] = d[k].values[src_traj[ranks]]
+    src = datasets[0]
+    ds = xr.Dataset(
+        {k: (("target", "time"), v, dict(src[k].attrs)) for k, v in arrays.items()}
+        | {"chi_z": (("target",), chi_all[order], dict(src["chi_z"].attrs)),
+           "source_run": (("target",), np.array([datasets[r].attrs["run_key"] for r in src_run])),
+           "source_trajectory": (("target",), src_traj.astype(np.int64)),
+           "source_strategy": (("target",), np.array([datasets[r].attrs["strategy"] for r in src_run])),
+           "source_param": (("target",), np.array([float(datasets[r].attrs["param"]) for r in src_run]))},
+        coords={"target": ("target", np.arange(n_target), {"cf_role": "trajectory_id"}),
+                "time": ("time", t_ref, dict(src["time"].attrs))},
+        attrs={k: src.attrs[k] for k in ("v_s", "v_s_u_rms", "u_rms", "tau_eta", "eta", "T",
+                                          "t_start", "dt_ctrl", "substeps", "sampling",
+                                          "turbnav_version", "featureType", "Conventions")}
+        | {"threshold_chi_z": threshold, "n_pool": int(chi_all.size), "n_target": int(n_target),
+           "source_runs": [d.attrs["run_key"] for d in datasets]},
+    )
+    return ds

@@ -1,0 +1,350 @@
+"""The flow store: one Zarr (v3) layout for every flow source, opened with xarray.
+
+Layout (see docs/architecture.md):
+
+- ``velocity``: float32, dims ``(time, component, z, y, x)``, one chunk per frame so that a
+  frame is one read; ``component`` runs over x, y, z velocity components.
+- coordinates ``time`` (simulation time units), ``x``, ``y``, ``z`` (node positions ``i*dx``).
+- global attributes: ``turbnav_store_version``, ``box_size``, ``grid_spacing``, ``grid_n``,
+  ``frame_interval``, ``viscosity``, ``source``, ``provenance`` (JSON), ``flow_card`` (JSON,
+  once computed) and ``units``.
+
+Frames are stored uncompressed: lossless codecs gain only 1.1-1.3x on turbulent float32
+velocity (NOTES.md) and decompression would cost every swimmer run a second read pass.
+
+Writes are atomic: everything goes to ``<path>.tmp-<pid>`` and is renamed onto ``<path>``
+only once complete, so a killed job never leaves a store that looks finished.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+from collections import OrderedDict
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Iterator
+
+import numpy as np
+
+STORE_VERSION = 1
+SIM_LENGTH_UNIT = "box length unit (box = 2*pi for the DNS)"
+SIM_TIME_UNIT = "simulation time unit"
+
+
+class FlowStoreError(ValueError):
+    """A flow store is missing, incomplete, or not in the turbnav layout."""
+
+
+@contextmanager
+def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
+    """Yield a temporary sibling path; on success rename it onto ``path``.
+
+    Works for files and directories. On an exception the temporary path is removed and the
+    original ``path`` (if any) is left untouched.
+    """
+    final = Path(path)
+    final.parent.mkdir(parents=True, exist_ok=True)
+    tmp = final.with_name(f"{final.name}.tmp-{os.getpid()}")
+    _remove(tmp)
+    try:
+        yield tmp
+    except BaseException:
+        _remove(tmp)
+        raise
+    if final.exists():
+        # os.replace cannot replace a non-empty directory: move the old one aside first.
+        old = final.with_name(f"{final.name}.old-{os.getpid()}")
+        _remove(old)
+        os.replace(final, old)
+        os.replace(tmp, final)
+        _remove(old)
+    else:
+        os.replace(tmp, final)
+
+
+def _remove(p: Path) -> None:
+    if p.is_dir() and not p.is_symlink():
+        shutil.rmtree(p)
+    elif p.exists() or p.is_symlink():
+        p.unlink()
+
+
+class FlowStoreWriter:
+    """Write a velocity series frame by frame into a new flow store (atomically).
+
+    Use as a context manager; the store appears at ``path`` only when the block exits
+    without error, with every frame written and uniform frame times::
+
+        with FlowStoreWriter(path, n=64, box_size=2*np.pi, viscosity=0.012, source="dns",
+                             provenance={...}) as w:
+            for i, (t, frame) in enumerate(series):
+                w.write_frame(i, t, frame)
+            w.set_attrs(flow_card=card)
+
+    ``n_frames`` may be given up front (the array is then allocated once) or left ``None``
+    when the count is known only while generating (the array grows).
+    """
+
+    def __init__(self, path, *, n: int, box_size: float, viscosity: float, source: str,
+                 provenance: dict, n_frames: int | None = None):
+        if n < 4 or not box_size > 0 or (n_frames is not None and n_frames < 2):
+            raise FlowStoreError(f"invalid store geometry: n={n} (>= 4), box_size={box_size} "
+                                 f"(> 0), n_frames={n_frames} (>= 2 or None)")
+        self.path = Path(path)
+        self.n, self.box_size = int(n), float(box_size)
+        self.n_frames = n_frames
+        self._attrs = {
+            "turbnav_store_version": STORE_VERSION,
+            "box_size": self.box_size,
+            "grid_n": self.n,
+            "grid_spacing": self.box_size / self.n,
+            "viscosity": float(viscosity),
+            "source": str(source),
+            "provenance": json.dumps(provenance, default=_json_default),
+            "units": json.dumps({"length": SIM_LENGTH_UNIT, "time": SIM_TIME_UNIT,
+                                 "velocity": "length unit / time unit"}),
+            "Conventions": "CF-1.10",
+        }
+        self._times: dict[int, float] = {}
+        self._ctx = None
+
+    def __enter__(self):
+        import zarr
+
+        self._ctx = atomic_path(self.path)
+        self._tmp = self._ctx.__enter__()
+        g = zarr.open_group(str(self._tmp), mode="w", zarr_format=3)
+        n = self.n
+        self._vel = g.create_array(
+            "velocity", shape=(self.n_frames or 0, 3, n, n, n), chunks=(1, 3, n, n, n),
+            dtype="float32", dimension_names=["time", "component", "z", "y", "x"],
+            compressors=None, fill_value=np.nan)
+        self._vel.attrs.update({"units": "length unit / time unit", "long_name": "flow velocity",
+                                "components": "x,y,z"})
+        nodes = np.arange(n) * (self.box_size / n)
+        for name in ("x", "y", "z"):
+            c = g.create_array(name, shape=(n,), dtype="float64", dimension_names=[name],
+                               compressors=None)
+            c[:] = nodes
+            c.attrs.update({"units": SIM_LENGTH_UNIT, "axis": name.upper()})
+        self._group = g
+        return self
+
+    def write_frame(self, index: int, time: float, frame: np.ndarray) -> None:
+        """Write frame ``index`` at ``time`` (array (3, n, n, n), component-z-y-x order)."""
+        frame = np.asarray(frame)
+        if frame.shape != (3, self.n, self.n, self.n):
+            raise FlowStoreError(f"frame {index} has shape {frame.shape}, expected "
+                                 f"{(3, self.n, self.n, self.n)}")
+        if not np.all(np.isfinite(frame)):
+            raise FlowStoreError(f"frame {index} (t={time}) contains non-finite values")
+        if index >= self._vel.shape[0]:
+            if self.n_frames is not None:
+                raise FlowStoreError(f"frame index {index} >= n_frames {self.n_frames}")
+            self._vel.resize((index + 1,) + self._vel.shape[1:])
+        self._vel[index] = frame.astype(np.float32, copy=False)
+        self._times[int(index)] = float(time)
+
+    def set_attrs(self, **attrs) -> None:
+        """Add global attributes (dicts and lists are stored as JSON strings)."""
+        for k, v in attrs.items():
+            self._attrs[k] = json.dumps(v, default=_json_default) if isinstance(v, (dict, list)) else v
+
+    @property
+    def frames(self):
+        """The frames written so far, indexable as ``frames[i] -> (3, n, n, n)`` (read back)."""
+        return self._vel
+
+    @property
+    def times(self) -> np.ndarray:
+        """Times of the frames written so far, in index order."""
+        return np.array([self._times[i] for i in sorted(self._times)])
+
+    def _finish(self) -> None:
+        nt = self._vel.shape[0]
+        missing = [i for i in range(nt) if i not in self._times]
+        if nt < 2 or missing:
+            raise FlowStoreError(f"store {self.path}: {nt} frames, never written: {missing[:10]}; "
+                                 "refusing to finish the store")
+        times = np.array([self._times[i] for i in range(nt)])
+        dt = np.diff(times)
+        if not np.allclose(dt, dt.mean(), rtol=1e-9, atol=0) or dt.mean() <= 0:
+            raise FlowStoreError(f"store {self.path}: frame times are not uniform and increasing")
+        t = self._group.create_array("time", shape=(nt,), dtype="float64",
+                                     dimension_names=["time"], compressors=None)
+        t[:] = times
+        t.attrs.update({"units": SIM_TIME_UNIT, "standard_name": "time"})
+        self._attrs["frame_interval"] = float(dt.mean())
+        self._group.attrs.update(self._attrs)
+        self._group.attrs["complete"] = True
+
+    def __exit__(self, exc_type, exc, tb):
+        if exc_type is None:
+            try:
+                self._finish()
+            except BaseException as e:
+                self._ctx.__exit__(type(e), e, e.__traceback__)
+                raise
+        return self._ctx.__exit__(exc_type, exc, tb)
+
+
+def update_store_attrs(path, **attrs) -> None:
+    """Add or replace global attributes of an existing store (JSON-encodes dicts/lists)."""
+    import zarr
+
+    g = zarr.open_group(str(path), mode="r+")
+    g.attrs.update({k: (json.dumps(v, default=_json_default) if isinstance(v, (dict, list)) else v)
+                    for k, v in attrs.items()})
+
+
+def _json_default(o):
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, Path):
+        return str(o)
+    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
+
+
+_REQUIRED_ATTRS = ("turbnav_store_version", "box_size", "grid_n", "frame_interval", "viscosity",
+                   "source")
+
+
+def open_flow_store(path):
+    """Open a flow store with xarray and check its layout. Returns an ``xarray.Dataset``.
+
+    Raises :class:`FlowStoreError` with a message saying what is wrong (missing path,
+    unfinished write, missing variable or attribute, wrong dims, non-uniform frame times).
+    """
+    import xarray as xr
+
+    p = Path(path)
+    if not p.exists():
+        raise FlowStoreError(f"flow store {p} does not exist")
+    try:
+        ds = xr.open_zarr(str(p), chunks=None, consolidated=False)
+    except Exception as e:  # zarr raises a zoo of errors for foreign directories
+        raise FlowStoreError(f"{p} is not a readable Zarr store: {e}") from e
+    problems = []
+    if "velocity" not in ds:
+        problems.append("no variable 'velocity'")
+    elif ds["velocity"].dims != ("time", "component", "z", "y", "x"):
+        problems.append(f"velocity dims are {ds['velocity'].dims}, expected "
+                        "('time', 'component', 'z', 'y', 'x')")
+    else:
+        shape = ds["velocity"].shape
+        if shape[1] != 3 or not (shape[2] == shape[3] == shape[4]):
+            problems.append(f"velocity shape {shape}: need 3 components on a cubic grid")
+    missing = [a for a in _REQUIRED_ATTRS if a not in ds.attrs]
+    if missing:
+        problems.append(f"missing attributes {missing}")
+    if not ds.attrs.get("complete", False):
+        problems.append("store is not marked complete (an interrupted or foreign write)")
+    if not problems:
+        if ds.attrs["turbnav_store_version"] > STORE_VERSION:
+            problems.append(f"store version {ds.attrs['turbnav_store_version']} is newer than "
+                            f"this turbnav understands ({STORE_VERSION})")
+        t = np.asarray(ds["time"].values)
+        dt = float(ds.attrs["frame_interval"])
+        if t.size < 2 or not np.allclose(np.diff(t), dt, rtol=1e-6, atol=0):
+            problems.append("frame times are not uniform with spacing frame_interval "
+                            f"= {dt}")
+    if problems:
+        raise FlowStoreError(f"flow store {p} is not a valid turbnav store: " + "; ".join(problems))
+    return ds
+
+
+def read_flow_card(ds_or_path) -> dict:
+    """The flow card stored in a store's attributes (FlowStoreError if absent)."""
+    ds = open_flow_store(ds_or_path) if not hasattr(ds_or_path, "attrs") else ds_or_path
+    if "flow_card" not in ds.attrs:
+        raise FlowStoreError("store has no flow_card attribute; run the flow-card step")
+    return json.loads(ds.attrs["flow_card"])
+
+
+class StoreFlow:
+    """A flow read from a store, streaming frames (a small window in memory).
+
+    Implements the flow interface of :mod:`turbnav.fields` (``evaluate``, ``kernel_args``,
+    ``t_range``, ``box_size``). Memory holds only the frames of the current window plus a
+    small LRU cache (``max_cached_frames``), so it does not grow with the flow duration.
+    """
+
+    def __init__(self, path_or_ds, max_cached_frames: int = 8):
+        self.ds = path_or_ds if hasattr(path_or_ds, "attrs") else open_flow_store(path_or_ds)
+        self._vel = self.ds["velocity"]
+        self.times = np.asarray(self.ds["time"].values, dtype=np.float64)
+        self.t_first = float(self.times[0])
+        self.dt_frame = float(self.ds.attrs["frame_interval"])
+        self.box_size = float(self.ds.attrs["box_size"])
+        self.n = int(self._vel.shape[-1])
+        self.inv_dx = self.n / self.box_size
+        self.t_range = (float(self.times[0]), float(self.times[-1]))
+        self._cache: OrderedDict[int, np.ndarray] = OrderedDict()
+        self._max_cached = max(2, int(max_cached_frames))
+        self.frames_read = 0
+
+    @property
+    def card(self) -> dict:
+        return read_flow_card(self.ds)
+
+    def frame(self, j: int) -> np.ndarray:
+        """Frame ``j`` as a float32 (3, n, n, n) array (cached)."""
+        if j in self._cache:
+            self._cache.move_to_end(j)
+            return self._cache[j]
+        arr = np.ascontiguousarray(self._vel[j].values, dtype=np.float32)
+        self.frames_read += 1
+        self._cache[j] = arr
+        while len(self._cache) > self._max_cached:
+            self._cache.popitem(last=False)
+        return arr
+
+    def _check_times(self, t_start: float, t_end: float) -> None:
+        lo, hi = self.t_range
+        eps = 1e-9 * max(1.0, abs(hi))
+        if not (lo - eps <= t_start <= t_end <= hi + eps):
+            raise ValueError(f"times [{t_start}, {t_end}] outside the stored flow time range "
+                             f"[{lo}, {hi}] (simulation units)")
+
+    def window_indices(self, t_start: float, t_end: float) -> tuple[int, int]:
+        self._check_times(t_start, t_end)
+        nt = self.times.size
+        j0 = min(max(int(math.floor((t_start - self.t_first) / self.dt_frame)), 0), nt - 2)
+        j1 = min(max(int(math.ceil((t_end - self.t_first) / self.dt_frame)), j0 + 1), nt - 1)
+        return j0, j1
+
+    def kernel_args(self, t_start: float, t_end: float):
+        """(kind, frames, t_first, dt_frame, inv_dx, modes) for times in [t_start, t_end]."""
+        from .fields import DUMMY_MODES, KIND_GRID
+
+        j0, j1 = self.window_indices(t_start, t_end)
+        window = np.stack([self.frame(j) for j in range(j0, j1 + 1)])
+        return (KIND_GRID, window, self.t_first + j0 * self.dt_frame, self.dt_frame,
+                self.inv_dx, DUMMY_MODES)
+
+    def evaluate(self, t: float, x, y, z, want_grad: bool = True):
+        """u (3, N) and A (3, 3, N) at time ``t`` and points (x, y, z), simulation units."""
+        from .interp import grid_eval
+
+        _, frames, t_first, dt_frame, _, _ = self.kernel_args(t, t)
+        return grid_eval(frames, t_first, dt_frame, self.box_size, t, x, y, z, want_grad=want_grad)
+
+
+def write_dataset_atomic(ds, path) -> None:
+    """Write an xarray Dataset as a Zarr v3 store at ``path`` atomically."""
+    with atomic_path(path) as tmp:
+        ds.to_zarr(str(tmp), mode="w", zarr_format=3, consolidated=False)
+
+
+def open_dataset(path):
+    """Open a Zarr store written by :func:`write_dataset_atomic` (lazily, no dask)."""
+    import xarray as xr
+
+    p = Path(path)
+    if not p.exists():
+        raise FlowStoreError(f"dataset {p} does not exist")
+    return xr.open_zarr(str(p), chunks=None, consolidated=False)

@@ -1,0 +1,116 @@
+"""Flow store: atomic writes, validation of bad or foreign stores, frame streaming."""
+import json
+
+import numpy as np
+import pytest
+import zarr
+
+from turbnav.store import (FlowStoreError, FlowStoreWriter, StoreFlow, open_flow_store,
+                           read_flow_card, update_store_attrs)
+
+L = 2 * np.pi
+
+
+def _write(path, n=8, nt=5, dt=0.1, card=None):
+    rng = np.random.default_rng(0)
+    frames = rng.standard_normal((nt, 3, n, n, n)).astype(np.float32)
+    with FlowStoreWriter(path, n=n, box_size=L, viscosity=0.01, source="test",
+                         provenance={"seed": 0}) as w:
+        for i in range(nt):
+            w.write_frame(i, i * dt, frames[i])
+        if card is not None:
+            w.set_attrs(flow_card=card)
+    return frames
+
+
+def test_roundtrip_layout_and_attrs(tmp_path):
+    p = tmp_path / "flow.zarr"
+    frames = _write(p, card={"u_rms": 1.5})
+    ds = open_flow_store(p)
+    assert ds["velocity"].dims == ("time", "component", "z", "y", "x")
+    assert ds["velocity"].dtype == np.float32
+    assert ds["velocity"].encoding["chunks"] == (1, 3, 8, 8, 8)
+    np.testing.assert_array_equal(ds["velocity"].values, frames)
+    np.testing.assert_allclose(ds["time"].values, 0.1 * np.arange(5))
+    np.testing.assert_allclose(ds["x"].values, np.arange(8) * L / 8)
+    assert ds.attrs["frame_interval"] == pytest.approx(0.1)
+    assert json.loads(ds.attrs["provenance"]) == {"seed": 0}
+    assert read_flow_card(ds) == {"u_rms": 1.5}
+    update_store_attrs(p, flow_card={"u_rms": 2.0})
+    assert read_flow_card(p) == {"u_rms": 2.0}
+
+
+def test_interrupted_write_leaves_no_store(tmp_path):
+    p = tmp_path / "flow.zarr"
+    with pytest.raises(RuntimeError):
+        with FlowStoreWriter(p, n=8, box_size=L, viscosity=0.01, source="test",
+                             provenance={}) as w:
+            w.write_frame(0, 0.0, np.zeros((3, 8, 8, 8)))
+            raise RuntimeError("killed")
+    assert not p.exists()
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_incomplete_write_refused_and_old_store_kept(tmp_path):
+    p = tmp_path / "flow.zarr"
+    frames = _write(p)
+    with pytest.raises(FlowStoreError, match="never written"):
+        with FlowStoreWriter(p, n=8, box_size=L, viscosity=0.01, source="test",
+                             provenance={}, n_frames=3) as w:
+            w.write_frame(0, 0.0, np.zeros((3, 8, 8, 8)))
+    np.testing.assert_array_equal(open_flow_store(p)["velocity"].values, frames)
+
+
+def test_bad_frames_rejected(tmp_path):
+    with pytest.raises(FlowStoreError, match="shape"):
+        with FlowStoreWriter(tmp_path / "a.zarr", n=8, box_size=L, viscosity=0.01,
+                             source="t", provenance={}) as w:
+            w.write_frame(0, 0.0, np.zeros((3, 8, 8, 4)))
+    with pytest.raises(FlowStoreError, match="non-finite"):
+        with FlowStoreWriter(tmp_path / "b.zarr", n=8, box_size=L, viscosity=0.01,
+                             source="t", provenance={}) as w:
+            w.write_frame(0, 0.0, np.full((3, 8, 8, 8), np.nan))
+    with pytest.raises(FlowStoreError, match="uniform"):
+        with FlowStoreWriter(tmp_path / "c.zarr", n=8, box_size=L, viscosity=0.01,
+                             source="t", provenance={}) as w:
+            for i, t in enumerate([0.0, 0.1, 0.3]):
+                w.write_frame(i, t, np.zeros((3, 8, 8, 8)))
+
+
+def test_open_explains_bad_stores(tmp_path):
+    with pytest.raises(FlowStoreError, match="does not exist"):
+        open_flow_store(tmp_path / "nope.zarr")
+    foreign = tmp_path / "foreign.zarr"
+    g = zarr.open_group(str(foreign), mode="w", zarr_format=3)
+    a = g.create_array("u", shape=(4,), dtype="float32", dimension_names=["x"])
+    a[:] = 1
+    with pytest.raises(FlowStoreError, match="no variable 'velocity'"):
+        open_flow_store(foreign)
+    p = tmp_path / "flow.zarr"
+    _write(p)
+    g = zarr.open_group(str(p), mode="r+")
+    del g.attrs["complete"]
+    with pytest.raises(FlowStoreError, match="not marked complete"):
+        open_flow_store(p)
+    plain_dir = tmp_path / "plain"
+    plain_dir.mkdir()
+    (plain_dir / "junk.txt").write_text("x")
+    with pytest.raises(FlowStoreError):
+        open_flow_store(plain_dir)
+
+
+def test_store_flow_streams_a_window(tmp_path):
+    p = tmp_path / "flow.zarr"
+    frames = _write(p, nt=20)
+    flow = StoreFlow(p, max_cached_frames=4)
+    kind, win, t_first, dt, inv_dx, _ = flow.kernel_args(0.55, 0.75)
+    assert win.shape[0] == 4 and t_first == pytest.approx(0.5)
+    np.testing.assert_array_equal(win, frames[5:9])
+    assert inv_dx == pytest.approx(8 / L)
+    for k in range(19):
+        flow.kernel_args(0.1 * k, 0.1 * (k + 1))
+    assert len(flow._cache) <= 4  # memory does not grow with the duration
+    with pytest.raises(ValueError, match="outside the stored flow time range"):
+        flow.kernel_args(1.85, 2.0)
+    with pytest.raises(ValueError, match="outside"):
+        flow.kernel_args(-0.1, 0.1)

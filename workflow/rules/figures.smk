@@ -1,0 +1,22 @@
+# Figures: thin rules over turbnav.figures.
+
+DIST_AT = [fmt_value(v) for v in LOCAL.get("distributions_at", [])]
+FIGURES = multiext("results/figures/fig1", ".pdf", ".png")
+
+
+rule figure1:
+    input:
+        summary=f"{LOCAL_DIR}/summary.csv",
+        optimum=f"{LOCAL_DIR}/optimum.csv",
+        card=FLOW_CARD,
+        runs=[r for vs in DIST_AT for r in local_runs_at(vs)],
+        targets=[f"{TARGET_DIR}/vs{vs}.zarr" for vs in DIST_AT],
+    output:
+        FIGURES,
+    log:
+        f"{LOGS}/figures/fig1.log",
+    params:
+        dist_at=DIST_AT,
+        version=VERSION,
+    script:
+        "../scripts/figure1.py"

@@ -1,0 +1,27 @@
+"""Snakemake script: Figure 1 (local strategies)."""
+import json
+from pathlib import Path
+
+from turbnav.progress import tee_output
+
+with tee_output(snakemake.log[0]):
+    import pandas as pd
+
+    from turbnav.figures import figure1
+    from turbnav.store import open_dataset
+
+    summary = pd.read_csv(snakemake.input.summary)
+    optimum = pd.read_csv(snakemake.input.optimum)
+    with open(snakemake.input.card) as fh:
+        card = json.load(fh)
+    runs = {Path(p).parent.name + "/" + Path(p).stem: p for p in snakemake.input.runs}
+    distributions, thresholds = {}, {}
+    for vs, tpath in zip(snakemake.params.dist_at, snakemake.input.targets):
+        opt = optimum[optimum.v_s == float(vs)].set_index("strategy")["param_opt"]
+        keys = {"up": f"vs{vs}/up-0",
+                "cga": f"vs{vs}/cga-{float(opt['cga']):.6g}",
+                "surf": f"vs{vs}/surf-{float(opt['surf']):.6g}"}
+        distributions[float(vs)] = {s: open_dataset(runs[k])["chi_z"].values for s, k in keys.items()}
+        thresholds[float(vs)] = open_dataset(tpath).attrs["threshold_chi_z"]
+    figure1(summary, optimum, distributions, thresholds,
+            Path(snakemake.output[0]).with_suffix(""), card=card)

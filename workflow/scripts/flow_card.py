@@ -1,0 +1,12 @@
+"""Snakemake script: flow card of a user-supplied flow store."""
+from pathlib import Path
+
+from turbnav._numba import set_threads
+from turbnav.progress import tee_output
+
+with tee_output(snakemake.log[0]):
+    from turbnav.flowstage import card_for_store
+
+    set_threads(snakemake.threads)
+    card_for_store(snakemake.input.store, card_json=snakemake.output.card,
+                   spectrum_stem=str(Path(snakemake.output.spectrum[0]).with_suffix("")))

@@ -1,0 +1,24 @@
+"""Snakemake script: one ensemble of swimmers with a local strategy."""
+import json
+
+from turbnav._numba import set_threads
+from turbnav.progress import tee_output
+
+with tee_output(snakemake.log[0]):
+    from turbnav.runs import RunSpec, run_ensemble
+    from turbnav.store import StoreFlow, write_dataset_atomic
+
+    threads = set_threads(snakemake.threads)
+    sw = snakemake.params.swimmers
+    wc = snakemake.wildcards
+    spec = RunSpec(strategy=wc.strategy, v_s=float(wc.vs), param=float(wc.param),
+                   n_swimmers=sw["n_swimmers"], seed=sw["seed"],
+                   dt_ctrl_tau_eta=sw["dt_ctrl_tau_eta"], substeps=sw["substeps"],
+                   sampling=sw["sampling"], duration_tau_eta=sw.get("duration_tau_eta"))
+    flow = StoreFlow(snakemake.input.store)
+    with open(snakemake.input.card) as fh:
+        card = json.load(fh)
+    ds = run_ensemble(flow, card, spec, threads=threads)
+    ds.attrs["flow_store"] = str(snakemake.input.store)
+    write_dataset_atomic(ds, snakemake.output[0])
+    print(f"[local] {spec.key()}: <chi_z> = {float(ds.chi_z.mean()):.4f}", flush=True)

@@ -1,0 +1,13 @@
+"""Snakemake script: chi_z statistics per run and the optimal parameters per v_s."""
+from turbnav.progress import tee_output
+
+with tee_output(snakemake.log[0]):
+    from turbnav.analysis import optimum_table, summarize_runs
+    from turbnav.store import open_dataset
+    from turbnav.tables import write_csv_atomic
+
+    summary = summarize_runs(open_dataset(p) for p in snakemake.input.runs)
+    optimum = optimum_table(summary)
+    write_csv_atomic(summary, snakemake.output.summary)
+    write_csv_atomic(optimum, snakemake.output.optimum)
+    print(optimum.to_string(), flush=True)
