@@ -6,7 +6,7 @@ from pathlib import Path
 import turbnav
 from turbnav.config import load_schema, validate_config
 
-configfile: "config/config.yaml"
+configfile: str(Path(workflow.basedir) / "config/config.yaml")
 
 # Validated at start-up so a bad value stops the workflow before any job runs.
 validate_config(config, load_schema(Path(workflow.basedir) / "workflow/schemas/config.schema.yaml"))

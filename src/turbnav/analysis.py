@@ -4,6 +4,8 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from .runs import STRATEGY_NAMES as STRATEGY_CODES
+
 
 def chi_stats(chi) -> dict:
     """Mean, standard deviation (ddof=1), standard error and count of chi_z values."""
@@ -73,8 +75,8 @@ def build_target_population(datasets, n_target: int):
     """Target dataset from baseline runs at one v_s: the ``n_target`` best trajectories.
 
     Returns an ``xarray.Dataset`` with dims ``(target, time)``: unwrapped positions and
-    swimmer velocities every dt_ctrl, chi_z, and for each target the run and trajectory
-    it came from. All runs must share the time axis (same flow, dt_ctrl, duration).
+    swimmer velocities every dt_ctrl, chi_z, and for each target the run (index into the
+    attribute ``source_runs``) and trajectory it came from. All runs must share the time axis (same flow, dt_ctrl, duration).
     """
     import xarray as xr
 
@@ -104,9 +106,11 @@ def build_target_population(datasets, n_target: int):
     ds = xr.Dataset(
         {k: (("target", "time"), v, dict(src[k].attrs)) for k, v in arrays.items()}
         | {"chi_z": (("target",), chi_all[order], dict(src["chi_z"].attrs)),
-           "source_run": (("target",), np.array([datasets[r].attrs["run_key"] for r in src_run])),
+           "source_run": (("target",), src_run.astype(np.int32),
+                          {"long_name": "index into the attribute source_runs"}),
            "source_trajectory": (("target",), src_traj.astype(np.int64)),
-           "source_strategy": (("target",), np.array([datasets[r].attrs["strategy"] for r in src_run])),
+           "source_strategy": (("target",), np.array([STRATEGY_CODES[datasets[r].attrs["strategy"]] for r in src_run], dtype=np.int16),
+                               {"flag_values": "0 1 2", "flag_meanings": "up cga surf"}),
            "source_param": (("target",), np.array([float(datasets[r].attrs["param"]) for r in src_run]))},
         coords={"target": ("target", np.arange(n_target), {"cf_role": "trajectory_id"}),
                 "time": ("time", t_ref, dict(src["time"].attrs))},
