@@ -4,7 +4,9 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from .runs import STRATEGY_NAMES as STRATEGY_CODES
+from .strategies import CGA, SURF, UP
+
+STRATEGY_CODES = {"up": UP, "cga": CGA, "surf": SURF}
 
 
 def chi_stats(chi) -> dict:

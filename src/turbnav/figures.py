@@ -43,6 +43,17 @@ def save_figure(fig, stem) -> list[str]:
     return out
 
 
+def _speed_axis(ax, speeds):
+    """Log v_s axis with ticks at the simulated speeds, labelled plainly."""
+    from matplotlib.ticker import FixedLocator, FuncFormatter, NullLocator
+
+    ax.set_xscale("log")
+    ax.xaxis.set_major_locator(FixedLocator(sorted(set(float(v) for v in speeds))))
+    ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+    ax.xaxis.set_minor_locator(NullLocator())
+    ax.set_xlabel(r"$v_{\rm s}/u_{\rm rms}$")
+
+
 def _hist(ax, chi, bins, **kw):
     dens, edges = np.histogram(chi, bins=bins, density=True)
     centers = 0.5 * (edges[1:] + edges[:-1])
@@ -72,25 +83,22 @@ def figure1(summary, optimum, distributions, thresholds, stem, card=None):
         ax.errorbar(v * offsets[s], m, yerr=sd, color=st["color"], marker=st["marker"],
                     label=st["label"], capsize=2, lw=1, ms=5)
     ax.axhline(0, ls="--", color="k", lw=0.8)
-    ax.set_xscale("log")
-    ax.set_xlabel(r"$v_{\rm s}/u_{\rm rms}$")
+    _speed_axis(ax, summary.v_s)
     ax.set_ylabel(r"$\langle\chi_z\rangle$ (units of $u_{\rm rms}$)")
     ax.legend(frameon=False, fontsize=8)
     ax.set_title("(a)", loc="left")
 
     ax = axes[0, 1]
+    # bars: the range of parameters within 2 standard errors of the best mean
     o = optimum[optimum.strategy == "cga"].sort_values("v_s")
-    ax.plot(o.v_s, o.param_opt, color=STYLE["cga"]["color"], marker="*",
-            label=r"$\theta_{\rm c}$ (CGA)")
-    ax.fill_between(o.v_s, o.param_lo, o.param_hi, color=STYLE["cga"]["color"], alpha=0.15, lw=0)
-    ax.set_xscale("log")
-    ax.set_xlabel(r"$v_{\rm s}/u_{\rm rms}$")
+    ax.errorbar(o.v_s * 0.985, o.param_opt, yerr=[o.param_opt - o.param_lo, o.param_hi - o.param_opt],
+                color=STYLE["cga"]["color"], marker="*", ms=8, capsize=2, label=r"$\theta_{\rm c}$ (CGA)")
+    _speed_axis(ax, summary.v_s)
     ax.set_ylabel(r"optimal $\theta_{\rm c}$ (degrees)", color=STYLE["cga"]["color"])
     ax2 = ax.twinx()
     o = optimum[optimum.strategy == "surf"].sort_values("v_s")
-    ax2.plot(o.v_s, o.param_opt, color=STYLE["surf"]["color"], marker="o",
-             label=r"$\tau^{\rm surf}$")
-    ax2.fill_between(o.v_s, o.param_lo, o.param_hi, color=STYLE["surf"]["color"], alpha=0.15, lw=0)
+    ax2.errorbar(o.v_s * 1.015, o.param_opt, yerr=[o.param_opt - o.param_lo, o.param_hi - o.param_opt],
+                 color=STYLE["surf"]["color"], marker="o", capsize=2, label=r"$\tau^{\rm surf}$")
     ax2.set_ylabel(r"optimal $\tau^{\rm surf}$ ($\tau_\eta$)", color=STYLE["surf"]["color"])
     ax.set_title("(b)", loc="left")
     h1, l1 = ax.get_legend_handles_labels()

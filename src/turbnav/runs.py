@@ -17,8 +17,11 @@ import numpy as np
 
 from . import __version__
 from .config import Units, fmt_value
+from .integrate import chi_z
 
-STRATEGY_NAMES = {"up": 0, "cga": 1, "surf": 2}
+from .strategies import CGA, SURF, UP  # noqa: E402
+
+STRATEGY_NAMES = {"up": UP, "cga": CGA, "surf": SURF}
 
 
 @dataclass
@@ -111,11 +114,6 @@ def run_ensemble(flow, card: dict, spec: RunSpec, threads=None, progress=True):
                    progress=progress)
     return trajectory_dataset(res, spec, units, card, v_s=v_s, dt_ctrl=dt_ctrl, T=T, t_start=t0,
                               seed_entropy=seq.entropy, spawn_key=seq.spawn_key)
-
-
-def chi_z(z0, zT, v_s: float, T: float, u_rms: float):
-    """Vertical velocity enhancement (paper Eq. 5): (z(T) - z(0) - v_s T) / (u_rms T)."""
-    return (np.asarray(zT) - np.asarray(z0) - v_s * T) / (u_rms * T)
 
 
 def trajectory_dataset(res, spec: RunSpec, units: Units, card: dict, *, v_s, dt_ctrl, T,

@@ -9,7 +9,11 @@ with tee_output(snakemake.log[0]):
     from turbnav.flowstage import make_dns_flow
 
     threads = set_threads(snakemake.threads)
-    params = DNSParams(**snakemake.params.dns, threads=threads)
+    dns = dict(snakemake.params.dns)
+    # config speaks T_L for the recorded duration; DNSParams takes a value and its unit
+    params = DNSParams(**{k: v for k, v in dns.items() if k != "duration_T_L"},
+                       duration=dns.get("duration_T_L", 5.0), duration_unit="T_L",
+                       threads=threads)
     print(f"[flow] DNS {params}", flush=True)
     make_dns_flow(snakemake.output.store, params, card_json=snakemake.output.card,
                   spectrum_stem=str(Path(snakemake.output.spectrum[0]).with_suffix("")))
