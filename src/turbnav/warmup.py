@@ -1,0 +1,37 @@
+"""Compile every numba kernel once, on tiny inputs, so later parallel jobs only load caches.
+
+Run by the workflow's ``numba_warmup`` rule before any simulation rule: parallel first
+compilations into one cache directory can crash (numba issues #4807, #10128, #10434).
+The argument types here must match those of real runs (float32 C-contiguous frame windows,
+float64 positions), or the real runs would compile again.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+
+def compile_all(verbose: bool = True) -> float:
+    """Trigger compilation (or cache loading) of every kernel; returns the seconds taken."""
+    from .analytic import random_modes, sample_on_grid
+    from .fields import GridFlow, ModeFlow
+    from .integrate import simulate
+
+    t0 = time.perf_counter()
+    modes = random_modes(4, 2, seed=0)
+    n, L = 8, 2 * np.pi
+    times = np.arange(4) * 0.1
+    grid = GridFlow(sample_on_grid(modes, n, times, L), times, 0.1, L)
+    pos0 = np.random.default_rng(0).uniform(0, L, (3, 4))
+    code = np.array([0, 1, 2, 2], dtype=np.int64)
+    param = np.array([0.0, 0.5, 0.1, 0.0])
+    for flow in (grid, ModeFlow(modes, L)):
+        flow.evaluate(0.05, pos0[0], pos0[1], pos0[2])
+        for sampling in ("every_step", "paper"):
+            simulate(flow, pos0, 0.5, 0.2, 0.1, substeps=2, strategy_code=code,
+                     strategy_param=param, sampling=sampling, t_start=0.0)
+    dt = time.perf_counter() - t0
+    if verbose:
+        print(f"[warmup] numba kernels ready in {dt:.1f} s", flush=True)
+    return dt
