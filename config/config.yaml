@@ -35,4 +35,7 @@ local:
 targets:
   n_target: 1000          # targets per v_s (paper ~1000)
 
-threads: 2                # numba threads per simulation job
+threads:
+  flow: 2                 # FFT/numba threads of the DNS job
+  swimmers: 1             # numba threads per swimmer job (two 1-thread jobs share 2 cores
+                          # better than one 2-thread job: each job also has serial start-up)

@@ -30,4 +30,6 @@ local:
 targets:
   n_target: 20
 
-threads: 1
+threads:
+  flow: 1
+  swimmers: 1

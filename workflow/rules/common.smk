@@ -4,7 +4,8 @@ from turbnav.config import fmt_value
 
 VERSION = turbnav.__version__
 FLOW = config["flow"]["name"]
-THREADS = config.get("threads", 2)
+THREADS_FLOW = config.get("threads", {}).get("flow", 2)
+THREADS_SWIM = config.get("threads", {}).get("swimmers", 1)
 FLOW_DIR = f"results/flow/{FLOW}"
 FLOW_CARD = f"{FLOW_DIR}/flow_card.json"
 if config["flow"]["source"] == "store":

@@ -27,7 +27,7 @@ if config["flow"]["source"] == "dns":
         params:
             dns=config["flow"]["dns"],
             version=VERSION,
-        threads: THREADS
+        threads: THREADS_FLOW
         script:
             "../scripts/flow_dns.py"
 
@@ -43,6 +43,6 @@ else:
             f"{LOGS}/flow_card_{FLOW}.log",
         params:
             version=VERSION,
-        threads: THREADS
+        threads: THREADS_FLOW
         script:
             "../scripts/flow_card.py"

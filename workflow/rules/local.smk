@@ -36,7 +36,7 @@ rule local_run:
     params:
         swimmers=config["swimmers"],
         version=VERSION,
-    threads: THREADS
+    threads: THREADS_SWIM
     script:
         "../scripts/local_run.py"
 

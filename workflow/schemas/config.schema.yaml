@@ -55,4 +55,9 @@ properties:
     additionalProperties: false
     properties:
       n_target: {type: integer, minimum: 1}
-  threads: {type: integer, minimum: 1, maximum: 256}
+  threads:
+    type: object
+    additionalProperties: false
+    properties:
+      flow: {type: integer, minimum: 1, maximum: 256, description: "threads of the flow job"}
+      swimmers: {type: integer, minimum: 1, maximum: 256, description: "threads per swimmer job"}
