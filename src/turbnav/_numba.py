@@ -26,6 +26,11 @@ def _default_cache_dir() -> Path:
 if "NUMBA_CACHE_DIR" not in os.environ:
     os.environ["NUMBA_CACHE_DIR"] = str(_default_cache_dir())
 
+# Busy-waiting OpenMP workers collapse when the 2 shared cores are oversubscribed (measured:
+# 15-30 us/point instead of 0.7 for 2-thread evaluation beside another job); passive waiting
+# costs little at our barrier rate (one per control step).
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
 
 def set_threads(n: int | None) -> int:
     """Set the number of numba threads (None: leave numba's default). Returns the count used.

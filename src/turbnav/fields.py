@@ -1,0 +1,295 @@
+"""The common flow interface: Python-level evaluation and numba kernel arguments.
+
+Two ways to use a flow (docs/architecture.md, "Flow evaluation kernel contract"):
+
+- Python level: ``flow.evaluate(t, x, y, z, want_grad=True) -> (u[3, N], A[3, 3, N])``.
+- Kernel level: ``args = flow.kernel_args(t_start, t_end)`` gives
+  ``(kind, frames, t_first, dt_frame, inv_dx, modes)``; inside any ``@njit`` kernel (also in
+  a ``prange`` loop) call ``eval_point(*args, t, x, y, z, want_grad, out)`` for every
+  ``t`` in ``[t_start, t_end]``. The unused data of a kind is a dummy array, so every flow
+  passes the same argument types and a kernel compiles once for all flows.
+
+Times outside a flow's range raise ValueError naming the range, at the Python level
+(``evaluate``, ``kernel_args``); the kernel itself never raises (it clamps, see
+:func:`turbnav.interp.grid_eval_point`), so kernel callers must only use times inside the
+window they asked for.
+"""
+from __future__ import annotations
+
+import abc
+import math
+
+import numpy as np
+from numba import njit
+
+from .analytic import check_modes, modes_eval, modes_eval_point
+from .interp import TIME_SNAP, check_frames, grid_eval, grid_eval_point, window_time_range
+
+__all__ = [
+    "KIND_GRID",
+    "KIND_MODES",
+    "DUMMY_FRAMES",
+    "DUMMY_MODES",
+    "eval_point",
+    "Flow",
+    "GridFlow",
+    "ModeFlow",
+]
+
+#: kernel kind: Lagrange-4 on a frame window (turbnav.interp)
+KIND_GRID = 0
+#: kernel kind: exact sum of Fourier modes (turbnav.analytic)
+KIND_MODES = 1
+
+# Dummies for the unused argument of a kind. Deliberately writable and C-contiguous, like the
+# real arguments: numba types read-only arrays differently, and a mismatch would compile every
+# user kernel twice (once per kind). Never write into them.
+#: float32 zeros (2, 3, 4, 4, 4): the ``frames`` argument of a mode flow
+DUMMY_FRAMES = np.zeros((2, 3, 4, 4, 4), dtype=np.float32)
+#: float64 zeros (0, 10): the ``modes`` argument of a grid flow
+DUMMY_MODES = np.zeros((0, 10), dtype=np.float64)
+
+
+@njit(cache=True, nogil=True)
+def eval_point(kind, frames, t_first, dt_frame, inv_dx, modes, t, x, y, z, want_grad, out):
+    """u and A at one point of any flow (numba kernel; no allocation, no raise).
+
+    ``kind, frames, t_first, dt_frame, inv_dx, modes`` as returned by ``Flow.kernel_args``;
+    ``out`` float64[12] receives ``u`` in ``out[0:3]`` and ``A_ij = du_i/dx_j`` in
+    ``out[3 + 3*i + j]`` (only when ``want_grad``). See
+    :func:`turbnav.interp.grid_eval_point` and :func:`turbnav.analytic.modes_eval_point`.
+    """
+    if kind == KIND_MODES:
+        modes_eval_point(modes, t, x, y, z, want_grad, out)
+    else:
+        grid_eval_point(frames, t_first, dt_frame, inv_dx, t, x, y, z, want_grad, out)
+
+
+def _time_error(t, lo, hi, what="time"):
+    return ValueError(f"{what} {t!r} is outside the flow's time range [{lo!r}, {hi!r}]")
+
+
+class Flow(abc.ABC):
+    """A velocity field that can be evaluated at points, in Python or inside numba kernels.
+
+    Subclasses provide:
+
+    ``box_size`` (float)
+        Period of the flow in each direction (length units); positions are never wrapped by
+        callers, the flow is periodic in space.
+    ``t_range`` (tuple of 2 floats)
+        Times at which the flow may be evaluated (``(-inf, inf)`` for analytic flows).
+    ``evaluate(t, x, y, z, want_grad=True)``
+        ``u`` float64 (3, N) and ``A`` float64 (3, 3, N) (``A[i, j] = du_i/dx_j``; None when
+        ``want_grad`` is False). ``t`` scalar or (N,). ValueError for times outside
+        ``t_range``.
+    ``kernel_args(t_start, t_end)``
+        ``(kind, frames, t_first, dt_frame, inv_dx, modes)`` for
+        :func:`eval_point`, valid for every time in ``[t_start, t_end]``. A gridded flow
+        returns a window of frames bracketing that interval (a view for in-memory frames; a
+        store-backed flow reads just those frames, so an integrator asks for one window per
+        chunk of its time span and the arrays stay valid until it drops them). ValueError
+        for an interval outside ``t_range``.
+    """
+
+    @property
+    @abc.abstractmethod
+    def box_size(self) -> float:
+        ...
+
+    @property
+    @abc.abstractmethod
+    def t_range(self) -> tuple[float, float]:
+        ...
+
+    @abc.abstractmethod
+    def evaluate(self, t, x, y, z, want_grad: bool = True):
+        ...
+
+    @abc.abstractmethod
+    def kernel_args(self, t_start: float, t_end: float):
+        ...
+
+    def check_times(self, t_start: float, t_end: float | None = None) -> None:
+        """Raise ValueError unless ``[t_start, t_end]`` lies in ``t_range`` (and is ordered)."""
+        if t_end is None:
+            t_end = t_start
+        lo, hi = self.t_range
+        tol = self._time_tolerance()
+        if not (math.isfinite(t_start) and math.isfinite(t_end)):
+            raise ValueError(f"times must be finite; got [{t_start!r}, {t_end!r}]")
+        if t_end < t_start:
+            raise ValueError(f"t_end {t_end!r} < t_start {t_start!r}")
+        if t_start < lo - tol:
+            raise _time_error(t_start, lo, hi)
+        if t_end > hi + tol:
+            raise _time_error(t_end, lo, hi)
+
+    def _time_tolerance(self) -> float:
+        return 0.0
+
+
+class ModeFlow(Flow):
+    """Analytic flow: a sum of Fourier modes (see :mod:`turbnav.analytic`), exact u and A.
+
+    Parameters
+    ----------
+    modes : array (M, 10)
+        Rows ``kx, ky, kz, ax, ay, az, bx, by, bz, w``.
+    box_size : float
+        Period (length units). Every wavevector must be an integer multiple of
+        ``2 pi / box_size`` (checked to 1e-9), so the flow really is periodic in that box.
+    """
+
+    def __init__(self, modes, box_size: float = 2 * np.pi):
+        self._modes = check_modes(modes)
+        L = float(box_size)
+        if not (math.isfinite(L) and L > 0):
+            raise ValueError(f"box_size must be finite and > 0; got {box_size}")
+        nk = self._modes[:, 0:3] * (L / (2 * np.pi))
+        if self._modes.shape[0] and np.max(np.abs(nk - np.round(nk))) > 1e-9:
+            raise ValueError(
+                f"wavevectors are not integer multiples of 2*pi/box_size (box_size={L}): "
+                "the flow would not be periodic in the box"
+            )
+        self._L = L
+
+    @property
+    def modes(self) -> np.ndarray:
+        """float64 (M, 10) mode table (do not modify)."""
+        return self._modes
+
+    @property
+    def box_size(self) -> float:
+        return self._L
+
+    @property
+    def t_range(self) -> tuple[float, float]:
+        return (-math.inf, math.inf)
+
+    def evaluate(self, t, x, y, z, want_grad: bool = True):
+        """Exact u (3, N) and A (3, 3, N) at times t (scalar or (N,)) and positions x, y, z."""
+        return modes_eval(self._modes, t, x, y, z, want_grad)
+
+    def kernel_args(self, t_start: float = 0.0, t_end: float = 0.0):
+        self.check_times(float(t_start), float(t_end))
+        return (KIND_MODES, DUMMY_FRAMES, 0.0, 1.0, 1.0, self._modes)
+
+    def __repr__(self) -> str:
+        return f"ModeFlow({self._modes.shape[0]} modes, box_size={self._L:g})"
+
+
+class GridFlow(Flow):
+    """Gridded flow held in memory: frames on a periodic grid, Lagrange-4 in space, linear in
+    time (see :mod:`turbnav.interp`).
+
+    Parameters
+    ----------
+    frames : float32 (m, 3, n, n, n)
+        Axes (time, component, z, y, x); node i at ``x = i * box_size / n``. Not copied.
+    times_or_t0 : float or array (m,)
+        Either the frame times (uniformly spaced, checked to 1e-6 of the interval) or the time
+        of frame 0.
+    dt_frame : float, optional
+        Frame interval; required with a scalar ``times_or_t0`` and m > 1 (ignored for a single
+        frame, which can only be evaluated at its own time).
+    box_size : float
+        Box length L (length units).
+    """
+
+    def __init__(self, frames, times_or_t0, dt_frame: float | None = None, box_size: float = 2 * np.pi):
+        self._frames = check_frames(frames)
+        m = self._frames.shape[0]
+        tt = np.asarray(times_or_t0, dtype=np.float64)
+        if tt.ndim == 0:
+            t0 = float(tt)
+            if m > 1 and dt_frame is None:
+                raise ValueError("dt_frame is required when only t0 is given and there are several frames")
+            dt = float(dt_frame) if dt_frame is not None else 1.0
+        else:
+            if tt.shape != (m,):
+                raise ValueError(f"times must have shape ({m},) to match the frames; got {tt.shape}")
+            t0 = float(tt[0])
+            if m > 1:
+                dt = float((tt[-1] - tt[0]) / (m - 1))
+                if not dt > 0:
+                    raise ValueError("frame times must increase")
+                dev = np.max(np.abs(tt - (t0 + dt * np.arange(m))))
+                if dev > 1e-6 * dt:
+                    raise ValueError(f"frame times are not uniformly spaced (deviation {dev:g})")
+                if dt_frame is not None and abs(float(dt_frame) - dt) > 1e-6 * dt:
+                    raise ValueError(f"dt_frame {dt_frame} disagrees with the frame times (interval {dt})")
+            else:
+                dt = float(dt_frame) if dt_frame is not None else 1.0
+        if not (math.isfinite(t0) and math.isfinite(dt) and dt > 0):
+            raise ValueError(f"need finite t0 and dt_frame > 0; got {t0}, {dt}")
+        L = float(box_size)
+        if not (math.isfinite(L) and L > 0):
+            raise ValueError(f"box_size must be finite and > 0; got {box_size}")
+        self._t0 = t0
+        self._dt = dt
+        self._L = L
+
+    @property
+    def frames(self) -> np.ndarray:
+        return self._frames
+
+    @property
+    def n(self) -> int:
+        """Grid points per side."""
+        return self._frames.shape[4]
+
+    @property
+    def dt_frame(self) -> float:
+        return self._dt
+
+    @property
+    def box_size(self) -> float:
+        return self._L
+
+    @property
+    def t_range(self) -> tuple[float, float]:
+        return window_time_range(self._t0, self._dt, self._frames.shape[0])
+
+    @property
+    def times(self) -> np.ndarray:
+        """Frame times ``t0 + j*dt_frame`` (simulation time units)."""
+        return self._t0 + self._dt * np.arange(self._frames.shape[0])
+
+    def _time_tolerance(self) -> float:
+        return TIME_SNAP * self._dt
+
+    def evaluate(self, t, x, y, z, want_grad: bool = True):
+        """u (3, N) and A (3, 3, N) by Lagrange-4 / linear-in-time interpolation.
+
+        ValueError for times outside ``t_range``.
+        """
+        return grid_eval(self._frames, self._t0, self._dt, self._L, t, x, y, z, want_grad)
+
+    def frame_window(self, t_start: float, t_end: float) -> tuple[int, int]:
+        """Indices ``(j0, j1)`` of the first and last frame bracketing ``[t_start, t_end]``."""
+        self.check_times(float(t_start), float(t_end))
+        m = self._frames.shape[0]
+        # the snap tolerance keeps a time at (or a rounding error off) a frame time from
+        # pulling in the neighbouring frame
+        j0 = int(math.floor((t_start - self._t0) / self._dt + TIME_SNAP))
+        j1 = int(math.ceil((t_end - self._t0) / self._dt - TIME_SNAP))
+        j0 = min(max(j0, 0), m - 1)
+        j1 = min(max(j1, j0), m - 1)
+        return j0, j1
+
+    def kernel_args(self, t_start: float, t_end: float):
+        """Window of frames bracketing ``[t_start, t_end]`` (a view, no copy) and its metadata."""
+        j0, j1 = self.frame_window(t_start, t_end)
+        return (
+            KIND_GRID,
+            self._frames[j0 : j1 + 1],
+            self._t0 + j0 * self._dt,
+            self._dt,
+            self.n / self._L,
+            DUMMY_MODES,
+        )
+
+    def __repr__(self) -> str:
+        lo, hi = self.t_range
+        return f"GridFlow({self._frames.shape[0]} frames of {self.n}^3, t in [{lo:g}, {hi:g}], box_size={self._L:g})"
