@@ -22,4 +22,6 @@ rule all:
     input:
         FLOW_CARD,
         FIGURES,
+        TARGETS,
+        f"{LOCAL_DIR}/optimum.csv",
     default_target: True

@@ -28,6 +28,12 @@ from typing import Iterator
 
 import numpy as np
 
+import warnings
+
+# Snakemake drops a .snakemake_timestamp file into directory() outputs; zarr warns about
+# the foreign object on every open. It is harmless.
+warnings.filterwarnings("ignore", message=r"Object at \.snakemake_timestamp", category=UserWarning)
+
 STORE_VERSION = 1
 SIM_LENGTH_UNIT = "box length unit (box = 2*pi for the DNS)"
 SIM_TIME_UNIT = "simulation time unit"

@@ -14,3 +14,18 @@ else:
     FLOW_STORE = f"{FLOW_DIR}/store.zarr"
 WARMUP = f"results/.numba/warmup-{VERSION}.done"
 LOGS = "results/logs"
+
+LOCAL = config["local"]
+V_S = [fmt_value(v) for v in LOCAL["v_s"]]
+THETAS = [fmt_value(t) for t in LOCAL["theta_c_deg"]]
+TAUS = [fmt_value(t) for t in LOCAL["tau_surf_tau_eta"]]
+LOCAL_DIR = f"results/local/{FLOW}"
+TARGET_DIR = f"results/targets/{FLOW}"
+CONDA_ENV = "../envs/turbnav.yaml"
+
+
+def local_runs_at(vs):
+    """All baseline runs at one speed: up, every theta_c, every tau_surf."""
+    return ([f"{LOCAL_DIR}/vs{vs}/up-0.zarr"]
+            + [f"{LOCAL_DIR}/vs{vs}/cga-{t}.zarr" for t in THETAS]
+            + [f"{LOCAL_DIR}/vs{vs}/surf-{t}.zarr" for t in TAUS])

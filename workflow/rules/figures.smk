@@ -18,5 +18,7 @@ rule figure1:
     params:
         dist_at=DIST_AT,
         version=VERSION,
+    conda:
+        CONDA_ENV
     script:
         "../scripts/figure1.py"

@@ -11,6 +11,8 @@ rule numba_warmup:
     params:
         version=VERSION,
     threads: 1
+    conda:
+        CONDA_ENV
     script:
         "../scripts/numba_warmup.py"
 
@@ -28,6 +30,8 @@ if config["flow"]["source"] == "dns":
             dns=config["flow"]["dns"],
             version=VERSION,
         threads: THREADS_FLOW
+        conda:
+            CONDA_ENV
         script:
             "../scripts/flow_dns.py"
 
@@ -44,5 +48,7 @@ else:
         params:
             version=VERSION,
         threads: THREADS_FLOW
+        conda:
+            CONDA_ENV
         script:
             "../scripts/flow_card.py"

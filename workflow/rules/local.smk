@@ -2,20 +2,6 @@
 # and the target population per v_s. Adding one value to a list in the config runs only the
 # new jobs and the aggregates that read them.
 
-LOCAL = config["local"]
-V_S = [fmt_value(v) for v in LOCAL["v_s"]]
-THETAS = [fmt_value(t) for t in LOCAL["theta_c_deg"]]
-TAUS = [fmt_value(t) for t in LOCAL["tau_surf_tau_eta"]]
-LOCAL_DIR = f"results/local/{FLOW}"
-TARGET_DIR = f"results/targets/{FLOW}"
-
-
-def local_runs_at(vs):
-    return ([f"{LOCAL_DIR}/vs{vs}/up-0.zarr"]
-            + [f"{LOCAL_DIR}/vs{vs}/cga-{t}.zarr" for t in THETAS]
-            + [f"{LOCAL_DIR}/vs{vs}/surf-{t}.zarr" for t in TAUS])
-
-
 ALL_LOCAL_RUNS = [r for vs in V_S for r in local_runs_at(vs)]
 TARGETS = [f"{TARGET_DIR}/vs{vs}.zarr" for vs in V_S]
 
@@ -37,6 +23,8 @@ rule local_run:
         swimmers=config["swimmers"],
         version=VERSION,
     threads: THREADS_SWIM
+    conda:
+        CONDA_ENV
     script:
         "../scripts/local_run.py"
 
@@ -51,6 +39,8 @@ rule local_summary:
         f"{LOGS}/local/{FLOW}/summary.log",
     params:
         version=VERSION,
+    conda:
+        CONDA_ENV
     script:
         "../scripts/local_summary.py"
 
@@ -67,5 +57,7 @@ rule targets:
     params:
         n_target=config["targets"]["n_target"],
         version=VERSION,
+    conda:
+        CONDA_ENV
     script:
         "../scripts/targets.py"
