@@ -31,6 +31,12 @@ def compile_all(verbose: bool = True) -> float:
         for sampling in ("every_step", "paper"):
             simulate(flow, pos0, 0.5, 0.2, 0.1, substeps=2, strategy_code=code,
                      strategy_param=param, sampling=sampling, t_start=0.0)
+    from .dns import SpectralNS
+
+    ns = SpectralNS(8, 0.1, 0.1)
+    ns.set_random_initial(0, 0.5, 2.0)
+    ns.step_cfl(0.5)
+    ns.diagnostics()
     dt = time.perf_counter() - t0
     if verbose:
         print(f"[warmup] numba kernels ready in {dt:.1f} s", flush=True)

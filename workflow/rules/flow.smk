@@ -20,6 +20,8 @@ rule numba_warmup:
 if config["flow"]["source"] == "dns":
 
     rule flow_dns:
+        input:
+            warmup=WARMUP,
         output:
             store=directory(f"{FLOW_DIR}/store.zarr"),
             card=FLOW_CARD,

@@ -1,0 +1,89 @@
+"""Ensembles end to end on a gridded analytic flow: determinism, datasets, targets."""
+import numpy as np
+import pytest
+
+from turbnav._numba import set_threads
+from turbnav.analysis import build_target_population
+from turbnav.analytic import random_modes, sample_on_grid
+from turbnav.fields import GridFlow
+from turbnav.runs import RunSpec, chi_z, initial_positions, run_ensemble, run_seed
+from turbnav.store import open_dataset, write_dataset_atomic
+
+L = 2 * np.pi
+
+
+@pytest.fixture(scope="module")
+def flow_and_card():
+    modes = random_modes(16, 3, seed=4, amplitude=1.0)
+    times = np.arange(12) * 0.1
+    flow = GridFlow(sample_on_grid(modes, 24, times, L), times, 0.1, L)
+    card = dict(u_rms=1.0, eta=0.05, tau_eta=0.1, u_eta=0.5, T_E=0.5, box_size=L, Re_lambda=1.0)
+    return flow, card
+
+
+def spec(strategy, param=0.0, v_s=0.5, **kw):
+    return RunSpec(strategy, v_s=v_s, param=param, n_swimmers=40, seed=11, dt_ctrl_tau_eta=0.5,
+                   substeps=4, **kw)
+
+
+def test_same_seed_bit_identical_and_thread_independent(flow_and_card):
+    flow, card = flow_and_card
+    a = run_ensemble(flow, card, spec("surf", 2.0), threads=1, progress=False)
+    b = run_ensemble(flow, card, spec("surf", 2.0), threads=2, progress=False)
+    set_threads(None)
+    np.testing.assert_array_equal(a.chi_z.values, b.chi_z.values)
+    np.testing.assert_array_equal(a.z.values, b.z.values)
+
+
+def test_runs_start_from_independent_positions(flow_and_card):
+    flow, card = flow_and_card
+    a = run_ensemble(flow, card, spec("cga", 30), progress=False)
+    b = run_ensemble(flow, card, spec("cga", 60), progress=False)
+    assert not np.allclose(a.x.values[:, 0], b.x.values[:, 0])
+    pos = initial_positions(40, L, run_seed(11, "vs0.5/cga-30"))
+    np.testing.assert_array_equal(pos[0], a.x.values[:, 0])
+    assert (pos >= 0).all() and (pos < L).all()
+
+
+def test_dataset_layout_and_chi(flow_and_card, tmp_path):
+    flow, card = flow_and_card
+    ds = run_ensemble(flow, card, spec("up"), progress=False)
+    assert ds.z.dims == ("trajectory", "time") and ds.attrs["featureType"] == "trajectory"
+    assert ds.trajectory.attrs["cf_role"] == "trajectory_id"
+    T = ds.attrs["T"]
+    assert T == pytest.approx(1.1)  # the whole flow, a whole number of control intervals
+    chi = chi_z(ds.z.values[:, 0], ds.z.values[:, -1], ds.attrs["v_s"], T, card["u_rms"])
+    np.testing.assert_array_equal(chi, ds.chi_z.values)
+    # the vertical displacement is v_s T plus the flow's: u_z recorded along the path
+    uz = ds.v_z.values - ds.attrs["v_s"] * ds.n_z.values
+    np.testing.assert_allclose(ds.n_z.values, 1.0)
+    disp = np.trapezoid(uz, ds.time.values, axis=1)
+    np.testing.assert_allclose(ds.z.values[:, -1] - ds.z.values[:, 0] - ds.attrs["v_s"] * T,
+                               disp, atol=2e-3)
+    write_dataset_atomic(ds, tmp_path / "run.zarr")
+    back = open_dataset(tmp_path / "run.zarr")
+    np.testing.assert_array_equal(back.z.values, ds.z.values)
+    assert back.attrs["run_key"] == "vs0.5/up-0"
+
+
+def test_targets_from_real_runs_reproduce_chi(flow_and_card):
+    flow, card = flow_and_card
+    runs = [run_ensemble(flow, card, spec(s, p), progress=False)
+            for s, p in (("up", 0), ("cga", 45), ("surf", 1.0))]
+    tg = build_target_population(runs, 25)
+    pool = np.concatenate([r.chi_z.values for r in runs])
+    assert tg.sizes["target"] == 25
+    assert tg.attrs["threshold_chi_z"] == np.sort(pool)[-25]
+    chi = chi_z(tg.z.values[:, 0], tg.z.values[:, -1], tg.attrs["v_s"], tg.attrs["T"],
+                tg.attrs["u_rms"])
+    np.testing.assert_allclose(chi, tg.chi_z.values, rtol=0, atol=1e-14)
+
+
+def test_bad_run_spec_messages(flow_and_card):
+    flow, card = flow_and_card
+    with pytest.raises(ValueError, match="strategy 'sideways' unknown"):
+        run_ensemble(flow, card, spec("sideways"), progress=False)
+    with pytest.raises(ValueError, match="theta_c = 120"):
+        run_ensemble(flow, card, spec("cga", 120), progress=False)
+    with pytest.raises(ValueError, match="tau_surf = -1"):
+        run_ensemble(flow, card, spec("surf", -1), progress=False)
