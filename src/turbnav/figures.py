@@ -107,7 +107,7 @@ def figure1(summary, optimum, distributions, thresholds, stem, card=None):
 
     for ax, (v_s, dist), tag in zip(axes[1], sorted(distributions.items()), ("(c)", "(d)")):
         allchi = np.concatenate([np.asarray(c) for c in dist.values()])
-        bins = np.linspace(np.percentile(allchi, 0.2), np.percentile(allchi, 99.8), 40)
+        bins = np.linspace(allchi.min(), allchi.max(), 41)
         for s, chi in dist.items():
             st = STYLE[s]
             _hist(ax, chi, bins, color=st["color"], label=st["label"], lw=1.2)
