@@ -4,9 +4,9 @@ A run is one ensemble of swimmers with one strategy and parameter at one speed. 
 follows the CF "orthogonal multidimensional" trajectory layout: dims ``(trajectory, time)``
 with a 1-D ``time`` coordinate; ``trajectory`` carries ``cf_role: trajectory_id``.
 
-Disk per run (uncompressed): 8 bytes x 3 positions + 4 bytes x 5 velocity/heading fields per
-swimmer and control time, i.e. 44 bytes x N x n_times (1000 swimmers, 740 times: ~33 MB;
-zstd in Zarr saves ~20-30 %).
+Disk per run: 8 bytes x 3 positions + 4 bytes x 4 velocity/heading fields per swimmer and
+control time, i.e. 40 bytes x N x n_times: 1000 swimmers x 653 times is 26 MB raw and 24 MB
+in Zarr (measured on the default flow; zstd gains little on chaotic trajectories).
 """
 from __future__ import annotations
 
