@@ -12,6 +12,15 @@ configfile: str(Path(workflow.basedir) / "config/config.yaml")
 validate_config(config, load_schema(Path(workflow.basedir) / "workflow/schemas/config.schema.yaml"))
 
 
+onstart:
+    # Compile (or load from cache) every numba kernel once in the main process before any
+    # job starts, so parallel jobs never race to compile into one cache (numba #4807,
+    # #10128). The cache directory is keyed on the package version and source digest.
+    from turbnav.warmup import compile_all
+
+    compile_all()
+
+
 include: "workflow/rules/common.smk"
 include: "workflow/rules/flow.smk"
 include: "workflow/rules/local.smk"

@@ -86,4 +86,4 @@ def test_smoke_workflow_end_to_end(tmp_path):
     counts = job_counts(dry.stdout + dry.stderr)
     assert counts.get("local_run") == 5, counts
     assert counts.get("targets") == 1 and counts.get("local_summary") == 1, counts
-    assert "flow_dns" not in counts and "numba_warmup" not in counts, counts
+    assert "flow_dns" not in counts, counts

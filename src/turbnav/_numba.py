@@ -2,14 +2,28 @@
 
 Why a module of its own: numba keys its on-disk cache on the source file and the function
 signature, but not on `fastmath`/`parallel` flags or on changes in other files (numba issues
-#6845, #10821). Keying the cache directory on the package version makes a new release never
-load a stale kernel. Snakemake sets OMP_NUM_THREADS from `threads:` but not
+#6845, #10821): a kernel in integrate.py that calls one in interp.py would keep the old
+interp code after an edit of interp.py alone. Keying the cache directory on the package
+version and a digest of the package's source makes any edit (or release) start a fresh
+cache; stale directories are left behind under ~/.cache/turbnav and may be deleted. Snakemake sets OMP_NUM_THREADS from `threads:` but not
 NUMBA_NUM_THREADS; `set_threads` ties numba to the caller's thread budget.
 """
 from __future__ import annotations
 
 import os
 from pathlib import Path
+
+
+def source_digest() -> str:
+    """Short digest of the package's Python sources (content, not mtimes: a fresh clone of
+    the same commit gets the same cache)."""
+    import hashlib
+
+    h = hashlib.sha1()
+    for f in sorted(Path(__file__).parent.glob("*.py")):
+        h.update(f.name.encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()[:12]
 
 
 def _default_cache_dir() -> Path:
@@ -20,7 +34,7 @@ def _default_cache_dir() -> Path:
     except PackageNotFoundError:
         ver = "dev"
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "turbnav" / f"numba-{ver}"
+    return Path(base) / "turbnav" / f"numba-{ver}-{source_digest()}"
 
 
 if "NUMBA_CACHE_DIR" not in os.environ:

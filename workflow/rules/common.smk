@@ -12,7 +12,6 @@ if config["flow"]["source"] == "store":
     FLOW_STORE = config["flow"]["store"]["path"]
 else:
     FLOW_STORE = f"{FLOW_DIR}/store.zarr"
-WARMUP = f"results/.numba/warmup-{VERSION}.done"
 LOGS = "results/logs"
 
 LOCAL = config["local"]

@@ -1,27 +1,9 @@
 # Flow stage: the flow store, its flow card and the energy-spectrum figure.
 
 
-rule numba_warmup:
-    # Compile every numba kernel once into the cache before parallel jobs start, so that
-    # concurrent first compilations never race on one cache (numba #4807, #10128).
-    output:
-        touch(WARMUP),
-    log:
-        f"{LOGS}/numba_warmup.log",
-    params:
-        version=VERSION,
-    threads: 1
-    conda:
-        CONDA_ENV
-    script:
-        "../scripts/numba_warmup.py"
-
-
 if config["flow"]["source"] == "dns":
 
     rule flow_dns:
-        input:
-            warmup=WARMUP,
         output:
             store=directory(f"{FLOW_DIR}/store.zarr"),
             card=FLOW_CARD,

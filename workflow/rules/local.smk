@@ -10,7 +10,6 @@ rule local_run:
     input:
         store=FLOW_STORE,
         card=FLOW_CARD,
-        warmup=WARMUP,
     output:
         directory(f"{LOCAL_DIR}/vs{{vs}}/{{strategy}}-{{param}}.zarr"),
     wildcard_constraints:
