@@ -1,7 +1,10 @@
 # turbnav default configuration: regenerates every figure from the embedded DNS flow on a
 # 2-core machine. Units are the paper's: speeds in u_rms (3-D norm), lengths in eta, times in
 # tau_eta, horizons in T_E. The flow card of the flow in use converts them.
-# The paper-sized run is one edit away: see config/paper.yaml.
+# Ensemble sizes are already the paper's (1000 swimmers per run, ~1000 targets per speed).
+# A larger embedded flow is one edit away: flow.dns {n: 128, nu: 0.00476} (Re_lambda ~ 75,
+# 30-70 min of DNS here). The paper's own flow (JHTDB isotropic1024coarse) is a separate
+# flow source, not part of this version.
 
 flow:
   name: dns64             # results/flow/<name>/
