@@ -279,7 +279,7 @@ class StoreFlow:
     small LRU cache (``max_cached_frames``), so it does not grow with the flow duration.
     """
 
-    def __init__(self, path_or_ds, max_cached_frames: int = 8):
+    def __init__(self, path_or_ds, max_cached_frames: int = 4):
         self.ds = path_or_ds if hasattr(path_or_ds, "attrs") else open_flow_store(path_or_ds)
         self._vel = self.ds["velocity"]
         self.times = np.asarray(self.ds["time"].values, dtype=np.float64)
