@@ -144,3 +144,18 @@ def test_json_atomic_and_plot(tmp_path, mode_case):
     paths = flowcard.plot_spectrum(card, tmp_path / "plots" / "spectrum")
     assert [p[-4:] for p in paths] == [".pdf", ".png"]
     assert all(os.path.getsize(p) > 1000 for p in paths)
+
+
+def test_column_average_of_uz_closed_form():
+    """u = (0, 0, a cos x): every vertical column is uniform, column rms = a/sqrt(2) and
+    u' = a/sqrt(6), ratio sqrt(3); adding (cos z, 0, 0) changes u' but no column mean."""
+    n, L = 16, 2 * np.pi
+    x = np.arange(n) * L / n
+    Z, Y, X = np.meshgrid(x, x, x, indexing="ij")
+    u = np.zeros((3, 3, n, n, n))
+    u[:, 2] = 0.7 * np.cos(X)
+    card = flowcard.compute_flow_card(u, np.arange(3) * 0.1, L, 0.01)
+    assert card["column_uz_rms_over_u_prime"] == pytest.approx(np.sqrt(3.0), rel=1e-6)
+    u[:, 0] = 0.7 * np.cos(Z)
+    card = flowcard.compute_flow_card(u, np.arange(3) * 0.1, L, 0.01)
+    assert card["column_uz_rms_over_u_prime"] == pytest.approx(np.sqrt(1.5), rel=1e-6)

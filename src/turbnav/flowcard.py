@@ -109,13 +109,18 @@ def compute_flow_card(velocity, times, L: float, nu: float, *, k_max: float | No
     sub_shape = first[:, ::stride, ::stride, ::stride].shape
     series = np.empty((nt, int(np.prod(sub_shape))), dtype=np.float32)
 
-    sums = {"mean_u2": 0.0, "epsilon": 0.0, "sum_E_over_k": 0.0, "skewness": 0.0}
+    sums = {"mean_u2": 0.0, "epsilon": 0.0, "sum_E_over_k": 0.0, "skewness": 0.0,
+            "column_uz2": 0.0}
     E_sum = None
     for it in range(nt):
         u = first if it == 0 else _frame(velocity, it)
         if u.shape != first.shape:
             raise ValueError(f"frame {it} has shape {u.shape}, expected {first.shape}")
         st = frame_statistics(u, nu, L)
+        # Vertical-column average of u_z (the k_z = 0 part): in a periodic box a swimmer
+        # moving up through one column samples it again every box height, so its strength
+        # bounds what fast swimmers can gain (see docs/results.md).
+        st["column_uz2"] = float(np.mean(np.mean(u[2], axis=0, dtype=np.float64) ** 2))
         for key in sums:
             sums[key] += st[key]
         E_sum = st["E"].copy() if E_sum is None else E_sum + st["E"]
@@ -169,6 +174,7 @@ def compute_flow_card(velocity, times, L: float, nu: float, *, k_max: float | No
         "k_max": float(k_max),
         "k_max_eta": float(k_max) * eta,
         "L_box_over_eta": L / eta,
+        "column_uz_rms_over_u_prime": math.sqrt(m["column_uz2"]) / u_prime,
         "duration": duration,
         "duration_tau_eta": duration / tau_eta,
         "duration_T_L": duration / T_L,
