@@ -22,7 +22,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 __all__ = [
     "N_COLS",
@@ -99,30 +99,6 @@ def modes_eval_point(modes, t, x, y, z, want_grad, out):
     out[2] = u2
 
 
-#: points per parallel chunk: large enough that the one scratch allocation per chunk is
-#: negligible, small enough to balance load over threads for N ~ 1e3
-CHUNK = 256
-
-
-@njit(cache=True, parallel=True)
-def _modes_eval_many(modes, t, x, y, z, want_grad, u, A):
-    n = x.shape[0]
-    nchunk = (n + CHUNK - 1) // CHUNK
-    # prange over chunks, not points: the 12-double scratch buffer is allocated once per chunk
-    # (an np.empty per point would dominate the cost of a small mode sum)
-    for ic in prange(nchunk):
-        buf = np.empty(12)
-        for p in range(ic * CHUNK, min(n, (ic + 1) * CHUNK)):
-            modes_eval_point(modes, t[p], x[p], y[p], z[p], want_grad, buf)
-            u[0, p] = buf[0]
-            u[1, p] = buf[1]
-            u[2, p] = buf[2]
-            if want_grad:
-                for i in range(3):
-                    for j in range(3):
-                        A[i, j, p] = buf[3 + 3 * i + j]
-
-
 def _as_points(t, x, y, z):
     """Broadcast t, x, y, z to contiguous float64 arrays of one length N (validated)."""
     x = np.atleast_1d(np.asarray(x, dtype=np.float64))
@@ -175,7 +151,9 @@ def modes_eval(modes, t, x, y, z, want_grad=True):
     n = x.shape[0]
     u = np.empty((3, n))
     A = np.empty((3, 3, n)) if want_grad else np.empty((3, 3, 0))
-    _modes_eval_many(modes, t, x, y, z, bool(want_grad), u, A)
+    from .fields import DUMMY_FRAMES, KIND_MODES, eval_points  # fields imports this module
+
+    eval_points(KIND_MODES, DUMMY_FRAMES, 0.0, 1.0, 1.0, modes, t, x, y, z, bool(want_grad), u, A)
     return u, (A if want_grad else None)
 
 

@@ -20,7 +20,7 @@ import abc
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from .analytic import check_modes, modes_eval, modes_eval_point
 from .interp import TIME_SNAP, check_frames, grid_eval, grid_eval_point, window_time_range
@@ -63,6 +63,34 @@ def eval_point(kind, frames, t_first, dt_frame, inv_dx, modes, t, x, y, z, want_
         modes_eval_point(modes, t, x, y, z, want_grad, out)
     else:
         grid_eval_point(frames, t_first, dt_frame, inv_dx, t, x, y, z, want_grad, out)
+
+
+#: points per parallel chunk: the 12-double scratch buffer is allocated once per chunk, and
+#: 256 points (~0.1 ms) balance load over threads already for N ~ 1e3
+CHUNK = 256
+
+
+@njit(cache=True, parallel=True)
+def eval_points(kind, frames, t_first, dt_frame, inv_dx, modes, t, x, y, z, want_grad, u, A):
+    """u (3, N) and A (3, 3, N) at N points of any flow, in parallel over chunks of points.
+
+    The one many-point loop behind :func:`turbnav.interp.grid_eval` and
+    :func:`turbnav.analytic.modes_eval`; inputs must be validated by the caller.
+    """
+    n = x.shape[0]
+    nchunk = (n + CHUNK - 1) // CHUNK
+    for ic in prange(nchunk):
+        buf = np.empty(12)
+        for p in range(ic * CHUNK, min(n, (ic + 1) * CHUNK)):
+            eval_point(kind, frames, t_first, dt_frame, inv_dx, modes, t[p], x[p], y[p], z[p],
+                       want_grad, buf)
+            u[0, p] = buf[0]
+            u[1, p] = buf[1]
+            u[2, p] = buf[2]
+            if want_grad:
+                for i in range(3):
+                    for j in range(3):
+                        A[i, j, p] = buf[3 + 3 * i + j]
 
 
 def _time_error(t, lo, hi, what="time"):

@@ -42,7 +42,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 __all__ = [
     "grid_eval_point",
@@ -274,26 +274,8 @@ def grid_eval_point(frames, t_first, dt_frame, inv_dx, t, x, y, z, want_grad, ou
             out[c] = au
 
 
-#: points per parallel chunk: the 12-double scratch buffer is allocated once per chunk, and
-#: 256 points (~0.1 ms) balance load over threads already for N ~ 1e3
+#: below this many points sorting by cell does not pay
 _CHUNK = 256
-
-
-@njit(cache=True, parallel=True)
-def _grid_eval_many(frames, t_first, dt_frame, inv_dx, t, x, y, z, want_grad, u, A):
-    n = x.shape[0]
-    nchunk = (n + _CHUNK - 1) // _CHUNK
-    for ic in prange(nchunk):
-        buf = np.empty(12)
-        for p in range(ic * _CHUNK, min(n, (ic + 1) * _CHUNK)):
-            grid_eval_point(frames, t_first, dt_frame, inv_dx, t[p], x[p], y[p], z[p], want_grad, buf)
-            u[0, p] = buf[0]
-            u[1, p] = buf[1]
-            u[2, p] = buf[2]
-            if want_grad:
-                for i in range(3):
-                    for j in range(3):
-                        A[i, j, p] = buf[3 + 3 * i + j]
 
 
 @njit(cache=True)
@@ -447,14 +429,21 @@ def grid_eval(frames, t_first, dt_frame, L, t, x, y, z, want_grad=True, sort=Tru
         order = _locality_order(x, y, z, inv_dx, n)
         us = np.empty((3, npts))
         As = np.empty((3, 3, npts)) if want_grad else A
-        _grid_eval_many(frames, t_first, dt_frame, inv_dx, t[order], x[order], y[order], z[order],
-                        bool(want_grad), us, As)
+        _eval_grid_points(frames, t_first, dt_frame, inv_dx, t[order], x[order], y[order],
+                          z[order], want_grad, us, As)
         u[:, order] = us
         if want_grad:
             A[:, :, order] = As
     else:
-        _grid_eval_many(frames, t_first, dt_frame, inv_dx, t, x, y, z, bool(want_grad), u, A)
+        _eval_grid_points(frames, t_first, dt_frame, inv_dx, t, x, y, z, want_grad, u, A)
     return u, (A if want_grad else None)
+
+
+def _eval_grid_points(frames, t_first, dt_frame, inv_dx, t, x, y, z, want_grad, u, A):
+    from .fields import DUMMY_MODES, KIND_GRID, eval_points  # fields imports this module
+
+    eval_points(KIND_GRID, frames, t_first, dt_frame, inv_dx, DUMMY_MODES, t, x, y, z,
+                bool(want_grad), u, A)
 
 
 def _np_weights(f, inv_dx):
