@@ -79,6 +79,11 @@ def test_smoke_workflow_end_to_end(tmp_path):
     again = snakemake(tmp_path, "-n")
     assert "Nothing to be done" in again.stdout + again.stderr
 
+    # the HTML report gathers the figures, tables and flow card with their captions
+    snakemake(tmp_path, "--report", str(tmp_path / "report.html"))
+    html = (tmp_path / "report.html").read_text(errors="replace")
+    assert "local strategies" in html and "flow card" in html.lower()
+
     # one more speed: only its runs, its targets and the aggregates that read them
     extra = tmp_path / "extra.yaml"
     extra.write_text(yaml.safe_dump({"local": {"v_s": [0.5, 1.0, 2.0]}}))

@@ -1,7 +1,7 @@
 # Figures: thin rules over turbnav.figures.
 
 DIST_AT = [fmt_value(v) for v in LOCAL.get("distributions_at", [])]
-FIGURES = multiext("results/figures/fig1", ".pdf", ".png")
+FIGURES = ["results/figures/fig1.pdf", "results/figures/fig1.png"]
 
 
 rule figure1:
@@ -12,7 +12,9 @@ rule figure1:
         runs=[r for vs in DIST_AT for r in local_runs_at(vs)],
         targets=[f"{TARGET_DIR}/vs{vs}.zarr" for vs in DIST_AT],
     output:
-        FIGURES,
+        pdf="results/figures/fig1.pdf",
+        png=report("results/figures/fig1.png", caption="../report/fig1.rst", category="Figures",
+                   labels={"figure": "1", "content": "local strategies"}),
     log:
         f"{LOGS}/figures/fig1.log",
     params:

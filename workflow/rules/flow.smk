@@ -6,8 +6,10 @@ if config["flow"]["source"] == "dns":
     rule flow_dns:
         output:
             store=directory(f"{FLOW_DIR}/store.zarr"),
-            card=FLOW_CARD,
-            spectrum=multiext(f"{FLOW_DIR}/spectrum", ".pdf", ".png"),
+            card=report(FLOW_CARD, caption="../report/flow_card.rst", category="Flow"),
+            spectrum_pdf=f"{FLOW_DIR}/spectrum.pdf",
+            spectrum_png=report(f"{FLOW_DIR}/spectrum.png", caption="../report/spectrum.rst",
+                                category="Flow"),
         log:
             f"{LOGS}/flow_dns_{FLOW}.log",
         params:
@@ -25,8 +27,10 @@ else:
         input:
             store=FLOW_STORE,
         output:
-            card=FLOW_CARD,
-            spectrum=multiext(f"{FLOW_DIR}/spectrum", ".pdf", ".png"),
+            card=report(FLOW_CARD, caption="../report/flow_card.rst", category="Flow"),
+            spectrum_pdf=f"{FLOW_DIR}/spectrum.pdf",
+            spectrum_png=report(f"{FLOW_DIR}/spectrum.png", caption="../report/spectrum.rst",
+                                category="Flow"),
         log:
             f"{LOGS}/flow_card_{FLOW}.log",
         params:

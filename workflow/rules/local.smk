@@ -33,7 +33,8 @@ rule local_summary:
         runs=ALL_LOCAL_RUNS,
     output:
         summary=f"{LOCAL_DIR}/summary.csv",
-        optimum=f"{LOCAL_DIR}/optimum.csv",
+        optimum=report(f"{LOCAL_DIR}/optimum.csv", caption="../report/optimum.rst",
+                       category="Tables"),
     log:
         f"{LOGS}/local/{FLOW}/summary.log",
     params:

@@ -24,4 +24,4 @@ with tee_output(snakemake.log[0]):
         distributions[float(vs)] = {s: open_dataset(runs[k])["chi_z"].values for s, k in keys.items()}
         thresholds[float(vs)] = open_dataset(tpath).attrs["threshold_chi_z"]
     figure1(summary, optimum, distributions, thresholds,
-            Path(snakemake.output[0]).with_suffix(""), card=card)
+            Path(snakemake.output.pdf).with_suffix(""), card=card)

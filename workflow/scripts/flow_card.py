@@ -9,4 +9,4 @@ with tee_output(snakemake.log[0]):
 
     set_threads(snakemake.threads)
     card_for_store(snakemake.input.store, card_json=snakemake.output.card,
-                   spectrum_stem=str(Path(snakemake.output.spectrum[0]).with_suffix("")))
+                   spectrum_stem=str(Path(snakemake.output.spectrum_pdf).with_suffix("")))

@@ -16,4 +16,4 @@ with tee_output(snakemake.log[0]):
                        threads=threads)
     print(f"[flow] DNS {params}", flush=True)
     make_dns_flow(snakemake.output.store, params, card_json=snakemake.output.card,
-                  spectrum_stem=str(Path(snakemake.output.spectrum[0]).with_suffix("")))
+                  spectrum_stem=str(Path(snakemake.output.spectrum_pdf).with_suffix("")))
