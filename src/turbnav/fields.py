@@ -93,8 +93,21 @@ def eval_points(kind, frames, t_first, dt_frame, inv_dx, modes, t, x, y, z, want
                         A[i, j, p] = buf[3 + 3 * i + j]
 
 
-def _time_error(t, lo, hi, what="time"):
-    return ValueError(f"{what} {t!r} is outside the flow's time range [{lo!r}, {hi!r}]")
+def _time_error(t, lo, hi, what="time", range_name="the flow's time range"):
+    return ValueError(f"{what} {t!r} is outside {range_name} [{lo!r}, {hi!r}]")
+
+
+def frame_window(t_start: float, t_end: float, t_first: float, dt_frame: float,
+                 n_frames: int) -> tuple[int, int]:
+    """Indices ``(j0, j1)`` of the first and last of ``n_frames`` uniform frames (frame j at
+    ``t_first + j dt_frame``) bracketing ``[t_start, t_end]``; times must be checked first."""
+    # the snap tolerance keeps a time at (or a rounding error off) a frame time from
+    # pulling in the neighbouring frame
+    j0 = int(math.floor((t_start - t_first) / dt_frame + TIME_SNAP))
+    j1 = int(math.ceil((t_end - t_first) / dt_frame - TIME_SNAP))
+    j0 = min(max(j0, 0), n_frames - 1)
+    j1 = min(max(j1, j0), n_frames - 1)
+    return j0, j1
 
 
 class Flow(abc.ABC):
@@ -149,9 +162,12 @@ class Flow(abc.ABC):
         if t_end < t_start:
             raise ValueError(f"t_end {t_end!r} < t_start {t_start!r}")
         if t_start < lo - tol:
-            raise _time_error(t_start, lo, hi)
+            raise _time_error(t_start, lo, hi, range_name=self._range_name)
         if t_end > hi + tol:
-            raise _time_error(t_end, lo, hi)
+            raise _time_error(t_end, lo, hi, range_name=self._range_name)
+
+    #: how error messages name ``t_range``
+    _range_name = "the flow's time range"
 
     def _time_tolerance(self) -> float:
         return 0.0
@@ -297,14 +313,7 @@ class GridFlow(Flow):
     def frame_window(self, t_start: float, t_end: float) -> tuple[int, int]:
         """Indices ``(j0, j1)`` of the first and last frame bracketing ``[t_start, t_end]``."""
         self.check_times(float(t_start), float(t_end))
-        m = self._frames.shape[0]
-        # the snap tolerance keeps a time at (or a rounding error off) a frame time from
-        # pulling in the neighbouring frame
-        j0 = int(math.floor((t_start - self._t0) / self._dt + TIME_SNAP))
-        j1 = int(math.ceil((t_end - self._t0) / self._dt - TIME_SNAP))
-        j0 = min(max(j0, 0), m - 1)
-        j1 = min(max(j1, j0), m - 1)
-        return j0, j1
+        return frame_window(t_start, t_end, self._t0, self._dt, self._frames.shape[0])
 
     def kernel_args(self, t_start: float, t_end: float):
         """Window of frames bracketing ``[t_start, t_end]`` (a view, no copy) and its metadata."""

@@ -18,7 +18,6 @@ only once complete, so a killed job never leaves a store that looks finished.
 from __future__ import annotations
 
 import json
-import math
 import os
 import shutil
 from collections import OrderedDict
@@ -27,6 +26,9 @@ from pathlib import Path
 from typing import Iterator
 
 import numpy as np
+
+from .fields import DUMMY_MODES, KIND_GRID, Flow, frame_window
+from .interp import TIME_SNAP, grid_eval
 
 import warnings
 
@@ -271,13 +273,15 @@ def read_flow_card(ds_or_path) -> dict:
     return json.loads(ds.attrs["flow_card"])
 
 
-class StoreFlow:
+class StoreFlow(Flow):
     """A flow read from a store, streaming frames (a small window in memory).
 
-    Implements the flow interface of :mod:`turbnav.fields` (``evaluate``, ``kernel_args``,
-    ``t_range``, ``box_size``). Memory holds only the frames of the current window plus a
-    small LRU cache (``max_cached_frames``), so it does not grow with the flow duration.
+    A :class:`turbnav.fields.Flow` (``evaluate``, ``kernel_args``, ``t_range``,
+    ``box_size``). Memory holds only the frames of the current window plus a small LRU
+    cache (``max_cached_frames``), so it does not grow with the flow duration.
     """
+
+    _range_name = "the stored flow time range (simulation units)"
 
     def __init__(self, path_or_ds, max_cached_frames: int = 4):
         self.ds = path_or_ds if hasattr(path_or_ds, "attrs") else open_flow_store(path_or_ds)
@@ -285,13 +289,23 @@ class StoreFlow:
         self.times = np.asarray(self.ds["time"].values, dtype=np.float64)
         self.t_first = float(self.times[0])
         self.dt_frame = float(self.ds.attrs["frame_interval"])
-        self.box_size = float(self.ds.attrs["box_size"])
+        self._L = float(self.ds.attrs["box_size"])
         self.n = int(self._vel.shape[-1])
-        self.inv_dx = self.n / self.box_size
-        self.t_range = (float(self.times[0]), float(self.times[-1]))
+        self.inv_dx = self.n / self._L
         self._cache: OrderedDict[int, np.ndarray] = OrderedDict()
         self._max_cached = max(2, int(max_cached_frames))
         self.frames_read = 0
+
+    @property
+    def box_size(self) -> float:
+        return self._L
+
+    @property
+    def t_range(self) -> tuple[float, float]:
+        return (float(self.times[0]), float(self.times[-1]))
+
+    def _time_tolerance(self) -> float:
+        return TIME_SNAP * self.dt_frame
 
     @property
     def card(self) -> dict:
@@ -309,35 +323,18 @@ class StoreFlow:
             self._cache.popitem(last=False)
         return arr
 
-    def _check_times(self, t_start: float, t_end: float) -> None:
-        lo, hi = self.t_range
-        eps = 1e-9 * max(1.0, abs(hi))
-        if not (lo - eps <= t_start <= t_end <= hi + eps):
-            raise ValueError(f"times [{t_start}, {t_end}] outside the stored flow time range "
-                             f"[{lo}, {hi}] (simulation units)")
-
-    def window_indices(self, t_start: float, t_end: float) -> tuple[int, int]:
-        self._check_times(t_start, t_end)
-        nt = self.times.size
-        j0 = min(max(int(math.floor((t_start - self.t_first) / self.dt_frame)), 0), nt - 2)
-        j1 = min(max(int(math.ceil((t_end - self.t_first) / self.dt_frame)), j0 + 1), nt - 1)
-        return j0, j1
-
     def kernel_args(self, t_start: float, t_end: float):
         """(kind, frames, t_first, dt_frame, inv_dx, modes) for times in [t_start, t_end]."""
-        from .fields import DUMMY_MODES, KIND_GRID
-
-        j0, j1 = self.window_indices(t_start, t_end)
+        self.check_times(float(t_start), float(t_end))
+        j0, j1 = frame_window(t_start, t_end, self.t_first, self.dt_frame, self.times.size)
         window = np.stack([self.frame(j) for j in range(j0, j1 + 1)])
         return (KIND_GRID, window, self.t_first + j0 * self.dt_frame, self.dt_frame,
                 self.inv_dx, DUMMY_MODES)
 
     def evaluate(self, t: float, x, y, z, want_grad: bool = True):
         """u (3, N) and A (3, 3, N) at time ``t`` and points (x, y, z), simulation units."""
-        from .interp import grid_eval
-
         _, frames, t_first, dt_frame, _, _ = self.kernel_args(t, t)
-        return grid_eval(frames, t_first, dt_frame, self.box_size, t, x, y, z, want_grad=want_grad)
+        return grid_eval(frames, t_first, dt_frame, self._L, t, x, y, z, want_grad=want_grad)
 
 
 def write_dataset_atomic(ds, path) -> None:
