@@ -101,25 +101,20 @@ def run_ensemble(flow, card: dict, spec: RunSpec, threads=None, progress=True):
     seq = run_seed(spec.seed, spec.key())
     pos0 = initial_positions(spec.n_swimmers, flow.box_size, seq)
     code, param = strategy_arrays(spec, units, spec.n_swimmers)
-    dt_ctrl = units.time(spec.dt_ctrl_tau_eta)
     t0, t1 = flow.t_range
+    # simulate truncates the duration to a whole number of control intervals
     T = (t1 - t0) if spec.duration_tau_eta is None else units.time(spec.duration_tau_eta)
-    n_ctrl = int(np.floor(T / dt_ctrl * (1 + 1e-12)))
-    if n_ctrl < 1:
-        raise ValueError(f"duration {T} shorter than one control interval {dt_ctrl}")
-    T = n_ctrl * dt_ctrl
-    v_s = units.speed(spec.v_s)
-    res = simulate(flow, pos0, v_s, T, dt_ctrl, substeps=spec.substeps, strategy_code=code,
-                   strategy_param=param, sampling=spec.sampling, t_start=t0, threads=threads,
-                   progress=progress)
-    return trajectory_dataset(res, spec, units, card, v_s=v_s, dt_ctrl=dt_ctrl, T=T, t_start=t0,
-                              seed_entropy=seq.entropy, spawn_key=seq.spawn_key)
+    res = simulate(flow, pos0, units.speed(spec.v_s), T, units.time(spec.dt_ctrl_tau_eta),
+                   substeps=spec.substeps, strategy_code=code, strategy_param=param,
+                   sampling=spec.sampling, t_start=t0, threads=threads, progress=progress)
+    return trajectory_dataset(res, spec, units, card, seed_entropy=seq.entropy)
 
 
-def trajectory_dataset(res, spec: RunSpec, units: Units, card: dict, *, v_s, dt_ctrl, T,
-                       t_start, seed_entropy=None, spawn_key=()):
+def trajectory_dataset(res, spec: RunSpec, units: Units, card: dict, seed_entropy=None):
     """Build the CF-style trajectory dataset from an integrator result."""
     import xarray as xr
+
+    v_s, dt_ctrl, T, t_start = res.v_s, res.dt_ctrl, res.T, float(res.times[0])
 
     times = np.asarray(res["times"])            # (n_rec,) including t_start and t_start + T
     pos = np.asarray(res["pos"])                # (n_rec, 3, N)
