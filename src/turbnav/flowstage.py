@@ -8,12 +8,11 @@ Snakemake rules call these; a researcher can call them directly::
 """
 from __future__ import annotations
 
-import json
 from dataclasses import asdict
 from pathlib import Path
 
 from . import __version__
-from .store import FlowStoreWriter, StoreFlow, open_flow_store, update_store_attrs
+from .store import FlowStoreWriter, open_flow_store, read_flow_card, update_store_attrs
 
 
 def make_dns_flow(store_path, params, card_json=None, spectrum_stem=None, progress=print) -> dict:
@@ -23,12 +22,12 @@ def make_dns_flow(store_path, params, card_json=None, spectrum_stem=None, progre
     as a JSON file; ``spectrum_stem`` (path without suffix) gets the spectrum plot as PDF and
     PNG. Returns the card.
     """
-    from .dns import run_dns
+    from .dns import TWO_PI, run_dns
     from .flowcard import compute_flow_card
 
     provenance = {"generator": "turbnav.dns", "turbnav_version": __version__,
                   "params": asdict(params)}
-    writer = FlowStoreWriter(store_path, n=params.n, box_size=2 * 3.141592653589793,
+    writer = FlowStoreWriter(store_path, n=params.n, box_size=TWO_PI,
                              viscosity=params.nu, source="dns", provenance=provenance)
     with writer as w:
         meta = run_dns(params, on_frame=lambda i, t, u: w.write_frame(i, t, u), progress=progress)
@@ -50,7 +49,7 @@ def card_for_store(store_path, card_json=None, spectrum_stem=None, recompute=Fal
 
     ds = open_flow_store(store_path)
     if "flow_card" in ds.attrs and not recompute:
-        card = json.loads(ds.attrs["flow_card"])
+        card = read_flow_card(ds)
     else:
         card = compute_flow_card(ds["velocity"], ds["time"].values, ds.attrs["box_size"],
                                  ds.attrs["viscosity"])
@@ -68,7 +67,3 @@ def _save_card(card, card_json, spectrum_stem):
         Path(spectrum_stem).parent.mkdir(parents=True, exist_ok=True)
         plot_spectrum(card, spectrum_stem)
 
-
-def open_flow(store_path) -> StoreFlow:
-    """The stored flow with the evaluation interface of :mod:`turbnav.fields`."""
-    return StoreFlow(store_path)
