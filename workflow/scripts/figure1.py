@@ -7,6 +7,7 @@ from turbnav.progress import tee_output
 with tee_output(snakemake.log[0]):
     import pandas as pd
 
+    from turbnav.config import fmt_value
     from turbnav.figures import figure1
     from turbnav.store import open_dataset
 
@@ -19,8 +20,8 @@ with tee_output(snakemake.log[0]):
     for vs, tpath in zip(snakemake.params.dist_at, snakemake.input.targets):
         opt = optimum[optimum.v_s == float(vs)].set_index("strategy")["param_opt"]
         keys = {"up": f"vs{vs}/up-0",
-                "cga": f"vs{vs}/cga-{float(opt['cga']):.6g}",
-                "surf": f"vs{vs}/surf-{float(opt['surf']):.6g}"}
+                "cga": f"vs{vs}/cga-{fmt_value(opt['cga'])}",
+                "surf": f"vs{vs}/surf-{fmt_value(opt['surf'])}"}
         distributions[float(vs)] = {s: open_dataset(runs[k])["chi_z"].values for s, k in keys.items()}
         thresholds[float(vs)] = open_dataset(tpath).attrs["threshold_chi_z"]
     figure1(summary, optimum, distributions, thresholds,
