@@ -19,7 +19,7 @@ import time
 import numba
 import numpy as np
 
-from turbnav import analytic, interp
+from turbnav import analytic, fields, interp
 from turbnav._numba import set_threads
 
 
@@ -71,9 +71,9 @@ def main(argv=None):
             set_threads(nt)
             res = {}
             for grad in (False, True):
-                sec = best_of(lambda: interp.grid_eval(frames, 0.0, dt, L, t, x, y, z, want_grad=grad), repeats)
+                sec = best_of(lambda: fields.grid_eval(frames, 0.0, dt, L, t, x, y, z, want_grad=grad), repeats)
                 res[grad] = sec * nt / N * 1e9
-            sec = best_of(lambda: interp.grid_eval(frames, 0.0, dt, L, t, x, y, z, want_grad=True, sort=False), repeats)
+            sec = best_of(lambda: fields.grid_eval(frames, 0.0, dt, L, t, x, y, z, want_grad=True, sort=False), repeats)
             uns = sec * nt / N * 1e9
             print(f"{N:>7} {nt:>7} {res[False]:>9.0f} {res[True]:>9.0f} {uns:>13.0f} "
                   f"{ref[False] / res[False]:>14.0f} {ref[True] / res[True]:>16.0f}")

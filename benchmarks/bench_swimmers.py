@@ -27,31 +27,32 @@ from turbnav import strategies as S
 from turbnav.analytic import random_modes, sample_on_grid
 from turbnav.fields import GridFlow, eval_point
 from turbnav.integrate import SCRATCH_COLS, simulate, swimmer_control, swimmer_interval
-from turbnav.interp import grid_eval
+from turbnav.fields import grid_eval
 
 L = 2 * np.pi
 
 
 @njit(parallel=True, cache=True)
-def _advance_swimmer_major(kind, frames, t_first, dt_frame, inv_dx, modes, pos, hist, n_hist,
+def _advance_swimmer_major(fb, pos, hist, n_hist,
                            t_origin, k0, n_ctrl, dt_ctrl, substeps, v_s, code, param, sampling,
                            ctrl, hd, record, rec_pos, rec_vel, rec_nz):
+    no_aim = np.empty((0, 7))
     for i in prange(pos.shape[1]):
         for kk in range(n_ctrl):
             t_k = t_origin + (k0 + kk) * dt_ctrl
             t_k1 = t_origin + (k0 + kk + 1) * dt_ctrl
-            swimmer_control(kind, frames, t_first, dt_frame, inv_dx, modes, pos, i, t_k,
+            swimmer_control(fb, pos, i, t_k,
                             code[i], param[i], v_s, sampling, ctrl, hd, record, rec_pos,
                             rec_vel, rec_nz, kk)
-            swimmer_interval(kind, frames, t_first, dt_frame, inv_dx, modes, pos, hist,
-                             n_hist, i, t_k, t_k1, substeps, v_s, hd, sampling, ctrl)
+            swimmer_interval(fb, pos, hist, n_hist, i, t_k, t_k1, substeps, v_s, hd, no_aim,
+                             sampling, ctrl)
 
 
 @njit(parallel=True, cache=True)
-def _bare_kernel(kind, frames, t_first, dt_frame, inv_dx, modes, t, pos, want_grad, out):
+def _bare_kernel(fb, t, pos, want_grad, out):
     """Bare flow evaluation at N points, no Python overhead: the kernel-level reference."""
     for i in prange(pos.shape[1]):
-        eval_point(kind, frames, t_first, dt_frame, inv_dx, modes, t, pos[0, i], pos[1, i],
+        eval_point(fb, t, pos[0, i], pos[1, i],
                    pos[2, i], want_grad, out[i])
 
 

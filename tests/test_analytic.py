@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 from numba import njit
 
-from turbnav import analytic
+from turbnav import analytic, fields
 
 L = 2 * np.pi
 
@@ -17,7 +17,7 @@ def pts():
 def test_taylor_green_closed_form(pts):
     x, y, z = pts
     U, k = 1.7, 2.0
-    u, A = analytic.modes_eval(analytic.taylor_green(U, k), 0.3, x, y, z)
+    u, A = fields.modes_eval(analytic.taylor_green(U, k), 0.3, x, y, z)
     sx, cx = np.sin(k * x), np.cos(k * x)
     sy, cy = np.sin(k * y), np.cos(k * y)
     sz, cz = np.sin(k * z), np.cos(k * z)
@@ -34,7 +34,7 @@ def test_taylor_green_closed_form(pts):
 def test_abc_closed_form(pts):
     x, y, z = pts
     a, b, c, k = 1.0, 0.7, 0.4, 1.0
-    u, A = analytic.modes_eval(analytic.abc_flow(a, b, c, k), 5.0, x, y, z)
+    u, A = fields.modes_eval(analytic.abc_flow(a, b, c, k), 5.0, x, y, z)
     ex = np.array([a * np.sin(k * z) + c * np.cos(k * y),
                    b * np.sin(k * x) + a * np.cos(k * z),
                    c * np.sin(k * y) + b * np.cos(k * x)])
@@ -58,14 +58,14 @@ def test_random_modes_properties(pts):
     # solenoidal: a.k = b.k = 0, and div u = tr A = 0 at points
     assert np.max(np.abs(np.sum(m[:, 3:6] * m[:, 0:3], 1))) < 1e-12
     assert np.max(np.abs(np.sum(m[:, 6:9] * m[:, 0:3], 1))) < 1e-12
-    u, A = analytic.modes_eval(m, 0.7, x, y, z)
+    u, A = fields.modes_eval(m, 0.7, x, y, z)
     assert np.max(np.abs(np.trace(A))) < 1e-12
     # periodic in the box, at any time
-    u2, A2 = analytic.modes_eval(m, 0.7, x + L, y - 2 * L, z + 3 * L)
+    u2, A2 = fields.modes_eval(m, 0.7, x + L, y - 2 * L, z + 3 * L)
     assert np.allclose(u, u2, atol=1e-12) and np.allclose(A, A2, atol=1e-11)
     # time dependent with frequencies w
     assert np.any(m[:, 9] != 0)
-    u3, _ = analytic.modes_eval(m, 1.7, x, y, z)
+    u3, _ = fields.modes_eval(m, 1.7, x, y, z)
     assert not np.allclose(u, u3)
     # amplitude = <|u|^2>^{1/2}; a grid with n > 2 |n_max| integrates the modes exactly
     fr = analytic.sample_on_grid(m, 12, [0.3])
@@ -85,8 +85,8 @@ def test_random_modes_other_box():
     m = analytic.random_modes(8, 3, seed=2, L=Lb)
     rng = np.random.default_rng(1)
     x, y, z = rng.uniform(0, Lb, (3, 50))
-    u1, _ = analytic.modes_eval(m, 0.2, x, y, z)
-    u2, _ = analytic.modes_eval(m, 0.2, x - Lb, y + Lb, z + 5 * Lb)
+    u1, _ = fields.modes_eval(m, 0.2, x, y, z)
+    u2, _ = fields.modes_eval(m, 0.2, x - Lb, y + Lb, z + 5 * Lb)
     assert np.allclose(u1, u2, atol=1e-12)
 
 
@@ -99,7 +99,7 @@ def test_sample_on_grid_matches_pointwise():
     xs = np.arange(n) * (L / n)
     Z, Y, X = np.meshgrid(xs, xs, xs, indexing="ij")  # frames are (z, y, x)
     for it, t in enumerate(times):
-        u, _ = analytic.modes_eval(m, t, X.ravel(), Y.ravel(), Z.ravel(), want_grad=False)
+        u, _ = fields.modes_eval(m, t, X.ravel(), Y.ravel(), Z.ravel(), want_grad=False)
         assert np.max(np.abs(fr[it].reshape(3, -1) - u)) < 1e-6  # float32 rounding
     fr2 = analytic.sample_on_grid(m, 8, 0.25, L=3.0)
     assert fr2.shape == (1, 3, 8, 8, 8)
@@ -124,8 +124,8 @@ def test_kernel_inside_njit():
 
 def test_validation():
     with pytest.raises(ValueError, match="shape"):
-        analytic.modes_eval(np.zeros((2, 9)), 0.0, [0.0], [0.0], [0.0])
+        fields.modes_eval(np.zeros((2, 9)), 0.0, [0.0], [0.0], [0.0])
     with pytest.raises(ValueError, match="finite"):
-        analytic.modes_eval(analytic.abc_flow(), 0.0, [np.nan], [0.0], [0.0])
-    u, A = analytic.modes_eval(np.zeros((0, 10)), 0.0, [1.0], [2.0], [3.0])
+        fields.modes_eval(analytic.abc_flow(), 0.0, [np.nan], [0.0], [0.0])
+    u, A = fields.modes_eval(np.zeros((0, 10)), 0.0, [1.0], [2.0], [3.0])
     assert np.all(u == 0) and np.all(A == 0)

@@ -11,12 +11,12 @@ L = 2 * np.pi
 
 
 @njit(parallel=True)
-def user_kernel(kind, frames, t_first, dt_frame, inv_dx, modes, t, pos, want_grad):
+def user_kernel(fb, t, pos, want_grad):
     """What an integrator does: eval_point inside a prange loop over swimmers."""
     n = pos.shape[1]
     res = np.empty((n, 12))
     for p in prange(n):
-        fields.eval_point(kind, frames, t_first, dt_frame, inv_dx, modes, t[p],
+        fields.eval_point(fb, t[p],
                           pos[0, p], pos[1, p], pos[2, p], want_grad, res[p])
     return res
 
@@ -62,7 +62,7 @@ def test_gridflow_basics(gridflow, modes):
     rng = np.random.default_rng(2)
     x, y, z = rng.uniform(0, L, (3, 300))
     u, A = gridflow.evaluate(1.07, x, y, z)
-    ue, Ae = analytic.modes_eval(modes, 1.07, x, y, z)
+    ue, Ae = fields.modes_eval(modes, 1.07, x, y, z)
     # linear in time over 0.05 and Lagrange-4 at 24^3: a few 1e-3 of u_rms = 1
     assert np.sqrt(np.mean(np.sum((u - ue) ** 2, 0))) < 5e-3
     with pytest.raises(ValueError, match=r"\[1\.0, 1\.2"):
@@ -107,10 +107,10 @@ def test_dispatcher_in_user_prange_kernel(gridflow, modes):
         t = rng.uniform(ts, te, N)
         t[0], t[1] = ts, te
         for grad in (True, False):
-            res = user_kernel(*args, t, pos, grad)
+            res = user_kernel(args, t, pos, grad)
             direct = np.empty((N, 12))
             for p in range(N):
-                fields.eval_point(*args, t[p], pos[0, p], pos[1, p], pos[2, p], grad, direct[p])
+                fields.eval_point(args, t[p], pos[0, p], pos[1, p], pos[2, p], grad, direct[p])
             nc = 12 if grad else 3
             # same kernel code inlined into a parallel user loop: same bits
             assert np.array_equal(res[:, :nc], direct[:, :nc])
@@ -122,11 +122,12 @@ def test_dispatcher_in_user_prange_kernel(gridflow, modes):
     # the direct kernels agree with the dispatcher
     out1 = np.empty(12)
     out2 = np.empty(12)
-    kind, w, t_first, dt, inv_dx, m = gridflow.kernel_args(1.0, 1.2)
-    fields.eval_point(kind, w, t_first, dt, inv_dx, m, 1.11, 0.1, 0.2, 0.3, True, out1)
+    fb = gridflow.kernel_args(1.0, 1.2)
+    kind, w, t_first, dt, inv_dx, m = fb
+    fields.eval_point(fb, 1.11, 0.1, 0.2, 0.3, True, out1)
     interp.grid_eval_point(w, t_first, dt, inv_dx, 1.11, 0.1, 0.2, 0.3, True, out2)
     assert np.array_equal(out1, out2)
-    fields.eval_point(*mflow.kernel_args(0.0, 1.0), 0.5, 0.1, 0.2, 0.3, True, out1)
+    fields.eval_point(mflow.kernel_args(0.0, 1.0), 0.5, 0.1, 0.2, 0.3, True, out1)
     analytic.modes_eval_point(modes, 0.5, 0.1, 0.2, 0.3, True, out2)
     assert np.array_equal(out1, out2)
 
@@ -143,3 +144,4 @@ def test_dummies():
     ga = g.kernel_args(0.0, 1.0)
     ma = fields.ModeFlow(analytic.abc_flow()).kernel_args(0.0, 1.0)
     assert [typeof(a) for a in ga] == [typeof(a) for a in ma]
+    assert typeof(ga) == typeof(ma)

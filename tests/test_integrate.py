@@ -5,11 +5,13 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from turbnav import strategies as S
-from turbnav.analytic import modes_eval, random_modes
+from turbnav.analytic import random_modes
+from turbnav.fields import modes_eval
 from turbnav.integrate import (SCRATCH_COLS, advance_interval, advance_local, chi_z,
                                chi_z_from_velocity, sample_swimmers, simulate)
 
 L = 2 * np.pi
+NO_AIM = np.empty((0, 7))
 
 
 def _mode_flow(modes):
@@ -261,10 +263,10 @@ def test_guided_hook_matches_local_kernel(tflow):
     rv = np.empty((10, 3, n), np.float32)
     rn = np.empty((10, n), np.float32)
     for k in range(10):
-        sample_swimmers(*args, pos, k * dt, ctrl)
+        sample_swimmers(args, pos, k * dt, ctrl)
         A = np.transpose(ctrl[:, 3:12].reshape(n, 3, 3), (1, 2, 0))
         hd = np.ascontiguousarray(S.headings(code, param, A))
-        advance_interval(*args, pos, hist, nh, k * dt, (k + 1) * dt, sub, v_s, hd, 0, ctrl,
+        advance_interval(args, pos, hist, nh, k * dt, (k + 1) * dt, sub, v_s, hd, NO_AIM, 0, ctrl,
                          True, rp, rv, rn, k)
     assert np.array_equal(pos, ref.final_pos)
     assert np.array_equal(rp, ref.pos[:10]) and np.array_equal(rn, ref.nz[:10])
@@ -347,7 +349,7 @@ def test_kernel_split_calls_bit_identical(tflow):
         hd = np.zeros((3, n))
         k0 = 0
         for m in splits:
-            advance_local(*args, pos, hist, nh, 0.1, k0, m, 0.07, 3, 0.4, code, param, 0, ctrl,
+            advance_local(args, pos, hist, nh, 0.1, k0, m, 0.07, 3, 0.4, code, param, 0, ctrl,
                           hd, False, *empty)
             k0 += m
         out.append(pos)

@@ -9,7 +9,7 @@ the grid is interpolated. Error bounds are derived from the interpolation remain
 import numpy as np
 import pytest
 
-from turbnav import analytic, interp
+from turbnav import analytic, fields, interp
 
 L = 2 * np.pi
 EPS32 = 2.0**-24  # float32 unit round-off
@@ -72,11 +72,11 @@ def rms(a, axes):
 
 def test_accuracy_random_field(field, grids, points):
     x, y, z = points
-    ue, Ae = analytic.modes_eval(field, 0.0, x, y, z)
+    ue, Ae = fields.modes_eval(field, 0.0, x, y, z)
     u_rms = rms(ue, 0)
     A_rms = rms(Ae, (0, 1))
     for n in (32, 64):
-        u, A = interp.grid_eval(grids[n], 0.0, 1.0, L, 0.0, x, y, z)
+        u, A = fields.grid_eval(grids[n], 0.0, 1.0, L, 0.0, x, y, z)
         du = np.abs(u - ue)
         dA = np.abs(A - Ae)
         bu = bound_u(field, L / n)
@@ -87,7 +87,7 @@ def test_accuracy_random_field(field, grids, points):
         assert np.all(du.max(axis=1) <= bu)
         assert np.all(dA.max(axis=2) <= bA)
     # the scheme is much better than the bound says in relative terms at 64^3
-    u, A = interp.grid_eval(grids[64], 0.0, 1.0, L, 0.0, x, y, z)
+    u, A = fields.grid_eval(grids[64], 0.0, 1.0, L, 0.0, x, y, z)
     assert rms(u - ue, 0) / u_rms < 5e-4
     assert rms(A - Ae, (0, 1)) / A_rms < 5e-3
 
@@ -95,10 +95,10 @@ def test_accuracy_random_field(field, grids, points):
 def test_convergence_orders(field, grids, points):
     """Halving dx: u error / 16 (4th order), A error / 8 (3rd order)."""
     x, y, z = points
-    ue, Ae = analytic.modes_eval(field, 0.0, x, y, z)
+    ue, Ae = fields.modes_eval(field, 0.0, x, y, z)
     err = {}
     for n in (16, 32, 64):
-        u, A = interp.grid_eval(grids[n], 0.0, 1.0, L, 0.0, x, y, z)
+        u, A = fields.grid_eval(grids[n], 0.0, 1.0, L, 0.0, x, y, z)
         err[n] = (rms(u - ue, 0), rms(A - Ae, (0, 1)))
     r_u = err[32][0] / err[64][0]
     r_A = err[32][1] / err[64][1]
@@ -111,9 +111,9 @@ def test_convergence_orders(field, grids, points):
 def test_trace_solenoidal(field, grids, points):
     """div u = tr A vanishes for the exact field; the interpolant's trace is its error only."""
     x, y, z = points
-    _, Ae = analytic.modes_eval(field, 0.0, x, y, z)
+    _, Ae = fields.modes_eval(field, 0.0, x, y, z)
     assert np.max(np.abs(np.trace(Ae))) < 1e-12
-    u, A = interp.grid_eval(grids[64], 0.0, 1.0, L, 0.0, x, y, z)
+    u, A = fields.grid_eval(grids[64], 0.0, 1.0, L, 0.0, x, y, z)
     tr = np.trace(A)
     diag_err = [float(np.sqrt(np.mean((A[j, j] - Ae[j, j]) ** 2))) for j in range(3)]
     tr_rms = float(np.sqrt(np.mean(tr**2)))
@@ -129,17 +129,17 @@ def test_analytic_flows_on_grid(name):
     fr = analytic.sample_on_grid(modes, n, [0.0])
     rng = np.random.default_rng(3)
     x, y, z = rng.uniform(0, L, (3, 500))
-    ue, Ae = analytic.modes_eval(modes, 0.0, x, y, z)
-    u, A = interp.grid_eval(fr, 0.0, 1.0, L, 0.0, x, y, z)
+    ue, Ae = fields.modes_eval(modes, 0.0, x, y, z)
+    u, A = fields.grid_eval(fr, 0.0, 1.0, L, 0.0, x, y, z)
     assert np.all(np.abs(u - ue).max(axis=1) <= bound_u(modes, L / n))
     assert np.all(np.abs(A - Ae).max(axis=2) <= bound_A(modes, L / n))
     # exactly at nodes (also far outside the box): u is the node value to round-off
     i = rng.integers(-3 * n, 4 * n, (3, 200))
     xn, yn, zn = i * (L / n)
-    un, An = interp.grid_eval(fr, 0.0, 1.0, L, 0.0, xn, yn, zn)
+    un, An = fields.grid_eval(fr, 0.0, 1.0, L, 0.0, xn, yn, zn)
     node = fr[0][:, i[2] % n, i[1] % n, i[0] % n].astype(np.float64)
     assert np.max(np.abs(un - node)) < 1e-12
-    ue, _ = analytic.modes_eval(modes, 0.0, xn, yn, zn)
+    ue, _ = fields.modes_eval(modes, 0.0, xn, yn, zn)
     assert np.max(np.abs(un - ue)) < 2 * EPS32 * 2  # float32 rounding of |u| <= 2
 
 
@@ -149,18 +149,18 @@ def test_periodic_wrap_faces_and_corners(field, n):
     dx = L / n
     vals = np.array([0.0, 0.3 * dx, 1.5 * dx, L / 2 + 0.1, L - 1.5 * dx, L - 0.3 * dx, L - 1e-9])
     X, Y, Z = [a.ravel() for a in np.meshgrid(vals, vals, vals, indexing="ij")]  # every face/corner
-    u0, A0 = interp.grid_eval(fr, 0.0, 1.0, L, 0.0, X, Y, Z)
+    u0, A0 = fields.grid_eval(fr, 0.0, 1.0, L, 0.0, X, Y, Z)
     # A (the derivative of a piecewise-cubic interpolant) jumps by O(dx^3) across nodes, and
     # a shifted node (x = 0 -> x + L) may round into either neighbouring cell: compare A only
     # off the nodes; u is continuous and compared everywhere.
     on_node = (X == 0) | (Y == 0) | (Z == 0)
     for sx, sy, sz in [(1, 0, 0), (0, -1, 0), (0, 0, 3), (-1, 1, -1), (3, 3, 3), (-3, -1, 2), (-7, 11, 5)]:
-        u1, A1 = interp.grid_eval(fr, 0.0, 1.0, L, 0.0, X + sx * L, Y + sy * L, Z + sz * L)
+        u1, A1 = fields.grid_eval(fr, 0.0, 1.0, L, 0.0, X + sx * L, Y + sy * L, Z + sz * L)
         assert np.max(np.abs(u1 - u0)) < 1e-11
         assert np.max(np.abs(A1 - A0)[:, :, ~on_node]) < 1e-9
         assert np.all(np.abs(A1 - A0).max(axis=2) <= 2 * bound_A(field, dx))
     # and the wrapped stencil reads the right nodes: agreement with the exact field
-    ue, Ae = analytic.modes_eval(field, 0.0, X, Y, Z)
+    ue, Ae = fields.modes_eval(field, 0.0, X, Y, Z)
     assert np.all(np.abs(u0 - ue).max(axis=1) <= bound_u(field, dx))
     assert np.all(np.abs(A0 - Ae).max(axis=2) <= bound_A(field, dx))
 
@@ -170,13 +170,13 @@ def test_box_edge_points(grids):
     node0 = fr[0][:, 0, 0, 0].astype(np.float64)
     edge = np.array([L, 0.0, -0.0, L - 1e-16, -L, 2 * L, -1e-300, 1e-300])
     for arr in [(edge, 0 * edge, 0 * edge), (edge, edge, edge), (0 * edge, edge[::-1], edge)]:
-        u, A = interp.grid_eval(fr, 0.0, 1.0, L, 0.0, *arr)
+        u, A = fields.grid_eval(fr, 0.0, 1.0, L, 0.0, *arr)
         assert np.all(np.isfinite(A))
         assert np.max(np.abs(u - node0[:, None])) < 1e-12
     # just below L: the interpolant is continuous across the periodic seam
     eps = np.array([1e-15, 1e-12, 1e-9])
-    u_lo, _ = interp.grid_eval(fr, 0.0, 1.0, L, 0.0, L - eps, L - eps, L - eps)
-    u_hi, _ = interp.grid_eval(fr, 0.0, 1.0, L, 0.0, eps, eps, eps)
+    u_lo, _ = fields.grid_eval(fr, 0.0, 1.0, L, 0.0, L - eps, L - eps, L - eps)
+    u_hi, _ = fields.grid_eval(fr, 0.0, 1.0, L, 0.0, eps, eps, eps)
     assert np.max(np.abs(u_lo - u_hi)) < 1e-7
 
 
@@ -194,12 +194,12 @@ def test_exact_at_frame_times(timed):
     x, y, z = rng.uniform(-L, L, (3, 300))
     for j in range(3):
         tj = 0.5 + j * 0.3  # as a caller would compute it (rounded differently from times[j])
-        u, A = interp.grid_eval(fr, 0.5, 0.3, L, tj, x, y, z)
-        u1, A1 = interp.grid_eval(fr[j : j + 1], tj, 0.3, L, tj, x, y, z)  # that frame alone
+        u, A = fields.grid_eval(fr, 0.5, 0.3, L, tj, x, y, z)
+        u1, A1 = fields.grid_eval(fr[j : j + 1], tj, 0.3, L, tj, x, y, z)  # that frame alone
         assert np.array_equal(u, u1) and np.array_equal(A, A1)
     # a rounding error away from a frame time still gives the frame exactly
-    u, _ = interp.grid_eval(fr, 0.5, 0.3, L, 0.8 * (1 - 1e-15), x, y, z)
-    u1, _ = interp.grid_eval(fr[1:2], 0.8, 0.3, L, 0.8, x, y, z)
+    u, _ = fields.grid_eval(fr, 0.5, 0.3, L, 0.8 * (1 - 1e-15), x, y, z)
+    u1, _ = fields.grid_eval(fr[1:2], 0.8, 0.3, L, 0.8, x, y, z)
     assert np.array_equal(u, u1)
 
 
@@ -207,17 +207,17 @@ def test_linear_in_time(timed):
     modes, times, fr = timed
     rng = np.random.default_rng(4)
     x, y, z = rng.uniform(0, L, (3, 300))
-    ua, Aa = interp.grid_eval(fr[0:1], 0.5, 0.3, L, 0.5, x, y, z)
-    ub, Ab = interp.grid_eval(fr[1:2], 0.8, 0.3, L, 0.8, x, y, z)
+    ua, Aa = fields.grid_eval(fr[0:1], 0.5, 0.3, L, 0.5, x, y, z)
+    ub, Ab = fields.grid_eval(fr[1:2], 0.8, 0.3, L, 0.8, x, y, z)
     for s in (0.25, 0.5, 0.9):
-        u, A = interp.grid_eval(fr, 0.5, 0.3, L, 0.5 + s * 0.3, x, y, z)
+        u, A = fields.grid_eval(fr, 0.5, 0.3, L, 0.5 + s * 0.3, x, y, z)
         assert np.max(np.abs(u - ((1 - s) * ua + s * ub))) < 1e-13
         assert np.max(np.abs(A - ((1 - s) * Aa + s * Ab))) < 1e-12
     # per-point times in one call
     tt = rng.uniform(0.5, 1.1, x.size)
-    u, A = interp.grid_eval(fr, 0.5, 0.3, L, tt, x, y, z)
+    u, A = fields.grid_eval(fr, 0.5, 0.3, L, tt, x, y, z)
     for p in range(0, x.size, 37):
-        up, Ap = interp.grid_eval(fr, 0.5, 0.3, L, tt[p], x[p : p + 1], y[p : p + 1], z[p : p + 1])
+        up, Ap = fields.grid_eval(fr, 0.5, 0.3, L, tt[p], x[p : p + 1], y[p : p + 1], z[p : p + 1])
         assert np.array_equal(u[:, p], up[:, 0]) and np.array_equal(A[:, :, p], Ap[:, :, 0])
 
 
@@ -234,15 +234,15 @@ def test_linear_in_time_field_reproduced():
     rng = np.random.default_rng(6)
     x, y, z = rng.uniform(0, L, (3, 400))
     for s in (0.3, 0.5):
-        u, A = interp.grid_eval(fr, 1.0, dt, L, 1.0 + s * dt, x, y, z)
-        uU, AU = analytic.modes_eval(U, 0.0, x, y, z)
-        uV, AV = analytic.modes_eval(V, 0.0, x, y, z)
+        u, A = fields.grid_eval(fr, 1.0, dt, L, 1.0 + s * dt, x, y, z)
+        uU, AU = fields.modes_eval(U, 0.0, x, y, z)
+        uV, AV = fields.modes_eval(V, 0.0, x, y, z)
         both = np.concatenate([U, V])
         both[len(U):, 3:9] *= s * dt
         assert np.all(np.abs(u - (uU + s * dt * uV)).max(axis=1) <= bound_u(both, L / n) + 1e-6)
         assert np.all(np.abs(A - (AU + s * dt * AV)).max(axis=2) <= bound_A(both, L / n) + 1e-5)
     const = np.stack([np.full((3, 8, 8, 8), 1.0), np.full((3, 8, 8, 8), 2.0)]).astype(np.float32)
-    u, A = interp.grid_eval(const, 0.0, 2.0, L, [0.5, 1.0, 1.999], x[:3], y[:3], z[:3])
+    u, A = fields.grid_eval(const, 0.0, 2.0, L, [0.5, 1.0, 1.999], x[:3], y[:3], z[:3])
     assert np.allclose(u, np.array([1.25, 1.5, 1.9995])[None, :], rtol=0, atol=1e-14)
     assert np.max(np.abs(A)) < 1e-13
 
@@ -251,14 +251,14 @@ def test_time_outside_window_raises(timed):
     modes, times, fr = timed
     x = np.zeros(3)
     with pytest.raises(ValueError, match=r"\[0\.5, 1\.1\]"):
-        interp.grid_eval(fr, 0.5, 0.3, L, 1.2, x, x, x)
+        fields.grid_eval(fr, 0.5, 0.3, L, 1.2, x, x, x)
     with pytest.raises(ValueError, match=r"allowed t in \[0\.5"):
-        interp.grid_eval(fr, 0.5, 0.3, L, [0.6, 0.49, 0.7], x, x, x)
+        fields.grid_eval(fr, 0.5, 0.3, L, [0.6, 0.49, 0.7], x, x, x)
     with pytest.raises(ValueError):
-        interp.grid_eval(fr, 0.5, 0.3, L, np.nan, x, x, x)
+        fields.grid_eval(fr, 0.5, 0.3, L, np.nan, x, x, x)
     # within the snap tolerance of an end it is accepted and gives the end frame
-    u, _ = interp.grid_eval(fr, 0.5, 0.3, L, 0.5 + 2 * 0.3 + 1e-13, x, x, x)
-    u1, _ = interp.grid_eval(fr[2:], 1.1, 0.3, L, 1.1, x, x, x)
+    u, _ = fields.grid_eval(fr, 0.5, 0.3, L, 0.5 + 2 * 0.3 + 1e-13, x, x, x)
+    u1, _ = fields.grid_eval(fr[2:], 1.1, 0.3, L, 1.1, x, x, x)
     assert np.array_equal(u, u1)
 
 
@@ -266,22 +266,22 @@ def test_input_validation(grids):
     fr = grids[16]
     x = np.zeros(2)
     with pytest.raises(ValueError, match="finite"):
-        interp.grid_eval(fr, 0.0, 1.0, L, 0.0, np.array([0.0, np.inf]), x, x)
+        fields.grid_eval(fr, 0.0, 1.0, L, 0.0, np.array([0.0, np.inf]), x, x)
     with pytest.raises(TypeError):
-        interp.grid_eval(fr.astype(np.float64), 0.0, 1.0, L, 0.0, x, x, x)
+        fields.grid_eval(fr.astype(np.float64), 0.0, 1.0, L, 0.0, x, x, x)
     with pytest.raises(ValueError, match="shape"):
-        interp.grid_eval(fr[:, :2], 0.0, 1.0, L, 0.0, x, x, x)
+        fields.grid_eval(fr[:, :2], 0.0, 1.0, L, 0.0, x, x, x)
     with pytest.raises(ValueError, match="cubic"):
-        interp.grid_eval(fr[:, :, :8], 0.0, 1.0, L, 0.0, x, x, x)
+        fields.grid_eval(fr[:, :, :8], 0.0, 1.0, L, 0.0, x, x, x)
     with pytest.raises(ValueError, match="n >= 4"):
-        interp.grid_eval(np.zeros((1, 3, 3, 3, 3), np.float32), 0.0, 1.0, L, 0.0, x, x, x)
+        fields.grid_eval(np.zeros((1, 3, 3, 3, 3), np.float32), 0.0, 1.0, L, 0.0, x, x, x)
     with pytest.raises(ValueError, match="equal length"):
-        interp.grid_eval(fr, 0.0, 1.0, L, 0.0, x, x, np.zeros(3))
+        fields.grid_eval(fr, 0.0, 1.0, L, 0.0, x, x, np.zeros(3))
     with pytest.raises(ValueError, match="dt_frame"):
-        interp.grid_eval(fr, 0.0, 0.0, L, 0.0, x, x, x)
-    u, A = interp.grid_eval(fr, 0.0, 1.0, L, 0.0, x, x, x, want_grad=False)
+        fields.grid_eval(fr, 0.0, 0.0, L, 0.0, x, x, x)
+    u, A = fields.grid_eval(fr, 0.0, 1.0, L, 0.0, x, x, x, want_grad=False)
     assert A is None and u.shape == (3, 2)
-    u, A = interp.grid_eval(fr, 0.0, 1.0, L, 0.0, np.zeros(0), np.zeros(0), np.zeros(0))
+    u, A = fields.grid_eval(fr, 0.0, 1.0, L, 0.0, np.zeros(0), np.zeros(0), np.zeros(0))
     assert u.shape == (3, 0) and A.shape == (3, 3, 0)
 
 
@@ -316,14 +316,14 @@ def test_numpy_reference_agrees(timed):
     t = rng.uniform(0.5, 1.1, N)
     t[:5] = [0.5, 0.8, 1.1, 0.5 + 0.3 * 2, 1.0999999999]
     for grad in (True, False):
-        u, A = interp.grid_eval(fr, 0.5, 0.3, L, t, x, y, z, want_grad=grad)
+        u, A = fields.grid_eval(fr, 0.5, 0.3, L, t, x, y, z, want_grad=grad)
         un, An = interp.grid_eval_numpy(fr, 0.5, 0.3, L, t, x, y, z, want_grad=grad, block=1000)
         assert np.max(np.abs(u - un)) < 1e-12
         if grad:
             assert np.max(np.abs(A - An)) < 1e-11
     # the locality sort does not change a single bit
-    u2, A2 = interp.grid_eval(fr, 0.5, 0.3, L, t, x, y, z, sort=False)
-    u1, A1 = interp.grid_eval(fr, 0.5, 0.3, L, t, x, y, z, sort=True)
+    u2, A2 = fields.grid_eval(fr, 0.5, 0.3, L, t, x, y, z, sort=False)
+    u1, A1 = fields.grid_eval(fr, 0.5, 0.3, L, t, x, y, z, sort=True)
     assert np.array_equal(u1, u2) and np.array_equal(A1, A2)
 
 

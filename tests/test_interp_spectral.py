@@ -8,7 +8,7 @@ measured on this seed (printed), and they shrink as the remainder of a cubic int
 import numpy as np
 import pytest
 
-from turbnav.interp import grid_eval
+from turbnav.fields import grid_eval
 from turbnav.spectral import random_bandlimited_field, spectral_eval
 
 L = 2 * np.pi

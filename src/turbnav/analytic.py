@@ -14,7 +14,7 @@ sampled on a grid is compared with its exact values), cheap analytic test flows 
 swimmer engine, and the exact reference ("spectral evaluation") for accuracy measurements.
 
 Kernel level: :func:`modes_eval_point` (numba, no allocation, callable inside other njit
-kernels and prange loops). Python level: :func:`modes_eval` (parallel over points),
+kernels and prange loops). Python level: :func:`turbnav.fields.modes_eval` (parallel over points),
 :func:`sample_on_grid` (frames for :class:`turbnav.fields.GridFlow`).
 """
 from __future__ import annotations
@@ -27,7 +27,6 @@ from numba import njit
 __all__ = [
     "N_COLS",
     "modes_eval_point",
-    "modes_eval",
     "taylor_green",
     "abc_flow",
     "random_modes",
@@ -99,22 +98,6 @@ def modes_eval_point(modes, t, x, y, z, want_grad, out):
     out[2] = u2
 
 
-def _as_points(t, x, y, z):
-    """Broadcast t, x, y, z to contiguous float64 arrays of one length N (validated)."""
-    x = np.atleast_1d(np.asarray(x, dtype=np.float64))
-    y = np.atleast_1d(np.asarray(y, dtype=np.float64))
-    z = np.atleast_1d(np.asarray(z, dtype=np.float64))
-    if x.ndim != 1 or y.shape != x.shape or z.shape != x.shape:
-        raise ValueError(
-            f"x, y, z must be 1-D arrays of equal length; got shapes {x.shape}, {y.shape}, {z.shape}"
-        )
-    t = np.asarray(t, dtype=np.float64)
-    if t.ndim > 1 or (t.ndim == 1 and t.shape != x.shape):
-        raise ValueError(f"t must be a scalar or a 1-D array of length {x.shape[0]}; got shape {t.shape}")
-    t = np.ascontiguousarray(np.broadcast_to(t, x.shape))
-    return (t, np.ascontiguousarray(x), np.ascontiguousarray(y), np.ascontiguousarray(z))
-
-
 def check_modes(modes) -> np.ndarray:
     """Return ``modes`` as a C-contiguous float64 ``(M, 10)`` array, or raise ValueError."""
     modes = np.ascontiguousarray(np.asarray(modes, dtype=np.float64))
@@ -123,38 +106,6 @@ def check_modes(modes) -> np.ndarray:
     if not np.all(np.isfinite(modes)):
         raise ValueError("modes contain non-finite values")
     return modes
-
-
-def modes_eval(modes, t, x, y, z, want_grad=True):
-    """Exact u and A of a mode flow at N points (parallel over points).
-
-    Parameters
-    ----------
-    modes : array (M, 10)
-    t : float or array (N,)
-        Time(s), simulation units.
-    x, y, z : array (N,)
-        Positions, length units (unwrapped positions are fine).
-    want_grad : bool
-
-    Returns
-    -------
-    u : float64 (3, N)
-    A : float64 (3, 3, N) with ``A[i, j] = du_i/dx_j``, or None when ``want_grad`` is False.
-    """
-    modes = check_modes(modes)
-    t, x, y, z = _as_points(t, x, y, z)
-    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y)) and np.all(np.isfinite(z))):
-        raise ValueError("positions must be finite")
-    if not np.all(np.isfinite(t)):
-        raise ValueError("times must be finite")
-    n = x.shape[0]
-    u = np.empty((3, n))
-    A = np.empty((3, 3, n)) if want_grad else np.empty((3, 3, 0))
-    from .fields import DUMMY_FRAMES, KIND_MODES, eval_points  # fields imports this module
-
-    eval_points(KIND_MODES, DUMMY_FRAMES, 0.0, 1.0, 1.0, modes, t, x, y, z, bool(want_grad), u, A)
-    return u, (A if want_grad else None)
 
 
 def modes_rms(modes) -> float:

@@ -3,16 +3,22 @@
 Two ways to use a flow (docs/architecture.md, "Flow evaluation kernel contract"):
 
 - Python level: ``flow.evaluate(t, x, y, z, want_grad=True) -> (u[3, N], A[3, 3, N])``.
-- Kernel level: ``args = flow.kernel_args(t_start, t_end)`` gives
+- Kernel level: ``fb = flow.kernel_args(t_start, t_end)`` gives the *flow bundle*, one tuple
   ``(kind, frames, t_first, dt_frame, inv_dx, modes)``; inside any ``@njit`` kernel (also in
-  a ``prange`` loop) call ``eval_point(*args, t, x, y, z, want_grad, out)`` for every
-  ``t`` in ``[t_start, t_end]``. The unused data of a kind is a dummy array, so every flow
-  passes the same argument types and a kernel compiles once for all flows.
+  a ``prange`` loop) call ``eval_point(fb, t, x, y, z, want_grad, out)`` for every ``t`` in
+  ``[t_start, t_end]``. Kernels pass the bundle on as one argument. The unused data of a kind
+  is a dummy array, so every flow gives the same tuple type and a kernel compiles once for
+  all flows.
 
 Times outside a flow's range raise ValueError naming the range, at the Python level
 (``evaluate``, ``kernel_args``); the kernel itself never raises (it clamps, see
 :func:`turbnav.interp.grid_eval_point`), so kernel callers must only use times inside the
 window they asked for.
+
+Module layering (no import cycles): :mod:`turbnav.interp` (grid kernel) and
+:mod:`turbnav.analytic` (mode kernel) import nothing of turbnav's but the leaf
+``_points``; this module dispatches between them and holds the many-point evaluators
+:func:`grid_eval` and :func:`modes_eval`.
 """
 from __future__ import annotations
 
@@ -22,8 +28,16 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .analytic import check_modes, modes_eval, modes_eval_point
-from .interp import TIME_SNAP, check_frames, grid_eval, grid_eval_point, window_time_range
+from ._points import as_points
+from .analytic import check_modes, modes_eval_point
+from .interp import (
+    TIME_SNAP,
+    _locality_order,
+    _prepare,
+    check_frames,
+    grid_eval_point,
+    window_time_range,
+)
 
 __all__ = [
     "KIND_GRID",
@@ -31,6 +45,10 @@ __all__ = [
     "DUMMY_FRAMES",
     "DUMMY_MODES",
     "eval_point",
+    "eval_points",
+    "grid_bundle",
+    "grid_eval",
+    "modes_eval",
     "Flow",
     "GridFlow",
     "ModeFlow",
@@ -50,19 +68,29 @@ DUMMY_FRAMES = np.zeros((2, 3, 4, 4, 4), dtype=np.float32)
 DUMMY_MODES = np.zeros((0, 10), dtype=np.float64)
 
 
+def grid_bundle(frames, t_first, dt_frame, inv_dx):
+    """Flow bundle of a frame window (see the module docstring)."""
+    return (KIND_GRID, frames, float(t_first), float(dt_frame), float(inv_dx), DUMMY_MODES)
+
+
+def modes_bundle(modes):
+    """Flow bundle of a mode flow (see the module docstring)."""
+    return (KIND_MODES, DUMMY_FRAMES, 0.0, 1.0, 1.0, modes)
+
+
 @njit(cache=True, nogil=True)
-def eval_point(kind, frames, t_first, dt_frame, inv_dx, modes, t, x, y, z, want_grad, out):
+def eval_point(fb, t, x, y, z, want_grad, out):
     """u and A at one point of any flow (numba kernel; no allocation, no raise).
 
-    ``kind, frames, t_first, dt_frame, inv_dx, modes`` as returned by ``Flow.kernel_args``;
-    ``out`` float64[12] receives ``u`` in ``out[0:3]`` and ``A_ij = du_i/dx_j`` in
-    ``out[3 + 3*i + j]`` (only when ``want_grad``). See
+    ``fb`` is the flow bundle ``(kind, frames, t_first, dt_frame, inv_dx, modes)`` returned
+    by ``Flow.kernel_args``; ``out`` float64[12] receives ``u`` in ``out[0:3]`` and
+    ``A_ij = du_i/dx_j`` in ``out[3 + 3*i + j]`` (only when ``want_grad``). See
     :func:`turbnav.interp.grid_eval_point` and :func:`turbnav.analytic.modes_eval_point`.
     """
-    if kind == KIND_MODES:
-        modes_eval_point(modes, t, x, y, z, want_grad, out)
+    if fb[0] == KIND_MODES:
+        modes_eval_point(fb[5], t, x, y, z, want_grad, out)
     else:
-        grid_eval_point(frames, t_first, dt_frame, inv_dx, t, x, y, z, want_grad, out)
+        grid_eval_point(fb[1], fb[2], fb[3], fb[4], t, x, y, z, want_grad, out)
 
 
 #: points per parallel chunk: the 12-double scratch buffer is allocated once per chunk, and
@@ -71,19 +99,18 @@ CHUNK = 256
 
 
 @njit(cache=True, parallel=True)
-def eval_points(kind, frames, t_first, dt_frame, inv_dx, modes, t, x, y, z, want_grad, u, A):
+def eval_points(fb, t, x, y, z, want_grad, u, A):
     """u (3, N) and A (3, 3, N) at N points of any flow, in parallel over chunks of points.
 
-    The one many-point loop behind :func:`turbnav.interp.grid_eval` and
-    :func:`turbnav.analytic.modes_eval`; inputs must be validated by the caller.
+    The one many-point loop behind :func:`grid_eval` and :func:`modes_eval`; inputs must be
+    validated by the caller.
     """
     n = x.shape[0]
     nchunk = (n + CHUNK - 1) // CHUNK
     for ic in prange(nchunk):
         buf = np.empty(12)
         for p in range(ic * CHUNK, min(n, (ic + 1) * CHUNK)):
-            eval_point(kind, frames, t_first, dt_frame, inv_dx, modes, t[p], x[p], y[p], z[p],
-                       want_grad, buf)
+            eval_point(fb, t[p], x[p], y[p], z[p], want_grad, buf)
             u[0, p] = buf[0]
             u[1, p] = buf[1]
             u[2, p] = buf[2]
@@ -91,6 +118,86 @@ def eval_points(kind, frames, t_first, dt_frame, inv_dx, modes, t, x, y, z, want
                 for i in range(3):
                     for j in range(3):
                         A[i, j, p] = buf[3 + 3 * i + j]
+
+
+def grid_eval(frames, t_first, dt_frame, L, t, x, y, z, want_grad=True, sort=True):
+    """Velocity and velocity gradient at N points from a frame window (parallel over points).
+
+    Parameters
+    ----------
+    frames : float32 (m, 3, n, n, n)
+        Frame window, frame j at time ``t_first + j*dt_frame`` (axes time, component, z, y, x).
+    t_first, dt_frame : float
+        Simulation time units; ``dt_frame > 0``.
+    L : float
+        Box size (length units); ``dx = L/n``.
+    t : float or array (N,)
+        Time(s); must lie in ``[t_first, t_first + (m-1) dt_frame]`` else ValueError.
+    x, y, z : array (N,)
+        Positions (length units), any finite values (unwrapped is fine).
+    want_grad : bool
+        Also return A.
+    sort : bool
+        Evaluate in :func:`locality_order` (faster for many points; same results).
+
+    Returns
+    -------
+    u : float64 (3, N)
+    A : float64 (3, 3, N), ``A[i, j] = du_i/dx_j``; None when ``want_grad`` is False.
+    """
+    frames, t_first, dt_frame, L, t, x, y, z = _prepare(frames, t_first, dt_frame, L, t, x, y, z)
+    n = frames.shape[4]
+    inv_dx = n / L
+    npts = x.shape[0]
+    u = np.empty((3, npts))
+    A = np.empty((3, 3, npts)) if want_grad else np.empty((3, 3, 0))
+    fb = grid_bundle(frames, t_first, dt_frame, inv_dx)
+    if sort and npts > CHUNK:
+        # Evaluate on sorted copies and scatter back with NumPy: looping over order[q] inside
+        # the kernel instead would make the 4 input reads and 12 output writes per point
+        # random accesses (measured 2x slower than sequential at N = 1e5).
+        order = _locality_order(x, y, z, inv_dx, n)
+        us = np.empty((3, npts))
+        As = np.empty((3, 3, npts)) if want_grad else A
+        eval_points(fb, t[order], x[order], y[order], z[order], bool(want_grad), us, As)
+        u[:, order] = us
+        if want_grad:
+            A[:, :, order] = As
+    else:
+        eval_points(fb, t, x, y, z, bool(want_grad), u, A)
+    return u, (A if want_grad else None)
+
+
+
+
+def modes_eval(modes, t, x, y, z, want_grad=True):
+    """Exact u and A of a mode flow at N points (parallel over points).
+
+    Parameters
+    ----------
+    modes : array (M, 10)
+    t : float or array (N,)
+        Time(s), simulation units.
+    x, y, z : array (N,)
+        Positions, length units (unwrapped positions are fine).
+    want_grad : bool
+
+    Returns
+    -------
+    u : float64 (3, N)
+    A : float64 (3, 3, N) with ``A[i, j] = du_i/dx_j``, or None when ``want_grad`` is False.
+    """
+    modes = check_modes(modes)
+    t, x, y, z = as_points(t, x, y, z)
+    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y)) and np.all(np.isfinite(z))):
+        raise ValueError("positions must be finite")
+    if not np.all(np.isfinite(t)):
+        raise ValueError("times must be finite")
+    n = x.shape[0]
+    u = np.empty((3, n))
+    A = np.empty((3, 3, n)) if want_grad else np.empty((3, 3, 0))
+    eval_points(modes_bundle(modes), t, x, y, z, bool(want_grad), u, A)
+    return u, (A if want_grad else None)
 
 
 def _time_error(t, lo, hi, what="time", range_name="the flow's time range"):
@@ -125,7 +232,7 @@ class Flow(abc.ABC):
         ``want_grad`` is False). ``t`` scalar or (N,). ValueError for times outside
         ``t_range``.
     ``kernel_args(t_start, t_end)``
-        ``(kind, frames, t_first, dt_frame, inv_dx, modes)`` for
+        the flow bundle ``(kind, frames, t_first, dt_frame, inv_dx, modes)`` for
         :func:`eval_point`, valid for every time in ``[t_start, t_end]``. A gridded flow
         returns a window of frames bracketing that interval (a view for in-memory frames; a
         store-backed flow reads just those frames, so an integrator asks for one window per
@@ -217,7 +324,7 @@ class ModeFlow(Flow):
 
     def kernel_args(self, t_start: float = 0.0, t_end: float = 0.0):
         self.check_times(float(t_start), float(t_end))
-        return (KIND_MODES, DUMMY_FRAMES, 0.0, 1.0, 1.0, self._modes)
+        return modes_bundle(self._modes)
 
     def __repr__(self) -> str:
         return f"ModeFlow({self._modes.shape[0]} modes, box_size={self._L:g})"
@@ -318,14 +425,8 @@ class GridFlow(Flow):
     def kernel_args(self, t_start: float, t_end: float):
         """Window of frames bracketing ``[t_start, t_end]`` (a view, no copy) and its metadata."""
         j0, j1 = self.frame_window(t_start, t_end)
-        return (
-            KIND_GRID,
-            self._frames[j0 : j1 + 1],
-            self._t0 + j0 * self._dt,
-            self._dt,
-            self.n / self._L,
-            DUMMY_MODES,
-        )
+        return grid_bundle(self._frames[j0 : j1 + 1], self._t0 + j0 * self._dt, self._dt,
+                           self.n / self._L)
 
     def __repr__(self) -> str:
         lo, hi = self.t_range

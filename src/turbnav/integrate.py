@@ -104,8 +104,7 @@ __all__ = [
 # ----------------------------------------------------------------------------------------
 
 @njit(cache=True)
-def _flow_u(kind, frames, t_first, dt_frame, inv_dx, modes, sampling, ctrl, xk, yk, zk,
-            t, x, y, z, buf):
+def _flow_u(fb, sampling, ctrl, xk, yk, zk, t, x, y, z, buf):
     """Flow velocity used by the integrator at (x, t): exact evaluation or the expansion."""
     if sampling == SAMPLING_PAPER:
         dx = x - xk
@@ -114,13 +113,13 @@ def _flow_u(kind, frames, t_first, dt_frame, inv_dx, modes, sampling, ctrl, xk, 
         return (ctrl[0] + ctrl[3] * dx + ctrl[4] * dy + ctrl[5] * dz,
                 ctrl[1] + ctrl[6] * dx + ctrl[7] * dy + ctrl[8] * dz,
                 ctrl[2] + ctrl[9] * dx + ctrl[10] * dy + ctrl[11] * dz)
-    eval_point(kind, frames, t_first, dt_frame, inv_dx, modes, t, x, y, z, False, buf)
+    eval_point(fb, t, x, y, z, False, buf)
     return buf[0], buf[1], buf[2]
 
 
 @njit(cache=True)
-def swimmer_control(kind, frames, t_first, dt_frame, inv_dx, modes, pos, i, t, code, param,
-                    v_s, sampling, ctrl, hd, record, rec_pos, rec_vel, rec_nz, k):
+def swimmer_control(fb, pos, i, t, code, param, v_s, sampling, ctrl, hd, record, rec_pos,
+                    rec_vel, rec_nz, k):
     """Control time for swimmer ``i`` at time ``t``: sample, local heading, record row ``k``.
 
     Writes the flow sample (u, and A when the strategy or the sampling mode needs it) into
@@ -129,8 +128,7 @@ def swimmer_control(kind, frames, t_first, dt_frame, inv_dx, modes, pos, i, t, c
     """
     row = ctrl[i]
     want_grad = _strat.needs_gradient(code) or sampling == SAMPLING_PAPER
-    eval_point(kind, frames, t_first, dt_frame, inv_dx, modes, t, pos[0, i], pos[1, i],
-               pos[2, i], want_grad, row)
+    eval_point(fb, t, pos[0, i], pos[1, i], pos[2, i], want_grad, row)
     nb = row[12:15]
     _strat.heading(code, param, row[3:12], nb)
     hd[0, i] = nb[0]
@@ -150,14 +148,21 @@ def record_row(pos, i, v_s, ctrl, hd, rec_pos, rec_vel, rec_nz, k):
 
 
 @njit(cache=True)
-def swimmer_interval(kind, frames, t_first, dt_frame, inv_dx, modes, pos, hist, n_hist, i,
-                     t_k, t_k1, substeps, v_s, hd, sampling, ctrl):
-    """Advance swimmer ``i`` from ``t_k`` to ``t_k1`` with the heading ``hd[:, i]`` held.
+def swimmer_interval(fb, pos, hist, n_hist, i, t_k, t_k1, substeps, v_s, hd, aim, sampling,
+                     ctrl):
+    """Advance swimmer ``i`` from ``t_k`` to ``t_k1`` with the heading ``hd[:, i]``.
 
     ``ctrl[i, 0:3]`` must hold u(x_k, t_k) (and ``ctrl[i, 3:12]`` A_k in paper mode), as
     written by ``swimmer_control`` / ``sample_swimmers``. ``hist[0]`` = f_{n-1},
     ``hist[1]`` = f_{n-2}; ``n_hist[i]`` counts the valid entries (0..2; < 2 means RK4).
     The step is ``h = (t_k1 - t_k) / substeps``; the last step ends exactly at ``t_k1``.
+
+    The heading is held over the interval, unless ``aim`` (float64 (N, 7), or (0, 7) for
+    none) has ``aim[i, 0] > 0``: then it is re-aimed at the start of every integration step
+    toward the moving point ``P(t) = aim[i, 1:4] + aim[i, 4:7] (t - t_k)`` (unwrapped
+    coordinates, the swimmer's frame), ``n = (P - x)/|P - x|``, and held over that step
+    (guided tracking with extrapolated target positions; ``hd[:, i]`` keeps the heading
+    chosen at ``t_k``, the recorded one).
     """
     h = (t_k1 - t_k) / substeps
     half = 0.5 * h
@@ -172,28 +177,35 @@ def swimmer_interval(kind, frames, t_first, dt_frame, inv_dx, modes, pos, hist, 
     c0 = v_s * hd[0, i]
     c1 = v_s * hd[1, i]
     c2 = v_s * hd[2, i]
+    reaim = aim.shape[0] > 0 and aim[i, 0] > 0.0
     for j in range(substeps):
         t = t_k + j * h
         t_next = t_k1 if j == substeps - 1 else t_k + (j + 1) * h
+        if reaim and j > 0:
+            s_t = t - t_k
+            px = aim[i, 1] + aim[i, 4] * s_t - x
+            py = aim[i, 2] + aim[i, 5] * s_t - y
+            pz = aim[i, 3] + aim[i, 6] * s_t - z
+            pn = math.sqrt(px * px + py * py + pz * pz)
+            if pn > 0.0:
+                c0 = v_s * px / pn
+                c1 = v_s * py / pn
+                c2 = v_s * pz / pn
         if j == 0:
             # the control-time sample is u(x_k, t_k) in both modes: no second evaluation
             f0 = row[0]
             f1 = row[1]
             f2 = row[2]
         else:
-            f0, f1, f2 = _flow_u(kind, frames, t_first, dt_frame, inv_dx, modes, sampling, row,
-                                 xk, yk, zk, t, x, y, z, buf)
+            f0, f1, f2 = _flow_u(fb, sampling, row, xk, yk, zk, t, x, y, z, buf)
         if n_hist[i] < 2:
             # classical RK4 start-up on u + c (c = v_s n constant over the step)
             th = t + half
-            a0, a1, a2 = _flow_u(kind, frames, t_first, dt_frame, inv_dx, modes, sampling, row,
-                                 xk, yk, zk, th, x + half * (f0 + c0), y + half * (f1 + c1),
+            a0, a1, a2 = _flow_u(fb, sampling, row, xk, yk, zk, th, x + half * (f0 + c0), y + half * (f1 + c1),
                                  z + half * (f2 + c2), buf)
-            b0, b1, b2 = _flow_u(kind, frames, t_first, dt_frame, inv_dx, modes, sampling, row,
-                                 xk, yk, zk, th, x + half * (a0 + c0), y + half * (a1 + c1),
+            b0, b1, b2 = _flow_u(fb, sampling, row, xk, yk, zk, th, x + half * (a0 + c0), y + half * (a1 + c1),
                                  z + half * (a2 + c2), buf)
-            d0, d1, d2 = _flow_u(kind, frames, t_first, dt_frame, inv_dx, modes, sampling, row,
-                                 xk, yk, zk, t_next, x + h * (b0 + c0), y + h * (b1 + c1),
+            d0, d1, d2 = _flow_u(fb, sampling, row, xk, yk, zk, t_next, x + h * (b0 + c0), y + h * (b1 + c1),
                                  z + h * (b2 + c2), buf)
             s = h / 6.0
             dx = s * (f0 + 2.0 * a0 + 2.0 * b0 + d0)
@@ -220,9 +232,9 @@ def swimmer_interval(kind, frames, t_first, dt_frame, inv_dx, modes, pos, hist, 
 
 
 @njit(parallel=True, cache=True)
-def advance_local(kind, frames, t_first, dt_frame, inv_dx, modes, pos, hist, n_hist,
-                  t_origin, k0, n_ctrl, dt_ctrl, substeps, v_s, strategy_code, strategy_param,
-                  sampling, ctrl, hd, record, rec_pos, rec_vel, rec_nz):
+def advance_local(fb, pos, hist, n_hist, t_origin, k0, n_ctrl, dt_ctrl, substeps, v_s,
+                  strategy_code, strategy_param, sampling, ctrl, hd, record, rec_pos, rec_vel,
+                  rec_nz):
     """Advance all swimmers by ``n_ctrl`` control intervals (local strategies only).
 
     Control times are ``t_k = t_origin + k dt_ctrl`` for ``k = k0 .. k0 + n_ctrl - 1``
@@ -237,49 +249,48 @@ def advance_local(kind, frames, t_first, dt_frame, inv_dx, modes, pos, hist, n_h
     ``[t_k0, t_k0 + n_ctrl dt_ctrl]``.
     """
     n = pos.shape[1]
+    no_aim = np.empty((0, 7))
     for kk in range(n_ctrl):
         t_k = t_origin + (k0 + kk) * dt_ctrl
         t_k1 = t_origin + (k0 + kk + 1) * dt_ctrl
         for i in prange(n):
-            swimmer_control(kind, frames, t_first, dt_frame, inv_dx, modes, pos, i, t_k,
-                            strategy_code[i], strategy_param[i], v_s, sampling, ctrl, hd,
-                            record, rec_pos, rec_vel, rec_nz, kk)
-            swimmer_interval(kind, frames, t_first, dt_frame, inv_dx, modes, pos, hist,
-                             n_hist, i, t_k, t_k1, substeps, v_s, hd, sampling, ctrl)
+            swimmer_control(fb, pos, i, t_k, strategy_code[i], strategy_param[i], v_s, sampling,
+                            ctrl, hd, record, rec_pos, rec_vel, rec_nz, kk)
+            swimmer_interval(fb, pos, hist, n_hist, i, t_k, t_k1, substeps, v_s, hd, no_aim,
+                             sampling, ctrl)
 
 
 @njit(parallel=True, cache=True)
-def sample_swimmers(kind, frames, t_first, dt_frame, inv_dx, modes, pos, t, ctrl):
+def sample_swimmers(fb, pos, t, ctrl):
     """u and A at every swimmer at time ``t`` into ``ctrl[:, 0:12]`` (guided-strategy hook)."""
     for i in prange(pos.shape[1]):
-        eval_point(kind, frames, t_first, dt_frame, inv_dx, modes, t, pos[0, i], pos[1, i],
-                   pos[2, i], True, ctrl[i])
+        eval_point(fb, t, pos[0, i], pos[1, i], pos[2, i], True, ctrl[i])
 
 
 @njit(parallel=True, cache=True)
-def advance_interval(kind, frames, t_first, dt_frame, inv_dx, modes, pos, hist, n_hist,
-                     t_k, t_k1, substeps, v_s, hd, sampling, ctrl, record, rec_pos, rec_vel,
-                     rec_nz, k):
+def advance_interval(fb, pos, hist, n_hist, t_k, t_k1, substeps, v_s, hd, aim, sampling, ctrl,
+                     record, rec_pos, rec_vel, rec_nz, k):
     """One control interval with caller-supplied headings ``hd (3, N)`` (unit vectors).
 
     For guided strategies: call ``sample_swimmers`` at ``t_k`` first (``ctrl`` must hold
-    the sample at ``t_k``), then compute ``hd``, then this. Records row ``k`` if ``record``.
+    the sample at ``t_k``), then compute ``hd`` (and ``aim``, see :func:`swimmer_interval`;
+    ``np.empty((0, 7))`` for headings held over the interval), then this. Records row ``k``
+    if ``record``.
     """
     for i in prange(pos.shape[1]):
         if record:
             record_row(pos, i, v_s, ctrl, hd, rec_pos, rec_vel, rec_nz, k)
-        swimmer_interval(kind, frames, t_first, dt_frame, inv_dx, modes, pos, hist, n_hist, i,
-                         t_k, t_k1, substeps, v_s, hd, sampling, ctrl)
+        swimmer_interval(fb, pos, hist, n_hist, i, t_k, t_k1, substeps, v_s, hd, aim, sampling,
+                         ctrl)
 
 
 @njit(parallel=True, cache=True)
-def record_control(kind, frames, t_first, dt_frame, inv_dx, modes, pos, t, strategy_code,
-                   strategy_param, v_s, sampling, ctrl, hd, rec_pos, rec_vel, rec_nz, k):
+def record_control(fb, pos, t, strategy_code, strategy_param, v_s, sampling, ctrl, hd, rec_pos,
+                   rec_vel, rec_nz, k):
     """Control-time sample, heading and record at ``t`` without stepping (the final row)."""
     for i in prange(pos.shape[1]):
-        swimmer_control(kind, frames, t_first, dt_frame, inv_dx, modes, pos, i, t,
-                        strategy_code[i], strategy_param[i], v_s, sampling, ctrl, hd, True,
-                        rec_pos, rec_vel, rec_nz, k)
+        swimmer_control(fb, pos, i, t, strategy_code[i], strategy_param[i], v_s, sampling, ctrl,
+                        hd, True, rec_pos, rec_vel, rec_nz, k)
 
 
 # ----------------------------------------------------------------------------------------
@@ -502,14 +513,14 @@ def simulate(flow, pos0, v_s, T, dt_ctrl, substeps=10, strategy_code=0, strategy
                 rp, rv, rn, do_rec = rec_pos[0:1], rec_vel[0:1], rec_nz[0:1], True
             else:
                 rp, rv, rn, do_rec = no_pos, no_vel, no_nz, False
-            advance_local(*args, pos, hist, n_hist, t_origin, kg, m, dt_ctrl, substeps, v_s,
+            advance_local(args, pos, hist, n_hist, t_origin, kg, m, dt_ctrl, substeps, v_s,
                           code, param, mode, ctrl, hd, do_rec, rp, rv, rn)
             k += m
             if report is not None:
                 report(k * dt_ctrl)
         t_end = t_origin + (k_begin + n_ctrl) * dt_ctrl
         args = flow.kernel_args(max(min(t_end, hi), lo), min(t_end, hi))
-        record_control(*args, pos, t_end, code, param, v_s, mode, ctrl, hd, rec_pos, rec_vel,
+        record_control(args, pos, t_end, code, param, v_s, mode, ctrl, hd, rec_pos, rec_vel,
                        rec_nz, n_rec - 1)
         if finish is not None:
             finish()

@@ -14,19 +14,19 @@ Scheme (see docs/architecture.md, "Flow evaluation kernel contract"):
   ``dx = L/n``. Positions may be any finite real: unwrapped, negative, many boxes away.
 
 Kernel level: :func:`grid_eval_point` (numba, no allocation, usable inside ``prange`` loops of
-other kernels). Python level: :func:`grid_eval` (validated, parallel over points) and
+other kernels). Python level: :func:`turbnav.fields.grid_eval` (validated, parallel over points) and
 :func:`grid_eval_numpy` (vectorised NumPy reference of the same scheme, for tests and
 benchmarks only). :func:`locality_order` sorts points by grid cell so that consecutive
 evaluations share cache lines (u+A on 1e5 random points of a 64^3 two-frame window, 1 thread,
 measured: kernel on random order ~410 ns/point, on sorted data ~300, in-cache floor ~240;
-:func:`grid_eval` with its sort, gather and scatter ~325).
+:func:`turbnav.fields.grid_eval` with its sort, gather and scatter ~325).
 
 Numerical choices
 -----------------
 - ``fastmath={'contract'}`` only: lets LLVM fuse multiply-adds (measured 15-25 % faster),
   keeps IEEE NaN/inf semantics (no ``nnan``/``ninf``), and keeps every sum in the written
   order (no ``reassoc``), so a given build gives the same bits whatever the thread count and
-  whether the kernel is called from :func:`grid_eval` or inlined into another kernel.
+  whether the kernel is called from :func:`turbnav.fields.grid_eval` or inlined into another kernel.
   ``reassoc``/``arcp`` gave no measurable gain here.
 - ``error_model='numpy'``: no ZeroDivisionError branch for ``dt_frame`` (a kernel inside
   ``prange`` cannot raise usefully); callers validate ``dt_frame > 0``.
@@ -44,9 +44,10 @@ import math
 import numpy as np
 from numba import njit
 
+from ._points import as_points as _as_points
+
 __all__ = [
     "grid_eval_point",
-    "grid_eval",
     "grid_eval_numpy",
     "locality_order",
     "check_frames",
@@ -165,7 +166,7 @@ def grid_eval_point(frames, t_first, dt_frame, inv_dx, t, x, y, z, want_grad, ou
     inv_dx : float
         ``1/dx = n/L`` (per length unit).
     t : float
-        Time. **Callers must check that t lies in the window** (``grid_eval`` does): outside
+        Time. **Callers must check that t lies in the window** (``turbnav.fields.grid_eval`` does): outside
         it the kernel clamps to the nearest end frame (no extrapolation, no out-of-bounds
         access) because a kernel in a ``prange`` loop cannot raise usefully.
     x, y, z : float
@@ -316,7 +317,7 @@ def locality_order(x, y, z, box_size: float, n: int) -> np.ndarray:
 
     Evaluating points in this order lets consecutive stencils share cache lines (a 64^3
     two-frame window is 6 MB, beyond L2). The gain needs the point data itself in that order:
-    :func:`grid_eval` gathers sorted copies, evaluates sequentially and scatters back;
+    :func:`turbnav.fields.grid_eval` gathers sorted copies, evaluates sequentially and scatters back;
     looping over ``order[q]`` inside a kernel instead turns the per-point reads and writes
     into random accesses and loses most of the gain. An integrator can permute its swimmer
     arrays by this order now and then (swimmers move slowly; results never depend on order).
@@ -364,8 +365,6 @@ def _check_scalars(t_first, dt_frame, L):
 
 def _prepare(frames, t_first, dt_frame, L, t, x, y, z):
     """Shared validation of grid_eval / grid_eval_numpy; returns contiguous float64 arrays."""
-    from .analytic import _as_points
-
     frames = check_frames(frames)
     t_first = float(t_first)
     dt_frame = float(dt_frame)
@@ -391,61 +390,6 @@ def _prepare(frames, t_first, dt_frame, L, t, x, y, z):
     return frames, t_first, dt_frame, L, t, x, y, z
 
 
-def grid_eval(frames, t_first, dt_frame, L, t, x, y, z, want_grad=True, sort=True):
-    """Velocity and velocity gradient at N points from a frame window (parallel over points).
-
-    Parameters
-    ----------
-    frames : float32 (m, 3, n, n, n)
-        Frame window, frame j at time ``t_first + j*dt_frame`` (axes time, component, z, y, x).
-    t_first, dt_frame : float
-        Simulation time units; ``dt_frame > 0``.
-    L : float
-        Box size (length units); ``dx = L/n``.
-    t : float or array (N,)
-        Time(s); must lie in ``[t_first, t_first + (m-1) dt_frame]`` else ValueError.
-    x, y, z : array (N,)
-        Positions (length units), any finite values (unwrapped is fine).
-    want_grad : bool
-        Also return A.
-    sort : bool
-        Evaluate in :func:`locality_order` (faster for many points; same results).
-
-    Returns
-    -------
-    u : float64 (3, N)
-    A : float64 (3, 3, N), ``A[i, j] = du_i/dx_j``; None when ``want_grad`` is False.
-    """
-    frames, t_first, dt_frame, L, t, x, y, z = _prepare(frames, t_first, dt_frame, L, t, x, y, z)
-    n = frames.shape[4]
-    inv_dx = n / L
-    npts = x.shape[0]
-    u = np.empty((3, npts))
-    A = np.empty((3, 3, npts)) if want_grad else np.empty((3, 3, 0))
-    if sort and npts > _CHUNK:
-        # Evaluate on sorted copies and scatter back with NumPy: looping over order[q] inside
-        # the kernel instead would make the 4 input reads and 12 output writes per point
-        # random accesses (measured 2x slower than sequential at N = 1e5).
-        order = _locality_order(x, y, z, inv_dx, n)
-        us = np.empty((3, npts))
-        As = np.empty((3, 3, npts)) if want_grad else A
-        _eval_grid_points(frames, t_first, dt_frame, inv_dx, t[order], x[order], y[order],
-                          z[order], want_grad, us, As)
-        u[:, order] = us
-        if want_grad:
-            A[:, :, order] = As
-    else:
-        _eval_grid_points(frames, t_first, dt_frame, inv_dx, t, x, y, z, want_grad, u, A)
-    return u, (A if want_grad else None)
-
-
-def _eval_grid_points(frames, t_first, dt_frame, inv_dx, t, x, y, z, want_grad, u, A):
-    from .fields import DUMMY_MODES, KIND_GRID, eval_points  # fields imports this module
-
-    eval_points(KIND_GRID, frames, t_first, dt_frame, inv_dx, DUMMY_MODES, t, x, y, z,
-                bool(want_grad), u, A)
-
-
 def _np_weights(f, inv_dx):
     fm1 = f - 1.0
     fm2 = f - 2.0
@@ -459,7 +403,7 @@ def _np_weights(f, inv_dx):
 
 
 def grid_eval_numpy(frames, t_first, dt_frame, L, t, x, y, z, want_grad=True, block=8192):
-    """NumPy-vectorised reference of :func:`grid_eval` (same scheme and validation).
+    """NumPy-vectorised reference of :func:`turbnav.fields.grid_eval` (same scheme and validation).
 
     For tests and benchmarks only (tens of times slower). Written independently of the
     kernel: integer ``%`` wrapping, fancy-index gathers of the whole 4x4x4 stencil and

@@ -27,8 +27,8 @@ from typing import Iterator
 
 import numpy as np
 
-from .fields import DUMMY_MODES, KIND_GRID, Flow, frame_window
-from .interp import TIME_SNAP, grid_eval
+from .fields import Flow, frame_window, grid_bundle, grid_eval
+from .interp import TIME_SNAP
 
 import warnings
 
@@ -324,12 +324,11 @@ class StoreFlow(Flow):
         return arr
 
     def kernel_args(self, t_start: float, t_end: float):
-        """(kind, frames, t_first, dt_frame, inv_dx, modes) for times in [t_start, t_end]."""
+        """(fb) for times in [t_start, t_end]."""
         self.check_times(float(t_start), float(t_end))
         j0, j1 = frame_window(t_start, t_end, self.t_first, self.dt_frame, self.times.size)
         window = np.stack([self.frame(j) for j in range(j0, j1 + 1)])
-        return (KIND_GRID, window, self.t_first + j0 * self.dt_frame, self.dt_frame,
-                self.inv_dx, DUMMY_MODES)
+        return grid_bundle(window, self.t_first + j0 * self.dt_frame, self.dt_frame, self.inv_dx)
 
     def evaluate(self, t: float, x, y, z, want_grad: bool = True):
         """u (3, N) and A (3, 3, N) at time ``t`` and points (x, y, z), simulation units."""
