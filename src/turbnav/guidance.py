@@ -1,0 +1,663 @@
+"""Target-guided navigation (paper Sec. III, Eqs. 6-10): greedy pursuit and predictive
+interception of precalculated high-performing trajectories.
+
+Building blocks (``@njit``, no allocation, used by the guided driver here and by the swarm
+in :mod:`turbnav.swarm`; one code path for every formula):
+
+* :func:`separation` -- minimum-image separation ``R = x_target - x`` in a periodic box, then
+  the paper's image rule: if ``R_z > image_dz`` the image one box below is used
+  (``R_z - L_box``).
+* :func:`nearest_targets` -- the ``K`` nearest eligible targets under that metric, by brute
+  force over all targets (ties: lower target index first). Brute force honours the image
+  rule exactly whatever the box; ``benchmarks/bench_guided.py`` compares it with
+  ``scipy.spatial.cKDTree`` at 1e3 and 1e4 targets.
+* :func:`intercept` -- the interception time ``tau`` and aim height ``h`` of paper Eq. 8:
+  ``|R' + w tau| = v_s tau`` with ``R' = R + h z_hat`` and ``w = vbar_target - ubar``, the
+  smallest positive root of a quadratic in ``tau``, at the highest reachable ``h`` in
+  ``[0, h_max]`` (``h_max`` = the aim margin, 10 eta in the paper).
+* :func:`smooth_update` -- causal exponential smoothing ``s_k = s_{k-1} + a (x_k - s_{k-1})``
+  with ``a = 1 - exp(-dt_ctrl / tau_s)``, initialised with the first sample ``s_0 = x_0``.
+* :func:`decide` -- the control of one swimmer at one control time: greedy (Eq. 6) or
+  predictive (Eq. 10: track / intercept / baseline), with the ranking of Eq. 9
+  (precalculated targets) or Eq. 11 (swarm horizon ``T_p``).
+
+Readings of the paper's terse points are in ``docs/readings.md`` ("Guided strategies").
+
+Units: everything here is in simulation units (lengths in box units, times in the flow's
+time unit); :class:`GuidedParams` converts from the config's paper units with the flow card.
+"""
+from __future__ import annotations
+
+import math
+from collections import namedtuple
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit, prange
+
+from . import strategies as _strat
+from .fields import eval_point
+from .integrate import swimmer_interval
+
+__all__ = [
+    "GREEDY", "PRED", "GUIDED_NAMES", "MODE_TRACK", "MODE_INTERCEPT", "MODE_BASELINE",
+    "MODE_NAMES", "J_PRECALC", "J_SWARM", "STAY_REMAINING", "STAY_HORIZON",
+    "KernelParams", "GuidedParams", "TargetPaths", "separation", "nearest_targets",
+    "intercept", "smooth_update", "smooth_series", "decide", "advance_guided",
+    "simulate_guided",
+]
+
+#: guided strategy codes (``>= strategies.FIRST_GUIDED``)
+GREEDY = _strat.FIRST_GUIDED
+PRED = _strat.FIRST_GUIDED + 1
+GUIDED_NAMES = {"greedy": GREEDY, "pred": PRED}
+
+#: control modes recorded per swimmer and control time
+MODE_TRACK = 0
+MODE_INTERCEPT = 1
+MODE_BASELINE = 2
+MODE_NAMES = {MODE_TRACK: "track", MODE_INTERCEPT: "intercept", MODE_BASELINE: "baseline"}
+
+#: ranking of interception candidates: Eq. 9 (precalculated target paths) or Eq. 11 (swarm)
+J_PRECALC = 0
+J_SWARM = 1
+#: horizon of J_stay: the remaining time T - t (Eq. 9 as written) or the swarm horizon T_p
+STAY_REMAINING = 0
+STAY_HORIZON = 1
+
+#: Parameters of :func:`decide`, simulation units. ``strategy``: GREEDY or PRED;
+#: ``r_track``: tracking radius; ``image_dz``: the image rule's threshold on R_z;
+#: ``aim_margin``: h_max; ``n_candidates``: K; ``alpha``: smoothing weight per control
+#: interval; ``T_E``; ``T_end``: the final time of the run (absolute); ``j_kind``,
+#: ``T_p``, ``stay``: ranking and J_stay (see the constants); ``baseline_code``,
+#: ``baseline_param``: the local strategy of the baseline mode; ``reaim``: 1 to re-aim
+#: tracking (and greedy) headings at every integration step, 0 to hold them.
+KernelParams = namedtuple("KernelParams", [
+    "strategy", "v_s", "box_size", "r_track", "image_dz", "aim_margin", "n_candidates",
+    "alpha", "T_E", "T_end", "j_kind", "T_p", "stay", "baseline_code", "baseline_param",
+    "reaim"])
+
+
+# ----------------------------------------------------------------------------------------
+# kernel-level building blocks
+# ----------------------------------------------------------------------------------------
+
+@njit(cache=True, inline="always")
+def _wrap_delta(d, L, half):
+    """Minimum image of a difference of two coordinates that both lie in [0, L]."""
+    if d > half:
+        return d - L
+    if d < -half:
+        return d + L
+    return d
+
+
+@njit(cache=True)
+def wrap_coordinate(x, L):
+    """``x`` mapped into ``[0, L)`` (``L`` itself for tiny negative x is harmless here)."""
+    return x - L * math.floor(x / L)
+
+
+@njit(cache=True)
+def separation(sx, sy, sz, tx, ty, tz, L, image_dz):
+    """``R = x_target - x`` (minimum image per component, then the image rule).
+
+    Arguments are any finite coordinates (unwrapped is fine). If the minimum-image ``R_z``
+    exceeds ``image_dz`` the image one box below is used: ``R_z - L``. With
+    ``image_dz >= L/2`` the rule never fires.
+    """
+    dx = tx - sx
+    dy = ty - sy
+    dz = tz - sz
+    dx -= L * math.floor(dx / L + 0.5)
+    dy -= L * math.floor(dy / L + 0.5)
+    dz -= L * math.floor(dz / L + 0.5)
+    if dz > image_dz:
+        dz -= L
+    return dx, dy, dz
+
+
+@njit(cache=True)
+def nearest_targets(sx, sy, sz, tw, eligible, exclude, L, image_dz, K, idx, d2):
+    """Indices of the ``K`` nearest eligible targets, nearest first; returns their count.
+
+    ``sx, sy, sz``: swimmer position wrapped into [0, L); ``tw (3, M)``: target positions
+    wrapped into [0, L); ``eligible (M,)`` uint8 (0: skip); ``exclude``: a target index to
+    skip (-1: none). Distances are those of :func:`separation`. Writes ``idx[:count]``
+    (int64) and the squared distances ``d2[:count]``; equal distances keep the lower index
+    first.
+    """
+    half = 0.5 * L
+    cnt = 0
+    M = tw.shape[1]
+    for m in range(M):
+        if eligible[m] == 0 or m == exclude:
+            continue
+        dx = _wrap_delta(tw[0, m] - sx, L, half)
+        dy = _wrap_delta(tw[1, m] - sy, L, half)
+        dz = _wrap_delta(tw[2, m] - sz, L, half)
+        if dz > image_dz:
+            dz -= L
+        q = dx * dx + dy * dy + dz * dz
+        if cnt < K:
+            j = cnt
+            cnt += 1
+        elif q < d2[K - 1]:
+            j = K - 1
+        else:
+            continue
+        while j > 0 and d2[j - 1] > q:
+            d2[j] = d2[j - 1]
+            idx[j] = idx[j - 1]
+            j -= 1
+        d2[j] = q
+        idx[j] = m
+    return cnt
+
+
+@njit(cache=True)
+def _positive_root_fast(a, b, c):
+    """The positive root of ``a tau^2 + 2 b tau + c = 0`` for ``a < 0 < c`` (the roots have
+    opposite signs), written without cancellation for either sign of ``b``."""
+    sd = math.sqrt(b * b - a * c)
+    if b >= 0.0:
+        return (b + sd) / (-a)
+    return c / (sd - b)
+
+
+@njit(cache=True)
+def intercept(rx, ry, rz, wx, wy, wz, v_s, h_max):
+    """Interception of a target at ``R`` moving with relative velocity ``w`` (paper Eq. 8).
+
+    Solves ``|R + h z_hat + w tau| = v_s tau`` for the smallest ``tau > 0`` at the highest
+    aim height ``h`` in ``[0, h_max]`` for which a solution exists. Returns ``(tau, h)``;
+    ``tau = inf`` when no aim point in that range is reachable.
+
+    With ``a = |w|^2 - v_s^2``, ``b(h) = R'.w``, ``c(h) = |R'|^2`` the condition is
+    ``a tau^2 + 2 b tau + c = 0``. A swimmer faster than the relative drift (``a < 0``)
+    reaches every point, so ``h = h_max``. Otherwise the reachable set in ``h`` is where
+    ``b(h) < 0`` and ``D(h) = b^2 - a c >= 0``, ``D`` quadratic in ``h``: its maximum in
+    ``[0, h_max]`` is ``h_max`` or a root of ``D`` (where the two roots in ``tau`` merge).
+    """
+    a = wx * wx + wy * wy + wz * wz - v_s * v_s
+    if a < 0.0:
+        h = h_max
+        pz = rz + h
+        c = rx * rx + ry * ry + pz * pz
+        if c <= 0.0:
+            return math.inf, h
+        return _positive_root_fast(a, rx * wx + ry * wy + pz * wz, c), h
+    # a >= 0: candidates h_max and the roots of D(h) = q2 h^2 + 2 q1 h + q0 in [0, h_max]
+    b0 = rx * wx + ry * wy + rz * wz
+    c0 = rx * rx + ry * ry + rz * rz
+    q2 = wz * wz - a
+    q1 = b0 * wz - a * rz
+    q0 = b0 * b0 - a * c0
+    best_h = -1.0
+    best_tau = math.inf
+    for cand in range(3):
+        if cand == 0:
+            h = h_max
+        else:
+            # roots of D(h)
+            if abs(q2) < 1e-300:
+                if cand == 2 or q1 == 0.0:
+                    continue
+                h = -q0 / (2.0 * q1)
+            else:
+                disc = q1 * q1 - q2 * q0
+                if disc < 0.0:
+                    continue
+                sdisc = math.sqrt(disc)
+                h = (-q1 - sdisc) / q2 if cand == 1 else (-q1 + sdisc) / q2
+        if not (h >= 0.0 and h <= h_max) or h <= best_h:
+            continue
+        pz = rz + h
+        b = rx * wx + ry * wy + pz * wz
+        c = rx * rx + ry * ry + pz * pz
+        if not (b < 0.0) or c <= 0.0:
+            continue
+        D = b * b - a * c
+        if D < -1e-10 * (b * b + abs(a * c)):
+            continue
+        # at a root of D the double root is -b/a; clip round-off below zero
+        if D < 0.0:
+            D = 0.0
+        if a <= 1e-300:
+            tau = -c / (2.0 * b)
+        else:
+            tau = c / (math.sqrt(D) - b)
+        if tau > 0.0 and math.isfinite(tau):
+            best_h = h
+            best_tau = tau
+    if best_h < 0.0:
+        return math.inf, 0.0
+    return best_tau, best_h
+
+
+@njit(cache=True)
+def smooth_update(prev, new, alpha):
+    """One step of causal exponential smoothing: ``prev + alpha (new - prev)``."""
+    return prev + alpha * (new - prev)
+
+
+def smoothing_alpha(dt_ctrl: float, tau_s: float) -> float:
+    """Weight of the newest sample for smoothing time ``tau_s`` sampled every ``dt_ctrl``:
+    ``1 - exp(-dt_ctrl/tau_s)``; a step input then relaxes as ``exp(-t/tau_s)``."""
+    if not tau_s > 0:
+        return 1.0
+    return float(-math.expm1(-dt_ctrl / tau_s))
+
+
+def smooth_series(series, alpha: float):
+    """Exponentially smoothed copy of ``series`` along axis 0 (initialised with row 0)."""
+    x = np.asarray(series, dtype=np.float64)
+    out = np.empty_like(x)
+    out[0] = x[0]
+    for k in range(1, x.shape[0]):
+        out[k] = smooth_update(out[k - 1], x[k], alpha)
+    return out
+
+
+@njit(cache=True)
+def _target_z_at(tz, m, t, t_origin, dt_ctrl):
+    """z of precalculated target ``m`` at time ``t`` (linear between its control times)."""
+    n = tz.shape[0]
+    f = (t - t_origin) / dt_ctrl
+    if f <= 0.0:
+        return tz[0, m]
+    k = int(math.floor(f))
+    if k >= n - 1:
+        return tz[n - 1, m]
+    r = f - k
+    return tz[k, m] + r * (tz[k + 1, m] - tz[k, m])
+
+
+@njit(cache=True)
+def decide(x, y, z, u, A, ub, t, tw, tv, tvb, eligible, exclude, tz, t_origin, dt_ctrl, gp,
+           idx, d2, out_n, out_aim, out_rec):
+    """Guided control of one swimmer at time ``t``; returns the mode code.
+
+    Inputs: unwrapped position ``x, y, z``; flow sample ``u`` (3,), ``A`` (9,) (for the
+    baseline heading); smoothed flow velocity ``ub`` (3,); targets at this control time:
+    wrapped positions ``tw (3, M)``, sampled velocities ``tv (3, M)``, smoothed velocities
+    ``tvb (3, M)``, ``eligible (M,)`` uint8, ``exclude`` (a target index never chosen, -1:
+    none); for ``gp.j_kind == J_PRECALC`` the targets' unwrapped z paths ``tz (n_t, M)`` at
+    ``t_origin + k dt_ctrl``. Scratch ``idx`` (K,) int64, ``d2`` (K,) float64.
+
+    Outputs: heading ``out_n`` (3,) (unit); ``out_aim`` (7,) the re-aim point (see
+    :func:`turbnav.integrate.swimmer_interval`; ``out_aim[0] = 0`` for a held heading);
+    ``out_rec`` (4,): chosen target index (-1 none), ``|R|`` to it, ``R_z/|R|``, ``tau``
+    (NaN unless intercepting).
+    """
+    L = gp.box_size
+    sx = wrap_coordinate(x, L)
+    sy = wrap_coordinate(y, L)
+    sz = wrap_coordinate(z, L)
+    K = 1 if gp.strategy == GREEDY else gp.n_candidates
+    cnt = nearest_targets(sx, sy, sz, tw, eligible, exclude, L, gp.image_dz, K, idx, d2)
+    out_aim[0] = 0.0
+    out_rec[0] = -1.0
+    out_rec[1] = math.nan
+    out_rec[2] = math.nan
+    out_rec[3] = math.nan
+    if cnt > 0:
+        m = idx[0]
+        rx, ry, rz = separation(sx, sy, sz, tw[0, m], tw[1, m], tw[2, m], L, gp.image_dz)
+        rn = math.sqrt(rx * rx + ry * ry + rz * rz)
+        if gp.strategy == GREEDY or rn < gp.r_track:
+            # greedy pursuit (Eq. 6) and the tracking mode of predictive control
+            if rn > 0.0:
+                out_n[0] = rx / rn
+                out_n[1] = ry / rn
+                out_n[2] = rz / rn
+            else:
+                _strat.heading_up(out_n)
+            out_rec[0] = m
+            out_rec[1] = rn
+            out_rec[2] = rz / rn if rn > 0.0 else 0.0
+            if gp.reaim != 0:
+                out_aim[0] = 1.0
+                out_aim[1] = x + rx
+                out_aim[2] = y + ry
+                out_aim[3] = z + rz
+                out_aim[4] = tv[0, m]
+                out_aim[5] = tv[1, m]
+                out_aim[6] = tv[2, m]
+            return MODE_TRACK if rn < gp.r_track else MODE_INTERCEPT
+        # interception (Eqs. 7-9 or 11): rank the K nearest
+        v_s = gp.v_s
+        best_j = -math.inf
+        best_c = -1
+        best_tau = 0.0
+        best_h = 0.0
+        for c in range(cnt):
+            m = idx[c]
+            rx, ry, rz = separation(sx, sy, sz, tw[0, m], tw[1, m], tw[2, m], L, gp.image_dz)
+            wx = tvb[0, m] - ub[0]
+            wy = tvb[1, m] - ub[1]
+            wz = tvb[2, m] - ub[2]
+            tau, h = intercept(rx, ry, rz, wx, wy, wz, v_s, gp.aim_margin)
+            if not (tau > 0.0 and tau < math.inf):
+                continue
+            nz = (rz + h + wz * tau) / (v_s * tau)
+            if gp.j_kind == J_PRECALC:
+                if t + tau > gp.T_end:
+                    continue
+                J = (ub[2] * min(tau, gp.T_E) + v_s * nz * tau
+                     + tz[tz.shape[0] - 1, m] - _target_z_at(tz, m, t + tau, t_origin, dt_ctrl))
+            else:
+                if tau > gp.T_p:
+                    continue
+                J = (ub[2] + v_s * nz) * tau + tvb[2, m] * (gp.T_p - tau)
+            if J > best_j:
+                best_j = J
+                best_c = c
+                best_tau = tau
+                best_h = h
+        if best_c >= 0:
+            horizon = gp.T_p if gp.stay == STAY_HORIZON else gp.T_end - t
+            j_stay = ub[2] * min(gp.T_E, horizon) + v_s * horizon
+            if best_j > j_stay:
+                m = idx[best_c]
+                rx, ry, rz = separation(sx, sy, sz, tw[0, m], tw[1, m], tw[2, m], L,
+                                        gp.image_dz)
+                tau = best_tau
+                px = rx + (tvb[0, m] - ub[0]) * tau
+                py = ry + (tvb[1, m] - ub[1]) * tau
+                pz = rz + best_h + (tvb[2, m] - ub[2]) * tau
+                pn = math.sqrt(px * px + py * py + pz * pz)
+                out_n[0] = px / pn
+                out_n[1] = py / pn
+                out_n[2] = pz / pn
+                rn = math.sqrt(rx * rx + ry * ry + rz * rz)
+                out_rec[0] = m
+                out_rec[1] = rn
+                out_rec[2] = rz / rn
+                out_rec[3] = tau
+                return MODE_INTERCEPT
+    _strat.heading(gp.baseline_code, gp.baseline_param, A, out_n)
+    return MODE_BASELINE
+
+
+@njit(cache=True)
+def record_guided(i, k, pos, u, v_s, n, mode, rec4, ub, rec):
+    """Write row ``k`` of the guided record tuple ``rec`` for swimmer ``i`` (see
+    :func:`advance_guided`)."""
+    rec_pos, rec_vel, rec_n, rec_mode, rec_target, rec_r, rec_rz, rec_tau, rec_ubar = rec
+    for c in range(3):
+        rec_pos[k, c, i] = pos[c, i]
+        rec_vel[k, c, i] = np.float32(u[c] + v_s * n[c])
+        rec_n[k, c, i] = np.float32(n[c])
+        rec_ubar[k, c, i] = np.float32(ub[c])
+    rec_mode[k, i] = mode
+    rec_target[k, i] = np.int32(rec4[0])
+    rec_r[k, i] = np.float32(rec4[1])
+    rec_rz[k, i] = np.float32(rec4[2])
+    rec_tau[k, i] = np.float32(rec4[3])
+
+
+@njit(parallel=True, cache=True)
+def advance_guided(fb, pos, hist, n_hist, t_origin, k0, n_ctrl, dt_ctrl, substeps, sampling,
+                   ctrl, hd, aim, ubar, targets, gp, scratch_idx, scratch_d2, rec, move):
+    """Guided swimmers over ``n_ctrl`` control intervals from global control index ``k0``.
+
+    At each control time ``t_k = t_origin + k dt_ctrl``, per swimmer (independently, in
+    parallel): sample u and A, update the smoothed flow velocity ``ubar (3, N)`` (set to u
+    at k = 0), :func:`decide`, record row ``k - k0`` of ``rec``, and (when ``move``) advance
+    one interval. ``targets = (tw, tv, tvb, tz)``: wrapped positions, sampled velocities and
+    smoothed velocities ``(n_t, 3, M)``, and unwrapped z ``(n_t, M)`` of the precalculated
+    targets at the same control times. ``rec = (pos (n,3,N) f8, vel (n,3,N) f4, n (n,3,N) f4,
+    mode (n,N) i1, target (n,N) i4, R (n,N) f4, Rz/R (n,N) f4, tau (n,N) f4, ubar (n,3,N)
+    f4)``. ``scratch_idx (N, K)`` int64, ``scratch_d2 (N, K)`` float64.
+    """
+    tw_all, tv_all, tvb_all, tz = targets
+    n = pos.shape[1]
+    M = tw_all.shape[2]
+    eligible = np.ones(M, dtype=np.uint8)
+    rec4_all = np.empty((n, 4))
+    for kk in range(n_ctrl):
+        k = k0 + kk
+        t_k = t_origin + k * dt_ctrl
+        t_k1 = t_origin + (k + 1) * dt_ctrl
+        tw = tw_all[k]
+        tv = tv_all[k]
+        tvb = tvb_all[k]
+        for i in prange(n):
+            row = ctrl[i]
+            eval_point(fb, t_k, pos[0, i], pos[1, i], pos[2, i], True, row)
+            for c in range(3):
+                if k == 0:
+                    ubar[c, i] = row[c]
+                else:
+                    ubar[c, i] = smooth_update(ubar[c, i], row[c], gp.alpha)
+            nb = row[12:15]
+            rec4 = rec4_all[i]
+            mode = decide(pos[0, i], pos[1, i], pos[2, i], row[0:3], row[3:12], ubar[:, i], t_k,
+                          tw, tv, tvb, eligible, -1, tz, t_origin, dt_ctrl, gp,
+                          scratch_idx[i], scratch_d2[i], nb, aim[i], rec4)
+            hd[0, i] = nb[0]
+            hd[1, i] = nb[1]
+            hd[2, i] = nb[2]
+            record_guided(i, kk, pos, row, gp.v_s, nb, mode, rec4, ubar[:, i], rec)
+            if move:
+                swimmer_interval(fb, pos, hist, n_hist, i, t_k, t_k1, substeps, gp.v_s, hd, aim,
+                                 sampling, ctrl)
+
+
+# ----------------------------------------------------------------------------------------
+# Python level
+# ----------------------------------------------------------------------------------------
+
+def _one_of(cfg: dict, stem: str, units: dict, where: str):
+    """The value of exactly one of ``stem_<unit>`` keys in ``cfg`` converted by ``units``."""
+    found = [(u, cfg[f"{stem}_{u}"]) for u in units if f"{stem}_{u}" in cfg]
+    if len(found) != 1:
+        allowed = ", ".join(f"{stem}_{u}" for u in units)
+        raise ValueError(f"config key {where}: give exactly one of {allowed}"
+                         f" (got {[f'{stem}_{u}' for u, _ in found] or 'none'})")
+    unit, value = found[0]
+    value = float(value)
+    if not (math.isfinite(value) and value >= 0):
+        raise ValueError(f"config key {where}.{stem}_{unit}: must be finite and >= 0, got "
+                         f"{value}")
+    return value * units[unit], unit, value
+
+
+@dataclass(frozen=True)
+class GuidedParams:
+    """Guided-control parameters in simulation units (see :data:`KernelParams`).
+
+    Build from paper units with :meth:`from_config`, which accepts each length in ``eta``,
+    in units of the integral length ``L`` (``..._L``) or of the box (``..._L_box``), and the
+    smoothing time in ``tau_eta``, ``T_E`` or ``T_L``.
+    """
+
+    r_track: float
+    image_dz: float
+    aim_margin: float
+    smoothing_time: float
+    n_candidates: int = 50
+    reaim: bool = True
+    describe: str = ""
+
+    @classmethod
+    def from_config(cls, variant: dict, card: dict, where: str = "guided.variants") -> "GuidedParams":
+        lengths = {"eta": card["eta"], "L": card["integral_length"], "L_box": card["box_size"]}
+        times = {"tau_eta": card["tau_eta"], "T_E": card["T_E"], "T_L": card["T_L"]}
+        r_track, u1, v1 = _one_of(variant, "r_track", lengths, where)
+        image_dz, u2, v2 = _one_of(variant, "image_dz", lengths, where)
+        margin, u3, v3 = _one_of(variant, "aim_margin", lengths, where)
+        tau_s, u4, v4 = _one_of(variant, "smoothing", times, where)
+        k = int(variant.get("n_candidates", 50))
+        if k < 1:
+            raise ValueError(f"config key {where}.n_candidates: must be >= 1, got {k}")
+        heading = variant.get("heading", "reaim")
+        if heading not in ("reaim", "held"):
+            raise ValueError(f"config key {where}.heading: {heading!r} (allowed: reaim, held)")
+        desc = (f"r_track {v1:g} {u1}, image rule {v2:g} {u2}, aim margin {v3:g} {u3}, "
+                f"smoothing {v4:g} {u4}, {k} candidates, heading {heading}")
+        return cls(r_track=r_track, image_dz=image_dz, aim_margin=margin,
+                   smoothing_time=tau_s, n_candidates=k, reaim=heading == "reaim",
+                   describe=desc)
+
+    def kernel_params(self, strategy: int, v_s: float, box_size: float, dt_ctrl: float,
+                      T_E: float, T_end: float, baseline_code: int, baseline_param: float,
+                      j_kind: int = J_PRECALC, T_p: float = math.inf,
+                      stay: int = STAY_REMAINING) -> KernelParams:
+        return KernelParams(
+            strategy=int(strategy), v_s=float(v_s), box_size=float(box_size),
+            r_track=float(self.r_track), image_dz=float(self.image_dz),
+            aim_margin=float(self.aim_margin), n_candidates=int(self.n_candidates),
+            alpha=smoothing_alpha(dt_ctrl, self.smoothing_time), T_E=float(T_E),
+            T_end=float(T_end), j_kind=int(j_kind), T_p=float(T_p), stay=int(stay),
+            baseline_code=int(baseline_code), baseline_param=float(baseline_param),
+            reaim=1 if self.reaim else 0)
+
+
+@dataclass
+class TargetPaths:
+    """Precalculated targets at the guided swimmers' control times (simulation units).
+
+    ``times (n_t,)``; ``pos (n_t, 3, M)`` unwrapped positions; ``vel (n_t, 3, M)`` their
+    velocities ``u + v_s n`` as recorded; built from a targets dataset with
+    :meth:`from_dataset`.
+    """
+
+    times: np.ndarray
+    pos: np.ndarray
+    vel: np.ndarray
+    chi_z: np.ndarray | None = None
+
+    @classmethod
+    def from_dataset(cls, ds) -> "TargetPaths":
+        pos = np.stack([ds[c].values.T for c in ("x", "y", "z")], axis=1)
+        vel = np.stack([ds[c].values.T.astype(np.float64) for c in ("v_x", "v_y", "v_z")],
+                       axis=1)
+        chi = ds["chi_z"].values if "chi_z" in ds else None
+        return cls(times=np.asarray(ds["time"].values, dtype=np.float64),
+                   pos=np.ascontiguousarray(pos), vel=np.ascontiguousarray(vel), chi_z=chi)
+
+    @property
+    def n_targets(self) -> int:
+        return self.pos.shape[2]
+
+    def kernel_arrays(self, box_size: float, alpha: float):
+        """``(tw, tv, tvb, tz)`` for :func:`advance_guided`."""
+        tw = np.ascontiguousarray(self.pos - box_size * np.floor(self.pos / box_size))
+        tvb = np.ascontiguousarray(smooth_series(self.vel, alpha))
+        tz = np.ascontiguousarray(self.pos[:, 2, :])
+        return tw, np.ascontiguousarray(self.vel), tvb, tz
+
+
+def check_time_axes(target_times, t_start: float, dt_ctrl: float, n_ctrl: int) -> None:
+    """The targets must be sampled at exactly the guided control times (no interpolation)."""
+    tt = np.asarray(target_times, dtype=np.float64)
+    want = t_start + dt_ctrl * np.arange(n_ctrl + 1)
+    if tt.size < want.size or not np.allclose(tt[:want.size], want, rtol=0,
+                                              atol=1e-9 * max(1.0, abs(want[-1]))):
+        raise ValueError(
+            "targets are not sampled at the guided control times: targets have "
+            f"{tt.size} times from {tt[0] if tt.size else None} every "
+            f"{np.diff(tt[:2])[0] if tt.size > 1 else None}, guided swimmers need {want.size} "
+            f"from {t_start} every {dt_ctrl} (same swimmers.dt_ctrl_tau_eta and duration for "
+            "the local and the guided stages)")
+
+
+GUIDED_RECORD = ("pos", "vel", "n", "mode", "target", "R", "Rz_over_R", "tau", "ubar")
+
+
+def _record_arrays(n_rec: int, n: int):
+    return (np.empty((n_rec, 3, n)), np.empty((n_rec, 3, n), np.float32),
+            np.empty((n_rec, 3, n), np.float32), np.empty((n_rec, n), np.int8),
+            np.empty((n_rec, n), np.int32), np.empty((n_rec, n), np.float32),
+            np.empty((n_rec, n), np.float32), np.empty((n_rec, n), np.float32),
+            np.empty((n_rec, 3, n), np.float32))
+
+
+def simulate_guided(flow, pos0, v_s, T, dt_ctrl, targets: TargetPaths, params: GuidedParams,
+                    strategy: int, T_E: float, baseline_code: int, baseline_param: float,
+                    substeps: int = 10, sampling: str = "every_step", t_start=None,
+                    threads=None, progress=None):
+    """Integrate guided swimmers (greedy or predictive) against precalculated targets.
+
+    Simulation units throughout. ``strategy``: :data:`GREEDY` or :data:`PRED`;
+    ``baseline_code``/``baseline_param``: the local strategy of the baseline mode
+    (``strategies`` codes; theta_c in radians, tau_surf in time units). ``T`` is truncated to
+    whole control intervals as in :func:`turbnav.integrate.simulate`; the targets must be
+    sampled at exactly those control times (checked). Returns a dict with ``times`` and the
+    record arrays named in :data:`GUIDED_RECORD` (one row per control time, the final time
+    included), plus ``T``, ``dt_ctrl``, ``v_s``, ``n_ctrl``.
+    """
+    from . import _numba
+    from .integrate import SAMPLING_MODES, SCRATCH_COLS, _chunk_controls, _make_progress
+    from .integrate import _flow_range, _positive_float
+
+    if strategy not in (GREEDY, PRED):
+        raise ValueError(f"strategy must be guidance.GREEDY or guidance.PRED, got {strategy!r}")
+    v_s = _positive_float("v_s", v_s, allow_zero=True)
+    dt_ctrl = _positive_float("dt_ctrl", dt_ctrl)
+    T = _positive_float("T", T)
+    if sampling not in SAMPLING_MODES:
+        raise ValueError(f"sampling must be one of {sorted(SAMPLING_MODES)}, got {sampling!r}")
+    _strat.validate_strategy(np.array([baseline_code]), np.array([baseline_param]))
+    n_ctrl = int(math.floor(T / dt_ctrl * (1.0 + 1e-9)))
+    if n_ctrl < 1:
+        raise ValueError(f"T = {T} is shorter than one control interval dt_ctrl = {dt_ctrl}")
+    lo, hi = _flow_range(flow)
+    if t_start is None:
+        t_start = lo if math.isfinite(lo) else 0.0
+    t_start = float(t_start)
+    t_end = t_start + n_ctrl * dt_ctrl
+    slack = 1e-9 * max(1.0, abs(t_start), abs(t_end))
+    if t_start < lo - slack or t_end > hi + slack:
+        raise ValueError(f"the run [{t_start}, {t_end}] leaves the flow time range [{lo}, {hi}]")
+    check_time_axes(targets.times, t_start, dt_ctrl, n_ctrl)
+    pos = np.ascontiguousarray(np.array(pos0, dtype=np.float64, copy=True))
+    if pos.ndim != 2 or pos.shape[0] != 3 or not np.all(np.isfinite(pos)):
+        raise ValueError("pos0 must be a finite (3, N) array")
+    n = pos.shape[1]
+    L = float(flow.box_size)
+    gp = params.kernel_params(strategy, v_s, L, dt_ctrl, T_E, t_end, baseline_code,
+                              baseline_param)
+    tw, tv, tvb, tz = targets.kernel_arrays(L, gp.alpha)
+    tgt = (tw, tv, tvb, tz)
+    K = 1 if strategy == GREEDY else params.n_candidates
+    hist = np.zeros((2, 3, n))
+    n_hist = np.zeros(n, dtype=np.int64)
+    ctrl = np.zeros((n, SCRATCH_COLS))
+    hd = np.zeros((3, n))
+    aim = np.zeros((n, 7))
+    ubar = np.zeros((3, n))
+    sidx = np.zeros((n, K), dtype=np.int64)
+    sd2 = np.zeros((n, K))
+    rec = _record_arrays(n_ctrl + 1, n)
+    mode = SAMPLING_MODES[sampling]
+    chunk = _chunk_controls(flow, dt_ctrl, n_ctrl)
+    report, finish = _make_progress(progress, n_ctrl * dt_ctrl)
+    old = _numba.set_threads(None)
+    if threads is not None:
+        _numba.set_threads(threads)
+    try:
+        k = 0
+        while k <= n_ctrl:
+            m = min(chunk, n_ctrl - k)
+            move = m > 0
+            m = max(m, 1)  # the final control time: record without moving
+            w_a = t_start + k * dt_ctrl
+            w_b = min(t_start + (k + (m if move else 0)) * dt_ctrl, hi)
+            fb = flow.kernel_args(max(min(w_a, hi), lo), max(w_b, lo))
+            sub = tuple(r[k:k + m] for r in rec)
+            advance_guided(fb, pos, hist, n_hist, t_start, k, m, dt_ctrl, substeps, mode, ctrl,
+                           hd, aim, ubar, tgt, gp, sidx, sd2, sub, move)
+            k += m if move else 1
+            if report is not None:
+                report(min(k, n_ctrl) * dt_ctrl)
+        if finish is not None:
+            finish()
+    finally:
+        _numba.set_threads(old)
+    out = dict(zip(GUIDED_RECORD, rec))
+    out.update(times=t_start + dt_ctrl * np.arange(n_ctrl + 1), T=n_ctrl * dt_ctrl,
+               dt_ctrl=dt_ctrl, v_s=v_s, n_ctrl=n_ctrl, substeps=substeps, sampling=sampling)
+    return out

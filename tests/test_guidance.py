@@ -1,0 +1,426 @@
+"""Guided navigation: geometry, interception, ranking, modes and the guided driver."""
+import math
+
+import numpy as np
+import pytest
+
+from turbnav import guidance as G
+from turbnav import strategies as S
+from turbnav.fields import ModeFlow
+
+L = 2 * np.pi
+
+
+# ---------------------------------------------------------------------------------------
+# minimum image and the image rule
+# ---------------------------------------------------------------------------------------
+
+def _brute_separation(s, t, L, image_dz):
+    """All images within two boxes; the minimum-image one per component, then the rule."""
+    d = np.asarray(t, float) - np.asarray(s, float)
+    best = np.empty(3)
+    for c in range(3):
+        # every image within a few boxes of the nearest integer number of boxes
+        cands = d[c] + L * (np.arange(-3, 4) - np.round(d[c] / L))
+        best[c] = cands[np.argmin(np.abs(cands))]
+    if best[2] > image_dz:
+        best[2] -= L
+    return best
+
+
+def test_separation_rule_fires_in_a_large_box():
+    # box of 300 "eta" (eta = 1): the rule (100 eta) can fire
+    Lb = 300.0
+    s = (10.0, 10.0, 10.0)
+    # target 120 above: minimum image R_z = +120 > 100 -> image below: 120 - 300 = -180
+    r = G.separation(*s, 10.0, 10.0, 130.0, Lb, 100.0)
+    assert r == pytest.approx((0.0, 0.0, -180.0))
+    # 80 above: kept
+    assert G.separation(*s, 10.0, 10.0, 90.0, Lb, 100.0) == pytest.approx((0, 0, 80.0))
+    # across the periodic seam: target at z = 290 is 20 below (minimum image), kept
+    assert G.separation(*s, 10.0, 10.0, 290.0, Lb, 100.0) == pytest.approx((0, 0, -20.0))
+    # unwrapped inputs many boxes away give the same separation
+    assert G.separation(10.0 + 3 * Lb, 10.0, 10.0 - 5 * Lb, 10.0, 10.0 + 7 * Lb, 90.0, Lb,
+                        100.0) == pytest.approx((0.0, 0.0, 80.0))
+
+
+def test_separation_rule_cannot_fire_in_a_small_box():
+    # box of 98 eta: minimum-image |R_z| <= 49 < 100, so the rule never changes anything
+    rng = np.random.default_rng(0)
+    Lb = 98.0
+    for _ in range(200):
+        s, t = rng.uniform(-300, 300, 3), rng.uniform(-300, 300, 3)
+        r = np.array(G.separation(*s, *t, Lb, 100.0))
+        r_min = np.array(G.separation(*s, *t, Lb, np.inf))
+        assert np.array_equal(r, r_min)
+        assert np.allclose(r, _brute_separation(s, t, Lb, np.inf), atol=1e-9)
+
+
+def test_separation_matches_brute_force_with_the_rule():
+    rng = np.random.default_rng(1)
+    Lb = 10.0
+    for _ in range(500):
+        s, t = rng.uniform(-30, 30, 3), rng.uniform(-30, 30, 3)
+        dz = rng.uniform(0.0, 5.0)
+        assert np.allclose(G.separation(*s, *t, Lb, dz), _brute_separation(s, t, Lb, dz),
+                           atol=1e-9)
+
+
+def _brute_nearest(s, targets, L, image_dz, K, eligible=None, exclude=-1):
+    d2 = []
+    for m in range(targets.shape[1]):
+        if (eligible is not None and not eligible[m]) or m == exclude:
+            continue
+        r = _brute_separation(s, targets[:, m], L, image_dz)
+        d2.append((float(r @ r), m))
+    d2.sort()
+    return [m for _, m in d2[:K]], [q for q, _ in d2[:K]]
+
+
+@pytest.mark.parametrize("image_dz", [np.inf, 0.3, 1.0])
+def test_nearest_targets_equal_brute_force(image_dz):
+    rng = np.random.default_rng(2)
+    Lb = 3.0
+    M, K = 400, 50
+    tw = rng.uniform(0, Lb, (3, M))
+    # a few targets right across the periodic seam from the swimmer
+    tw[:, :5] = np.array([[2.99, 0.01, 1.5, 1.5, 0.02], [1.5, 1.5, 2.995, 0.005, 2.98],
+                          [1.5, 1.5, 1.5, 1.5, 0.01]])
+    elig = (rng.uniform(size=M) > 0.2).astype(np.uint8)
+    idx = np.zeros(K, np.int64)
+    d2 = np.zeros(K)
+    for s in ([0.005, 1.5, 1.5], [1.5, 0.001, 1.5], [2.999, 2.999, 0.0], rng.uniform(0, Lb, 3)):
+        cnt = G.nearest_targets(*s, tw, elig, 7, Lb, image_dz, K, idx, d2)
+        ref_i, ref_d = _brute_nearest(np.array(s), tw, Lb, image_dz, K, elig, exclude=7)
+        assert cnt == K
+        assert list(idx[:cnt]) == ref_i
+        assert np.allclose(d2[:cnt], ref_d, rtol=1e-12, atol=1e-14)
+        assert 7 not in idx[:cnt]
+
+
+def test_nearest_targets_fewer_than_k_and_ties():
+    tw = np.array([[1.0, 1.0, 2.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    idx = np.zeros(5, np.int64)
+    d2 = np.zeros(5)
+    cnt = G.nearest_targets(0.0, 0.0, 0.0, tw, np.ones(3, np.uint8), -1, 10.0, np.inf, 5,
+                            idx, d2)
+    # two at equal distance: lower index first
+    assert cnt == 3 and list(idx[:3]) == [0, 1, 2]
+
+
+# ---------------------------------------------------------------------------------------
+# interception
+# ---------------------------------------------------------------------------------------
+
+def _miss(R, w, v_s, h, tau):
+    """Distance between the aim point and a swimmer swimming straight at it."""
+    P = np.array(R) + np.array([0.0, 0.0, h]) + np.array(w) * tau
+    return np.linalg.norm(P) - v_s * tau
+
+
+#: log-spaced interception times for the brute-force search (relative resolution 0.5 %)
+_TAU_GRID = np.geomspace(1e-4, 1e4, 3700)
+
+
+def _brute_first_tau(Rp, w, v_s):
+    """First time at which |R' + w tau| <= v_s tau, by a search over a log-spaced grid of
+    times refined by bisection (inf when no grid time reaches the point)."""
+    g = np.linalg.norm(Rp[:, None] + np.outer(w, _TAU_GRID), axis=0) - v_s * _TAU_GRID
+    hit = np.flatnonzero(g <= 0.0)
+    if hit.size == 0:
+        return math.inf
+    j = hit[0]
+    lo, hi = (_TAU_GRID[j - 1] if j > 0 else 0.0), _TAU_GRID[j]
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if np.linalg.norm(Rp + w * mid) - v_s * mid <= 0.0:
+            hi = mid
+        else:
+            lo = mid
+    return hi
+
+
+def test_intercept_against_brute_force():
+    rng = np.random.default_rng(3)
+    n_fast = n_slow = n_unreach = 0
+    for trial in range(200):
+        R = rng.normal(size=3) * rng.uniform(0.5, 3.0)
+        w = rng.normal(size=3) * rng.uniform(0.1, 1.5)
+        v_s = rng.uniform(0.2, 1.5)
+        h_max = rng.uniform(0.0, 1.0)
+        tau, h = G.intercept(*R, *w, v_s, h_max)
+        # brute force over the aim height: the highest h on a grid with a reachable point
+        hs = np.linspace(h_max, 0.0, 41)
+        feasible = [hh for hh in hs
+                    if math.isfinite(_brute_first_tau(R + np.array([0, 0, hh]), w, v_s))]
+        if not feasible:
+            assert not math.isfinite(tau)
+            n_unreach += 1
+            continue
+        if v_s > np.linalg.norm(w):
+            n_fast += 1
+            assert h == h_max
+        else:
+            n_slow += 1
+        assert math.isfinite(tau) and tau > 0
+        # the analytic h is at least the best grid value (within one grid step), reachable
+        assert h >= feasible[0] - (h_max / 40 + 1e-12)
+        assert abs(_miss(R, w, v_s, h, tau)) < 1e-8 * max(1.0, v_s * tau)
+        # tau is the first interception time of that aim point (when the grid sees it: at
+        # the edge of the reachable set the reachable window in tau is a single point)
+        t_ref = _brute_first_tau(R + np.array([0, 0, h]), w, v_s)
+        if math.isfinite(t_ref):
+            assert tau == pytest.approx(t_ref, rel=1e-2)
+        # the direction to swim is a unit vector and reaches the aim point at tau
+        P = R + np.array([0, 0, h]) + w * tau
+        n_int = P / (v_s * tau)
+        assert np.linalg.norm(n_int) == pytest.approx(1.0, abs=1e-8)
+        assert np.allclose(v_s * n_int * tau - w * tau, R + np.array([0, 0, h]), atol=1e-8)
+    # every branch exercised
+    assert n_fast > 20 and n_slow > 10 and n_unreach > 5, (n_fast, n_slow, n_unreach)
+
+
+def test_intercept_of_a_fleeing_target_is_unreachable():
+    # target 1 ahead, running away at 2 from a swimmer of speed 1
+    tau, _ = G.intercept(1.0, 0.0, 0.0, 2.0, 0.0, 0.0, 1.0, 0.5)
+    assert tau == math.inf
+    # a swimmer of speed 3 catches it at 1/(3-2) = 1 when aiming at the target itself
+    tau, h = G.intercept(1.0, 0.0, 0.0, 2.0, 0.0, 0.0, 3.0, 0.0)
+    assert (tau, h) == (pytest.approx(1.0), 0.0)
+
+
+# ---------------------------------------------------------------------------------------
+# smoothing
+# ---------------------------------------------------------------------------------------
+
+def test_smoothing_constant_and_step():
+    dt, tau_s = 0.01, 3.5
+    a = G.smoothing_alpha(dt, tau_s)
+    const = np.full((500, 2), 1.7)
+    assert np.allclose(G.smooth_series(const, a), 1.7, rtol=0, atol=1e-15)
+    step = np.zeros(2001)
+    step[1:] = 1.0  # a unit step right after t = 0
+    sm = G.smooth_series(step, a)
+    t = dt * np.arange(step.size)
+    # s_k = 1 - exp(-k dt / tau_s) exactly for the discrete filter started at 0
+    assert np.allclose(sm[1:], 1.0 - np.exp(-t[1:] / tau_s), rtol=0, atol=1e-12)
+    k = int(round(tau_s / dt))
+    assert sm[k] == pytest.approx(1 - math.exp(-1), abs=1e-12)
+
+
+# ---------------------------------------------------------------------------------------
+# decision: J_i, J_stay and modes on hand-made cases
+# ---------------------------------------------------------------------------------------
+
+def _gp(strategy=G.PRED, v_s=1.0, T_end=10.0, T_E=2.0, r_track=0.1, K=50, j_kind=G.J_PRECALC,
+        T_p=math.inf, stay=G.STAY_REMAINING, box=100.0):
+    return G.KernelParams(strategy=strategy, v_s=v_s, box_size=box, r_track=r_track,
+                          image_dz=math.inf, aim_margin=0.0, n_candidates=K, alpha=1.0,
+                          T_E=T_E, T_end=T_end, j_kind=j_kind, T_p=T_p, stay=stay,
+                          baseline_code=S.UP, baseline_param=0.0, reaim=0)
+
+
+def _decide(gp, x, ub, tw, tvb, tz=None, t=0.0, dt=0.1, eligible=None, exclude=-1):
+    M = tw.shape[1]
+    tz = np.zeros((2, M)) if tz is None else tz
+    eligible = np.ones(M, np.uint8) if eligible is None else eligible
+    n = np.zeros(3)
+    aim = np.zeros(7)
+    rec = np.zeros(4)
+    K = max(1, gp.n_candidates)
+    mode = G.decide(*x, np.zeros(3), np.zeros(9), np.asarray(ub, float), t, tw, tvb, tvb,
+                    eligible, exclude, tz, 0.0, dt, gp, np.zeros(K, np.int64), np.zeros(K), n,
+                    aim, rec)
+    return mode, n, rec
+
+
+def test_decide_track_intercept_baseline_and_j_values():
+    x = (50.0, 50.0, 50.0)
+    # one target 0.05 away: tracked
+    tw = np.array([[50.05], [50.0], [50.0]])
+    mode, n, rec = _decide(_gp(), x, [0, 0, 0], tw, np.zeros((3, 1)))
+    assert mode == G.MODE_TRACK and np.allclose(n, [1, 0, 0]) and rec[0] == 0
+    # a resting target 3 away horizontally, v_s = 1 -> tau = 3; ubar = 0
+    # J = 0 + v_s n_z tau + z(T) - z(t + tau) with n_z = 0
+    tw = np.array([[53.0], [50.0], [50.0]])
+    T_end = 10.0
+    times = np.arange(0, T_end + 1e-9, 0.1)
+    rise = 0.8  # the target rises at 0.8 per time unit after t = 3
+    tz = (50.0 + rise * np.clip(times - 3.0, 0, None))[:, None]
+    # J_i = 0.8 * 7 = 5.6 < J_stay = v_s (T - t) = 10 -> baseline (UP)
+    mode, n, rec = _decide(_gp(T_end=T_end), x, [0, 0, 0], tw, np.zeros((3, 1)), tz=tz)
+    assert mode == G.MODE_BASELINE and np.allclose(n, [0, 0, 1])
+    # a target that rises at 2.0 after the interception pays: J = 14 > 10
+    tz = (50.0 + 2.0 * np.clip(times - 3.0, 0, None))[:, None]
+    mode, n, rec = _decide(_gp(T_end=T_end), x, [0, 0, 0], tw, np.zeros((3, 1)), tz=tz)
+    assert mode == G.MODE_INTERCEPT and np.allclose(n, [1, 0, 0]) and rec[3] == pytest.approx(3)
+    # upflow ubar_z = 0.5 at the swimmer, target at rest: relative drift w = (0, 0, -0.5),
+    # tau = sqrt(12) from 9 + 0.25 tau^2 = tau^2; v_s n_z tau = w_z tau;
+    # J = 0.5 * min(tau, T_E) - 0.5 tau + 2 (T - tau) = 12.34 > J_stay = 0.5 * 2 + 10 = 11
+    mode, n, rec = _decide(_gp(T_end=T_end), x, [0, 0, 0.5], tw, np.zeros((3, 1)), tz=tz)
+    tau = math.sqrt(12.0)
+    assert mode == G.MODE_INTERCEPT and rec[3] == pytest.approx(tau)
+    assert n == pytest.approx([3 / tau, 0, -0.5])
+    # a drift faster than the swimmer makes the target unreachable: baseline
+    mode, _, rec = _decide(_gp(T_end=T_end), x, [0, 0, 1.5], tw, np.zeros((3, 1)), tz=tz)
+    assert mode == G.MODE_BASELINE and rec[0] == -1
+    # a target rising at 1.2 after t = 3: J = 0.5*2 - 0.5 tau + 1.2 (10 - tau) = 8.11 < 11
+    tz_slow = (50.0 + 1.2 * np.clip(times - 3.0, 0, None))[:, None]
+    mode, _, _ = _decide(_gp(T_end=T_end), x, [0, 0, 0.5], tw, np.zeros((3, 1)), tz=tz_slow)
+    assert mode == G.MODE_BASELINE
+    # interception after the end of the run is not a candidate
+    mode, _, _ = _decide(_gp(T_end=2.0), x, [0, 0, 0], tw, np.zeros((3, 1)), tz=tz[:21])
+    assert mode == G.MODE_BASELINE
+
+
+def test_decide_prefers_the_best_j_not_the_nearest():
+    x = (50.0, 50.0, 50.0)
+    tw = np.array([[51.0, 48.0], [50.0, 50.0], [50.0, 50.0]])
+    times = np.arange(0, 10.0 + 1e-9, 0.1)
+    tz = np.stack([50.0 + 0.0 * times, 50.0 + 3.0 * times], axis=1)  # only the farther rises
+    mode, n, rec = _decide(_gp(), x, [0, 0, 0], tw, np.zeros((3, 2)), tz=tz)
+    assert mode == G.MODE_INTERCEPT and rec[0] == 1 and np.allclose(n, [-1, 0, 0])
+    # greedy takes the nearest, whatever it pays
+    mode, n, rec = _decide(_gp(strategy=G.GREEDY), x, [0, 0, 0], tw, np.zeros((3, 2)), tz=tz)
+    assert mode == G.MODE_INTERCEPT and rec[0] == 0 and np.allclose(n, [1, 0, 0])
+
+
+def test_swarm_ranking_eq11_and_horizon():
+    x = (50.0, 50.0, 50.0)
+    # two targets: A 1 away rising at 0.5, B 4 away rising at 2 (smoothed velocities)
+    tw = np.array([[51.0, 46.0], [50.0, 50.0], [50.0, 50.0]])
+    tvb = np.array([[0.0, 0.0], [0.0, 0.0], [0.5, 2.0]])
+    gp = _gp(j_kind=G.J_SWARM, T_p=3.0, stay=G.STAY_HORIZON, v_s=2.0)
+    mode, n, rec = _decide(gp, x, [0, 0, 0], tw, tvb)
+    # closed form of Eq. 11 for each candidate, from the analytic interception
+    js = []
+    for m in range(2):
+        R = tw[:, m] - np.array(x)
+        tau, h = G.intercept(*R, *tvb[:, m], 2.0, 0.0)
+        if not tau <= 3.0:
+            js.append(-np.inf)
+            continue
+        nz = (R[2] + tvb[2, m] * tau) / (2.0 * tau)
+        js.append((0 + 2.0 * nz) * tau + tvb[2, m] * (3.0 - tau))
+    j_stay = 0.0 * min(2.0, 3.0) + 2.0 * 3.0
+    best = int(np.argmax(js))
+    if js[best] > j_stay:
+        assert mode == G.MODE_INTERCEPT and rec[0] == best
+    else:
+        assert mode == G.MODE_BASELINE
+    # a target reachable only after the horizon is never chosen
+    gp_short = _gp(j_kind=G.J_SWARM, T_p=0.4, stay=G.STAY_HORIZON, v_s=2.0)
+    far = np.array([[56.0], [50.0], [50.0]])
+    mode, _, rec = _decide(gp_short, x, [0, 0, 0], far, np.array([[0.0], [0.0], [50.0]]))
+    assert mode == G.MODE_BASELINE and rec[0] == -1
+
+
+# ---------------------------------------------------------------------------------------
+# the guided driver
+# ---------------------------------------------------------------------------------------
+
+def _zero_flow():
+    return ModeFlow(np.zeros((0, 10)), L)
+
+
+def _rising_targets(T, dt, starts, speed):
+    times = np.arange(int(round(T / dt)) + 1) * dt
+    M = starts.shape[1]
+    pos = np.repeat(starts[None], times.size, axis=0).astype(float)
+    pos[:, 2, :] += speed * times[:, None]
+    vel = np.zeros_like(pos)
+    vel[:, 2, :] = speed
+    return G.TargetPaths(times=times, pos=pos, vel=vel)
+
+
+def _params(r_track=0.3, margin=0.3, heading="reaim"):
+    return G.GuidedParams(r_track=r_track, image_dz=math.inf, aim_margin=margin,
+                          smoothing_time=0.5, n_candidates=50, reaim=heading == "reaim")
+
+
+@pytest.mark.parametrize("heading", ["reaim", "held"])
+def test_greedy_catches_a_rising_target_in_zero_flow_and_tracks_it(heading):
+    T, dt = 6.0, 0.02
+    tg = _rising_targets(T, dt, np.array([[1.0], [1.0], [1.0]]), 0.5)
+    pos0 = np.array([[2.5, 0.2], [1.0, 2.0], [0.3, 1.0]])
+    res = G.simulate_guided(_zero_flow(), pos0, 1.0, T, dt, tg, _params(heading=heading),
+                            G.GREEDY, T_E=1.0, baseline_code=S.UP, baseline_param=0.0,
+                            substeps=5, t_start=0.0)
+    R = res["R"]
+    assert np.all(res["target"] == 0)
+    # caught within the time a straight chase takes (relative speed >= 0.5), then tracked
+    caught = np.argmax(R < 0.3, axis=0)
+    assert np.all(R[caught[0]:, 0] < 0.3) and np.all(R[caught[1]:, 1] < 0.3)
+    assert np.all(caught * dt < 2 * 2.0 / 0.5)
+    assert np.all(res["mode"][-1] == G.MODE_TRACK)
+    # the recorded velocity is u + v_s n with u = 0
+    assert np.allclose(res["vel"], res["n"], atol=1e-6)
+
+
+def test_predictive_swims_baseline_when_no_target_pays():
+    T, dt = 2.0, 0.05
+    tg = _rising_targets(T, dt, np.array([[3.0], [3.0], [3.0]]), -0.8)  # sinking target
+    pos0 = np.array([[0.5], [0.5], [0.5]])
+    res = G.simulate_guided(_zero_flow(), pos0, 1.0, T, dt, tg, _params(r_track=0.1), G.PRED,
+                            T_E=1.0, baseline_code=S.SURF, baseline_param=1.0, substeps=4,
+                            t_start=0.0)
+    assert np.all(res["mode"] == G.MODE_BASELINE)
+    assert np.allclose(res["n"][:, 2], 1.0)  # surfing in a zero flow swims up
+    assert res["pos"][-1, 2, 0] == pytest.approx(0.5 + T)
+
+
+def test_target_time_axis_is_checked():
+    tg = _rising_targets(1.0, 0.05, np.zeros((3, 2)), 0.1)
+    with pytest.raises(ValueError, match="not sampled at the guided control times"):
+        G.simulate_guided(_zero_flow(), np.zeros((3, 1)), 1.0, 1.0, 0.04, tg, _params(),
+                          G.GREEDY, 1.0, S.UP, 0.0, t_start=0.0)
+
+
+def _random_flow_setup(n=60, M=80, T=1.2, dt=0.04, seed=4):
+    from turbnav.analytic import random_modes
+
+    modes = random_modes(24, 3, seed=seed, amplitude=0.3, omega=1.0)
+    flow = ModeFlow(modes, L)
+    rng = np.random.default_rng(seed)
+    times = np.arange(int(round(T / dt)) + 1) * dt
+    # targets: straight lines with random velocities (any smooth path serves the test)
+    start = rng.uniform(0, L, (3, M))
+    v = rng.normal(size=(3, M)) * 0.5
+    v[2] += 1.0  # rising targets, so that interception pays for predictive swimmers
+    pos = start[None] + times[:, None, None] * v[None]
+    tg = G.TargetPaths(times=times, pos=pos, vel=np.repeat(v[None], times.size, axis=0))
+    pos0 = rng.uniform(0, L, (3, n))
+    return flow, tg, pos0, T, dt
+
+
+def test_stored_greedy_headings_are_recomputable():
+    flow, tg, pos0, T, dt = _random_flow_setup()
+    res = G.simulate_guided(flow, pos0, 0.8, T, dt, tg, _params(r_track=0.5), G.GREEDY,
+                            T_E=1.0, baseline_code=S.UP, baseline_param=0.0, substeps=4,
+                            t_start=0.0)
+    pos, n_rec, tgt = res["pos"], res["n"], res["target"]
+    for k in range(pos.shape[0]):
+        for i in range(pos.shape[2]):
+            s = pos[k, :, i]
+            rs = [_brute_separation(s, tg.pos[k, :, m], L, np.inf) for m in range(tg.n_targets)]
+            d = [np.linalg.norm(r) for r in rs]
+            m = int(np.argmin(d))
+            assert tgt[k, i] == m
+            assert np.allclose(n_rec[k, :, i], rs[m] / d[m], atol=1e-6)  # float32 record
+
+
+@pytest.mark.parametrize("strategy", [G.GREEDY, G.PRED])
+def test_guided_deterministic_across_threads(strategy):
+    import numba
+
+    flow, tg, pos0, T, dt = _random_flow_setup(n=300)
+    kw = dict(T_E=0.5, baseline_code=S.SURF, baseline_param=0.3, substeps=3, t_start=0.0)
+    runs = []
+    for th in (1, min(2, numba.config.NUMBA_NUM_THREADS)):
+        runs.append(G.simulate_guided(flow, pos0, 1.2, T, dt, tg, _params(r_track=0.3), strategy,
+                                      threads=th, **kw))
+    for key in G.GUIDED_RECORD:
+        assert np.array_equal(runs[0][key], runs[1][key], equal_nan=True), key
+    if strategy == G.PRED:
+        modes = set(np.unique(runs[0]["mode"]))
+        assert G.MODE_INTERCEPT in modes  # the test exercises interception
