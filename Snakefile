@@ -24,6 +24,7 @@ onstart:
 include: "workflow/rules/common.smk"
 include: "workflow/rules/flow.smk"
 include: "workflow/rules/local.smk"
+include: "workflow/rules/guided.smk"
 include: "workflow/rules/figures.smk"
 
 
@@ -33,4 +34,5 @@ rule all:
         FIGURES,
         TARGETS,
         f"{LOCAL_DIR}/optimum.csv",
+        f"{GUIDED_DIR}/summary.csv",
     default_target: True

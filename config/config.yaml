@@ -42,3 +42,32 @@ threads:
   flow: 2                 # FFT/numba threads of the DNS job
   swimmers: 1             # numba threads per swimmer job (two 1-thread jobs share 2 cores
                           # better than one 2-thread job: each job also has serial start-up)
+
+guided:
+  v_s: null               # null: every local speed (targets exist only there)
+  strategies: [greedy, pred]
+  # Each variant is one set of guided parameters; every one runs at every speed. The
+  # paper's values are in Kolmogorov units of a flow with L/eta ~ 490, L_box/eta ~ 2200;
+  # in the embedded flow (L/eta ~ 22, L_box/eta ~ 98) 10 eta is ~0.45 L, so "rescaled"
+  # keeps the paper's values in large-scale units instead (10 eta = 0.0205 L,
+  # 100 eta = 0.0446 L_box, 3.5 tau_eta = 0.075 T_L in the paper's flow).
+  variants:
+    paper:
+      r_track_eta: 10       # tracking radius
+      image_dz_eta: 100     # R_z above this: use the image one box below
+      aim_margin_eta: 10    # aim at most this far above the target
+      smoothing_tau_eta: 3.5
+      n_candidates: 50
+      heading: reaim        # reaim: tracking heading re-aimed every integration step
+    rescaled:
+      r_track_L: 0.0205
+      image_dz_L_box: 0.0446
+      aim_margin_L: 0.0205
+      smoothing_T_L: 0.075
+      n_candidates: 50
+      heading: reaim
+  figures:
+    variant: paper          # drawn in Figs. 3 and 4
+    vz_at: [0.89, 2.0]      # Fig. 3c, d
+    p_chi_at: 2.0           # Fig. 3b
+    stats_at: 0.89          # Fig. 4

@@ -33,3 +33,11 @@ targets:
 threads:
   flow: 1
   swimmers: 1
+
+guided:
+  v_s: null
+  strategies: [greedy, pred]
+  variants:
+    paper: {r_track_eta: 10, image_dz_eta: 100, aim_margin_eta: 10, smoothing_tau_eta: 3.5, n_candidates: 50, heading: reaim}
+    rescaled: {r_track_L: 0.0205, image_dz_L_box: 0.0446, aim_margin_L: 0.0205, smoothing_T_L: 0.075, n_candidates: 10, heading: held}
+  figures: {variant: paper, vz_at: [0.5, 2.0], p_chi_at: 2.0, stats_at: 0.5}

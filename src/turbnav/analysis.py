@@ -123,3 +123,45 @@ def build_target_population(datasets, n_target: int):
            "source_runs": [d.attrs["run_key"] for d in datasets]},
     )
     return ds
+
+
+def guided_summary(datasets, optimum: pd.DataFrame) -> pd.DataFrame:
+    """One row per guided run: chi_z statistics beside the baseline of that speed.
+
+    Columns: ``variant, heading, v_s, strategy, mean, std, se, n``; the baseline's
+    ``baseline_strategy, baseline_mean, baseline_se``; ``ratio`` = mean / baseline mean
+    and ``diff_se`` (the combined SE of the difference, independent ensembles);
+    tracking diagnostics: ``f_track_t0`` (fraction already tracking at t = 0),
+    ``f_track_end``, ``f_baseline_end``, ``track_nz`` (mean heading n_z of tracking
+    swimmers, over all control times) and ``track_R_eta`` (their mean |R| in eta).
+    """
+    from .guidance import MODE_BASELINE, MODE_TRACK
+
+    rows = []
+    for ds in datasets:
+        st = chi_stats(ds["chi_z"].values)
+        v_s = float(ds.attrs["v_s_u_rms"])
+        b = optimum[(optimum["baseline"]) & np.isclose(optimum["v_s"], v_s, rtol=1e-9)]
+        bm = float(b["mean"].iloc[0]) if len(b) else float("nan")
+        bse = float(b["se"].iloc[0]) if len(b) else float("nan")
+        mode = ds["mode"].values
+        track = mode == MODE_TRACK
+        nz = ds["n_z"].values
+        R = ds["R"].values
+        rows.append({
+            "variant": ds.attrs["variant"], "heading": ds.attrs.get("heading", ""),
+            "v_s": v_s, "strategy": ds.attrs["strategy"], **st,
+            "baseline_strategy": ds.attrs["baseline_strategy"],
+            "baseline_param": float(ds.attrs["baseline_param"]),
+            "baseline_mean": bm, "baseline_se": bse,
+            "ratio": st["mean"] / bm if bm else float("nan"),
+            "diff_se": float(np.hypot(st["se"], bse)),
+            "f_track_t0": float(track[:, 0].mean()),
+            "f_track_end": float(track[:, -1].mean()),
+            "f_baseline_end": float((mode[:, -1] == MODE_BASELINE).mean()),
+            "track_nz": float(nz[track].mean()) if track.any() else float("nan"),
+            "track_R_eta": float(R[track].mean() / ds.attrs["eta"]) if track.any() else float("nan"),
+            "run_key": ds.attrs["run_key"],
+        })
+    df = pd.DataFrame(rows)
+    return df.sort_values(["variant", "v_s", "strategy"], ignore_index=True)

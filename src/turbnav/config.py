@@ -92,10 +92,40 @@ def _cross_checks(cfg: dict) -> list[str]:
         out.append(f"config key targets.n_target: {cfg['targets']['n_target']} is larger than the "
                    f"pool of baseline trajectories per v_s ({pool} = swimmers.n_swimmers x "
                    "(1 + len(theta_c_deg) + len(tau_surf_tau_eta)); allowed: 1..pool)")
+    out.extend(_guided_checks(cfg))
     for v in loc.get("distributions_at", []):
         if not any(math.isclose(v, w, rel_tol=1e-9) for w in loc["v_s"]):
             out.append(f"config key local.distributions_at: {v} is not in local.v_s "
                        f"(allowed: {loc['v_s']})")
+    return out
+
+
+#: unit suffixes allowed for each guided parameter (see turbnav.guidance.GuidedParams)
+GUIDED_UNIT_KEYS = {"r_track": ("eta", "L", "L_box"), "image_dz": ("eta", "L", "L_box"),
+                    "aim_margin": ("eta", "L", "L_box"), "smoothing": ("tau_eta", "T_E", "T_L")}
+
+
+def _guided_checks(cfg: dict) -> list[str]:
+    out = []
+    g = cfg.get("guided")
+    if not g:
+        return out
+    local = cfg["local"]["v_s"]
+    for v in g.get("v_s") or []:
+        if not any(math.isclose(v, w, rel_tol=1e-9) for w in local):
+            out.append(f"config key guided.v_s: {v} is not in local.v_s (targets exist only "
+                       f"there; allowed: {local})")
+    for name, var in g["variants"].items():
+        for stem, units in GUIDED_UNIT_KEYS.items():
+            given = [f"{stem}_{u}" for u in units if f"{stem}_{u}" in var]
+            if len(given) != 1:
+                out.append(f"config key guided.variants.{name}: give exactly one of "
+                           + ", ".join(f"{stem}_{u}" for u in units)
+                           + f" (got {given or 'none'})")
+    fig = g.get("figures", {})
+    if fig.get("variant") is not None and fig["variant"] not in g["variants"]:
+        out.append(f"config key guided.figures.variant: {fig['variant']!r} is not a variant "
+                   f"(allowed: {', '.join(g['variants'])})")
     return out
 
 

@@ -61,3 +61,41 @@ properties:
     properties:
       flow: {type: integer, minimum: 1, maximum: 256, description: "threads of the flow job"}
       swimmers: {type: integer, minimum: 1, maximum: 256, description: "threads per swimmer job"}
+  guided:
+    type: object
+    description: "target-guided navigation (paper Sec. III); lengths in eta, L (integral length) or L_box, times in tau_eta, T_E or T_L"
+    required: [strategies, variants]
+    additionalProperties: false
+    properties:
+      v_s: {type: ["array", "null"], items: {type: number, exclusiveMinimum: 0}, uniqueItems: true, description: "speeds in u_rms (a subset of local.v_s; null: all of them)"}
+      strategies: {type: array, uniqueItems: true, items: {enum: [greedy, pred]}}
+      variants:
+        type: object
+        minProperties: 1
+        propertyNames: {pattern: "^[A-Za-z0-9_-]+$"}
+        additionalProperties:
+          type: object
+          additionalProperties: false
+          properties:
+            r_track_eta: {type: number, minimum: 0}
+            r_track_L: {type: number, minimum: 0}
+            r_track_L_box: {type: number, minimum: 0}
+            image_dz_eta: {type: number, minimum: 0}
+            image_dz_L: {type: number, minimum: 0}
+            image_dz_L_box: {type: number, minimum: 0}
+            aim_margin_eta: {type: number, minimum: 0}
+            aim_margin_L: {type: number, minimum: 0}
+            aim_margin_L_box: {type: number, minimum: 0}
+            smoothing_tau_eta: {type: number, exclusiveMinimum: 0}
+            smoothing_T_E: {type: number, exclusiveMinimum: 0}
+            smoothing_T_L: {type: number, exclusiveMinimum: 0}
+            n_candidates: {type: integer, minimum: 1}
+            heading: {enum: [reaim, held], description: "re-aim tracking headings every integration step, or hold them over dt_ctrl"}
+      figures:
+        type: object
+        additionalProperties: false
+        properties:
+          variant: {type: string, description: "the variant drawn in Figs. 3 and 4"}
+          vz_at: {type: array, items: {type: number, exclusiveMinimum: 0}, description: "Fig. 3c, d speeds"}
+          p_chi_at: {type: number, exclusiveMinimum: 0, description: "Fig. 3b speed"}
+          stats_at: {type: number, exclusiveMinimum: 0, description: "Fig. 4 speed"}

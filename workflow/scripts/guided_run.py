@@ -1,0 +1,28 @@
+"""Snakemake script: one guided ensemble (greedy or predictive) at one speed."""
+import json
+
+from turbnav._numba import set_threads
+from turbnav.progress import tee_output
+
+with tee_output(snakemake.log[0]):
+    import pandas as pd
+
+    from turbnav.runs import GuidedRunSpec, run_guided
+    from turbnav.store import StoreFlow, open_dataset, write_dataset_atomic
+
+    threads = set_threads(snakemake.threads)
+    sw = snakemake.params.swimmers
+    wc = snakemake.wildcards
+    spec = GuidedRunSpec(strategy=wc.strategy, v_s=float(wc.vs), variant=wc.variant,
+                         variant_params=dict(snakemake.params.variant),
+                         n_swimmers=sw["n_swimmers"], seed=sw["seed"],
+                         dt_ctrl_tau_eta=sw["dt_ctrl_tau_eta"], substeps=sw["substeps"],
+                         sampling=sw["sampling"], duration_tau_eta=sw.get("duration_tau_eta"))
+    with open(snakemake.input.card) as fh:
+        card = json.load(fh)
+    ds = run_guided(StoreFlow(snakemake.input.store), card, spec,
+                    open_dataset(snakemake.input.targets), pd.read_csv(snakemake.input.optimum),
+                    threads=threads)
+    write_dataset_atomic(ds, snakemake.output[0])
+    print(f"[guided] {spec.key()}: <chi_z> = {float(ds.chi_z.mean()):.4f} "
+          f"(baseline {ds.attrs['baseline_strategy']})", flush=True)
