@@ -125,3 +125,170 @@ def figure1(summary, optimum, distributions, thresholds, stem, card=None):
     paths = save_figure(fig, stem)
     plt.close(fig)
     return paths
+
+
+def figure2(stem):
+    """Fig. 2: schematic of the three predictive modes, drawn from a synthetic scene.
+
+    A target trajectory (black) rises through the flow; a tracking swimmer (blue) follows it
+    within the tracking radius; an intercepting swimmer (orange) swims straight to a point
+    above the target's predicted position; a swimmer for which no interception pays keeps
+    the baseline control (green) and wanders with the flow.
+    """
+    plt = _mpl()
+    from matplotlib.patches import Circle
+
+    fig, ax = plt.subplots(figsize=(4.2, 4.6))
+    s = np.linspace(0.0, 1.0, 200)
+    tx = 0.35 * np.sin(2.6 * s) + 0.1 * np.sin(9 * s)
+    tz = 2.6 * s
+    ax.plot(tx, tz, color="k", lw=2, label="target")
+    k = 192
+    ax.plot(tx[k], tz[k], "ko", ms=6)
+    r = 0.22
+    ax.add_patch(Circle((tx[k], tz[k]), r, fill=False, ls=":", color="tab:blue"))
+    ax.annotate(r"$10\eta$", (tx[k] + r * 0.75, tz[k] + r * 0.7), color="tab:blue", fontsize=9)
+    ax.plot(tx[168:k] + 0.05 + 0.03 * np.cos(40 * s[168:k]), tz[168:k] - 0.1, color="tab:blue",
+            lw=2, label="tracking")
+    j, ji = 40, 95
+    x0, z0 = 1.05, 0.25
+    aim = (tx[ji], tz[ji] + 0.2)
+    ax.plot([x0, aim[0]], [z0, aim[1]], color="tab:orange", lw=2, label="interception")
+    ax.plot(*aim, marker="x", color="tab:orange", ms=9, mew=2)
+    ax.plot(tx[ji], tz[ji], "o", mfc="none", mec="k", ms=7)
+    ax.annotate("aim above the\npredicted target\nposition", aim, xytext=(0.45, 1.55),
+                fontsize=8, arrowprops=dict(arrowstyle="->", lw=0.8))
+    ax.plot(tx[j], tz[j], "ko", ms=4)
+    ax.plot(x0, z0, "o", color="tab:orange", ms=6)
+    bx = -0.95 + 0.12 * np.sin(14 * s[:120]) + 0.25 * s[:120]
+    bz = 0.2 + 0.9 * s[:120] + 0.08 * np.cos(11 * s[:120])
+    ax.plot(bx, bz, color="tab:green", lw=2, label="baseline")
+    ax.plot(bx[0], bz[0], "o", color="tab:green", ms=6)
+    ax.set_xlabel("horizontal position (schematic)")
+    ax.set_ylabel("vertical position $z$ (schematic)")
+    ax.set_xticks([])
+    ax.set_yticks([])
+    ax.set_aspect("equal")
+    ax.legend(frameon=False, fontsize=8, loc="lower right")
+    ax.set_title("Predictive-control modes", fontsize=10)
+    fig.tight_layout()
+    paths = save_figure(fig, stem)
+    plt.close(fig)
+    return paths
+
+
+def figure3(guided, optimum, distributions, vz_series, stem, card=None, missing=(),
+            variant=""):
+    """Fig. 3: guided strategies.
+
+    guided: DataFrame of :func:`turbnav.analysis.guided_summary` for one variant;
+    optimum: :func:`turbnav.analysis.optimum_table` (baseline rows drawn for reference);
+    distributions: ``{v_s: {"greedy": chi, "pred": chi, "baseline": chi}}`` (panel b);
+    vz_series: ``{v_s: {"greedy": (t, vz), "pred": ..., "baseline": ..., "targets": ...}}``
+    with t in tau_eta and v_z in u_rms (panels c, d); missing: speeds asked for in the
+    config but not simulated (named in the panels instead of a silent substitute).
+    """
+    plt = _mpl()
+    fig, axes = plt.subplots(2, 2, figsize=(9, 7))
+    ax = axes[0, 0]
+    base = optimum[optimum.baseline].sort_values("v_s")
+    ax.errorbar(base.v_s, base["mean"], yerr=base["std"], color="tab:red", marker="o",
+                mfc="none", capsize=2, lw=1, ms=5, label="baseline (Fig. 1)")
+    offsets = {"greedy": 0.97, "pred": 1.03}
+    for s in ("greedy", "pred"):
+        g = guided[guided.strategy == s].sort_values("v_s")
+        if g.empty:
+            continue
+        st = STYLE[s]
+        ax.errorbar(g.v_s * offsets[s], g["mean"], yerr=g["std"], color=st["color"],
+                    marker=st["marker"], label=st["label"], capsize=2, lw=1, ms=5)
+    ax.axhline(0, ls="--", color="k", lw=0.8)
+    _speed_axis(ax, base.v_s)
+    ax.set_ylabel(r"$\langle\chi_z\rangle$ (units of $u_{\rm rms}$)")
+    ax.legend(frameon=False, fontsize=8)
+    ax.set_title("(a)", loc="left")
+
+    ax = axes[0, 1]
+    colors = {"greedy": "magenta", "pred": "tab:blue", "baseline": "tab:red"}
+    for v_s, dist in sorted(distributions.items())[:1]:
+        allchi = np.concatenate([np.asarray(c) for c in dist.values()])
+        bins = np.linspace(allchi.min(), allchi.max(), 41)
+        for s, chi in dist.items():
+            _hist(ax, chi, bins, color=colors[s], lw=1.2,
+                  label=STYLE[s]["label"] if s in STYLE else "baseline")
+        ax.set_title(f"(b) $v_{{\\rm s}}/u_{{\\rm rms}}={v_s:g}$", loc="left")
+    ax.set_xlabel(r"$\chi_z$ (units of $u_{\rm rms}$)")
+    ax.set_ylabel(r"$P(\chi_z)$")
+    ax.legend(frameon=False, fontsize=8)
+
+    speeds = sorted(vz_series)
+    for ax, tag, v_s in zip(axes[1], ("(c)", "(d)"), speeds + [None] * 2):
+        if v_s is None:
+            ax.text(0.5, 0.5, "speed not simulated: " + ", ".join(f"{m:g}" for m in missing),
+                    ha="center", va="center", transform=ax.transAxes, fontsize=9)
+            ax.set_title(tag, loc="left")
+            continue
+        for s, (t, vz) in vz_series[v_s].items():
+            if s == "targets":
+                ax.plot(t, vz, color="k", lw=1.2, label="targets")
+            else:
+                ax.plot(t, vz, color=colors[s], lw=1.0,
+                        label=STYLE[s]["label"] if s in STYLE else "baseline")
+        ax.axhline(v_s, ls="--", color="k", lw=0.8, label=r"$v_{\rm s}$")
+        ax.set_xlabel(r"$t/\tau_\eta$")
+        ax.set_ylabel(r"$\langle v_z\rangle/u_{\rm rms}$")
+        ax.set_title(f"{tag} $v_{{\\rm s}}/u_{{\\rm rms}}={v_s:g}$", loc="left")
+        ax.legend(frameon=False, fontsize=7, ncol=2)
+    title = "Guided strategies" + (f" (variant {variant})" if variant else "")
+    if card:
+        title += (f"; flow: $Re_\\lambda={card['Re_lambda']:.0f}$, "
+                  f"$L_{{\\rm box}}={card['L_box_over_eta']:.0f}\\eta$")
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    paths = save_figure(fig, stem)
+    plt.close(fig)
+    return paths
+
+
+def figure4(series, v_s, stem, smooth_samples=1, variant=""):
+    """Fig. 4: interception and tracking statistics at one speed.
+
+    series: ``{"greedy": d, "pred": d}`` with ``d`` from
+    :func:`turbnav.analysis.guided_time_series`; ``smooth_samples``: the running-mean
+    window of panels b and c (one tau_eta in control intervals).
+    (a) f_track (solid) and f_baseline (dashed); (b) <|R|> in interception mode (eta);
+    (c) <n_z> (solid) and <R_z/R> (dashed, predictive only) in interception mode.
+    """
+    from .analysis import running_mean
+
+    plt = _mpl()
+    fig, axes = plt.subplots(1, 3, figsize=(12, 3.6))
+    colors = {"greedy": "magenta", "pred": "tab:blue"}
+    for s, d in series.items():
+        c = colors[s]
+        t = d["t_tau_eta"]
+        axes[0].plot(t, d["f_track"], color=c, lw=1.2, label=STYLE[s]["label"] + r" $f_{\rm track}$")
+        if s == "pred":
+            axes[0].plot(t, d["f_baseline"], color=c, ls="--", lw=1.2,
+                         label=STYLE[s]["label"] + r" $f_{\rm baseline}$")
+        axes[1].plot(t, running_mean(d["R_int_eta"], smooth_samples), color=c, lw=1.2,
+                     label=STYLE[s]["label"])
+        axes[2].plot(t, running_mean(d["nz_int"], smooth_samples), color=c, lw=1.2,
+                     label=STYLE[s]["label"] + r" $\langle n_z\rangle$")
+        if s == "pred":
+            axes[2].plot(t, running_mean(d["Rz_over_R_int"], smooth_samples), color=c, ls="--",
+                         lw=1.2, label=STYLE[s]["label"] + r" $\langle R_z/R\rangle$")
+    axes[0].set_ylabel("fraction of swimmers")
+    axes[1].set_ylabel(r"$\langle R\rangle/\eta$ (interception mode)")
+    axes[2].set_ylabel("interception mode")
+    axes[2].axhline(0, color="k", lw=0.6)
+    for ax, tag in zip(axes, ("(a)", "(b)", "(c)")):
+        ax.set_xlabel(r"$t/\tau_\eta$")
+        ax.set_title(tag, loc="left")
+        ax.legend(frameon=False, fontsize=7)
+    fig.suptitle(f"Interception and tracking at $v_{{\\rm s}}/u_{{\\rm rms}}={v_s:g}$"
+                 + (f" (variant {variant})" if variant else ""), fontsize=10)
+    fig.tight_layout()
+    paths = save_figure(fig, stem)
+    plt.close(fig)
+    return paths

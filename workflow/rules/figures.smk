@@ -24,3 +24,87 @@ rule figure1:
         CONDA_ENV
     script:
         "../scripts/figure1.py"
+
+
+# Figs. 2-4: guided navigation. Speeds asked for in guided.figures but not simulated are
+# named in the figure, never replaced by a neighbouring speed.
+GFIG = GUIDED.get("figures", {})
+GFIG_VARIANT = GFIG.get("variant") or (GUIDED_VARIANTS[0] if GUIDED_VARIANTS else "")
+
+
+def _present(speeds):
+    want = [fmt_value(v) for v in speeds]
+    return [v for v in want if v in GUIDED_V_S], [v for v in want if v not in GUIDED_V_S]
+
+
+FIG3_VZ, FIG3_VZ_MISSING = _present(GFIG.get("vz_at", []))
+FIG3_P, FIG3_P_MISSING = _present([GFIG["p_chi_at"]] if "p_chi_at" in GFIG else [])
+FIG4_AT, FIG4_MISSING = _present([GFIG["stats_at"]] if "stats_at" in GFIG else [])
+FIG3_SPEEDS = sorted(set(FIG3_VZ + FIG3_P), key=float)
+if GUIDED_STRATEGIES:
+    FIGURES += [f"results/figures/fig{k}.{ext}" for k in (2, 3) for ext in ("pdf", "png")]
+if set(GUIDED_STRATEGIES) == {"greedy", "pred"} and FIG4_AT:
+    FIGURES += [f"results/figures/fig4.{ext}" for ext in ("pdf", "png")]
+
+
+rule figure2:
+    output:
+        pdf="results/figures/fig2.pdf",
+        png=report("results/figures/fig2.png", caption="../report/fig2.rst", category="Figures",
+                   labels={"figure": "2", "content": "predictive modes (schematic)"}),
+    log:
+        f"{LOGS}/figures/fig2.log",
+    params:
+        version=VERSION,
+    conda:
+        CONDA_ENV
+    script:
+        "../scripts/figure2.py"
+
+
+rule figure3:
+    input:
+        summary=f"{GUIDED_DIR}/summary.csv",
+        optimum=f"{LOCAL_DIR}/optimum.csv",
+        card=FLOW_CARD,
+        guided=[f"{GUIDED_DIR}/{GFIG_VARIANT}/vs{vs}/{s}.zarr" for vs in FIG3_SPEEDS
+                for s in GUIDED_STRATEGIES],
+        local=[r for vs in FIG3_SPEEDS for r in local_runs_at(vs)],
+        targets=[f"{TARGET_DIR}/vs{vs}.zarr" for vs in FIG3_VZ],
+    output:
+        pdf="results/figures/fig3.pdf",
+        png=report("results/figures/fig3.png", caption="../report/fig3.rst", category="Figures",
+                   labels={"figure": "3", "content": "guided strategies"}),
+    log:
+        f"{LOGS}/figures/fig3.log",
+    params:
+        variant=GFIG_VARIANT,
+        vz_at=FIG3_VZ,
+        p_chi_at=FIG3_P,
+        missing=FIG3_VZ_MISSING + FIG3_P_MISSING,
+        version=VERSION,
+    conda:
+        CONDA_ENV
+    script:
+        "../scripts/figure3.py"
+
+
+rule figure4:
+    input:
+        card=FLOW_CARD,
+        guided=[f"{GUIDED_DIR}/{GFIG_VARIANT}/vs{vs}/{s}.zarr" for vs in FIG4_AT
+                for s in ("greedy", "pred")],
+    output:
+        pdf="results/figures/fig4.pdf",
+        png=report("results/figures/fig4.png", caption="../report/fig4.rst", category="Figures",
+                   labels={"figure": "4", "content": "interception and tracking"}),
+    log:
+        f"{LOGS}/figures/fig4.log",
+    params:
+        variant=GFIG_VARIANT,
+        stats_at=FIG4_AT,
+        version=VERSION,
+    conda:
+        CONDA_ENV
+    script:
+        "../scripts/figure4.py"

@@ -1,0 +1,9 @@
+"""Snakemake script: Figure 2 (schematic of the predictive modes)."""
+from pathlib import Path
+
+from turbnav.progress import tee_output
+
+with tee_output(snakemake.log[0]):
+    from turbnav.figures import figure2
+
+    figure2(Path(snakemake.output.pdf).with_suffix(""))

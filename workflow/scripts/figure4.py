@@ -1,0 +1,20 @@
+"""Snakemake script: Figure 4 (interception and tracking statistics)."""
+import json
+from pathlib import Path
+
+from turbnav.progress import tee_output
+
+with tee_output(snakemake.log[0]):
+    from turbnav.analysis import guided_time_series
+    from turbnav.figures import figure4
+    from turbnav.store import open_dataset
+
+    with open(snakemake.input.card) as fh:
+        card = json.load(fh)
+    series = {}
+    for p in snakemake.input.guided:
+        ds = open_dataset(p)
+        series[ds.attrs["strategy"]] = guided_time_series(ds)
+        window = max(1, round(1.0 / ds.attrs["dt_ctrl_tau_eta"]))  # one tau_eta
+    figure4(series, float(snakemake.params.stats_at[0]), Path(snakemake.output.pdf).with_suffix(""),
+            smooth_samples=window, variant=snakemake.params.variant)
