@@ -87,3 +87,52 @@ def test_bad_run_spec_messages(flow_and_card):
         run_ensemble(flow, card, spec("cga", 120), progress=False)
     with pytest.raises(ValueError, match="tau_surf = -1"):
         run_ensemble(flow, card, spec("surf", -1), progress=False)
+
+
+def test_run_ensemble_on_an_analytic_flow_needs_a_duration():
+    from turbnav.fields import ModeFlow
+
+    flow = ModeFlow(random_modes(6, 2, seed=1), L)
+    card = dict(u_rms=1.0, eta=0.05, tau_eta=0.1, u_eta=0.5, T_E=0.5, box_size=L)
+    ds = run_ensemble(flow, card, spec("surf", 1.0, duration_tau_eta=3.0), progress=False)
+    assert ds.sizes["time"] == 7 and ds.attrs["t_start"] == 0.0
+    with pytest.raises(ValueError, match="duration_tau_eta is required"):
+        run_ensemble(flow, card, spec("up"), progress=False)
+
+
+def test_guided_run_dataset(flow_and_card, tmp_path):
+    from turbnav.analysis import guided_summary, optimum_table, summarize_runs
+    from turbnav.guidance import MODE_NAMES
+    from turbnav.runs import GuidedRunSpec, run_guided
+
+    flow, card = flow_and_card
+    card = {**card, "integral_length": 1.0, "T_L": 0.5}
+    runs = [run_ensemble(flow, card, spec(s, p), progress=False)
+            for s, p in (("up", 0), ("cga", 30), ("cga", 60), ("surf", 0.5), ("surf", 1.0))]
+    optimum = optimum_table(summarize_runs(runs))
+    tg = build_target_population(runs, 30)
+    variant = {"r_track_eta": 4, "image_dz_eta": 100, "aim_margin_eta": 4,
+               "smoothing_tau_eta": 1.0, "n_candidates": 10}
+    out = {}
+    for s in ("greedy", "pred"):
+        gs = GuidedRunSpec(s, v_s=0.5, variant="t", variant_params=variant, n_swimmers=40,
+                           seed=11, dt_ctrl_tau_eta=0.5, substeps=4)
+        ds = run_guided(flow, card, gs, tg, optimum, progress=False)
+        write_dataset_atomic(ds, tmp_path / f"{s}.zarr")
+        out[s] = open_dataset(tmp_path / f"{s}.zarr")
+    g, p = out["greedy"], out["pred"]
+    assert g.sizes == {"trajectory": 40, "time": tg.sizes["time"]}
+    assert np.array_equal(g.time.values, tg.time.values)
+    # same initial positions for both guided strategies (paired), none on a target
+    assert np.array_equal(g.x.values[:, 0], p.x.values[:, 0])
+    assert not np.isin(g.x.values[:, 0], tg.x.values[:, 0]).any()
+    chi = chi_z(g.z.values[:, 0], g.z.values[:, -1], g.attrs["v_s"], g.attrs["T"], g.attrs["u_rms"])
+    np.testing.assert_allclose(chi, g.chi_z.values, rtol=0, atol=1e-14)
+    assert set(np.unique(p["mode"].values)) <= set(MODE_NAMES)
+    assert g.attrs["baseline_strategy"] in ("cga", "surf")
+    # the recorded heading is a unit vector; the swimmer velocity is u + v_s n
+    nn = np.sqrt(g.n_x.values ** 2 + g.n_y.values ** 2 + g.n_z.values ** 2)
+    np.testing.assert_allclose(nn, 1.0, atol=1e-6)
+    table = guided_summary([g, p], optimum)
+    assert list(table.strategy) == ["greedy", "pred"]
+    assert np.allclose(table["mean"], [g.chi_z.mean(), p.chi_z.mean()])

@@ -88,6 +88,21 @@ def strategy_arrays(spec: RunSpec, units: Units, n: int):
     return np.full(n, code, dtype=np.int64), np.full(n, p, dtype=np.float64)
 
 
+def run_window(flow, spec, units: Units) -> tuple[float, float]:
+    """Start time and duration (simulation units) of a run on ``flow``: the whole stored
+    flow unless ``spec.duration_tau_eta`` is set; an unbounded (analytic) flow starts at
+    0 and needs the duration. ``simulate`` truncates it to whole control intervals."""
+    import math as _m
+
+    t0, t1 = (float(v) for v in flow.t_range)
+    if spec.duration_tau_eta is None:
+        if not (_m.isfinite(t0) and _m.isfinite(t1)):
+            raise ValueError("duration_tau_eta is required for a flow without a time range "
+                             "(an analytic flow): the run would never end")
+        return t0, t1 - t0
+    return (t0 if _m.isfinite(t0) else 0.0), units.time(spec.duration_tau_eta)
+
+
 def run_ensemble(flow, card: dict, spec: RunSpec, threads=None, progress=True):
     """Integrate one ensemble on ``flow`` and return its trajectory ``xarray.Dataset``.
 
@@ -101,9 +116,7 @@ def run_ensemble(flow, card: dict, spec: RunSpec, threads=None, progress=True):
     seq = run_seed(spec.seed, spec.key())
     pos0 = initial_positions(spec.n_swimmers, flow.box_size, seq)
     code, param = strategy_arrays(spec, units, spec.n_swimmers)
-    t0, t1 = flow.t_range
-    # simulate truncates the duration to a whole number of control intervals
-    T = (t1 - t0) if spec.duration_tau_eta is None else units.time(spec.duration_tau_eta)
+    t0, T = run_window(flow, spec, units)
     res = simulate(flow, pos0, units.speed(spec.v_s), T, units.time(spec.dt_ctrl_tau_eta),
                    substeps=spec.substeps, strategy_code=code, strategy_param=param,
                    sampling=spec.sampling, t_start=t0, threads=threads, progress=progress)
@@ -242,8 +255,7 @@ def run_guided(flow, card: dict, spec: GuidedRunSpec, targets_ds, optimum, threa
     code, param, base_name, base_param = baseline_of(optimum, spec.v_s, units)
     seq = run_seed(spec.seed, spec.seed_key())
     pos0 = initial_positions(spec.n_swimmers, flow.box_size, seq)
-    t0, t1 = flow.t_range
-    T = (t1 - t0) if spec.duration_tau_eta is None else units.time(spec.duration_tau_eta)
+    t0, T = run_window(flow, spec, units)
     res = simulate_guided(flow, pos0, units.speed(spec.v_s), T,
                           units.time(spec.dt_ctrl_tau_eta), targets, params,
                           GUIDED_NAMES[spec.strategy], T_E=units.T_E, baseline_code=code,
