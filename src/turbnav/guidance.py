@@ -575,6 +575,79 @@ def _record_arrays(n_rec: int, n: int):
             np.empty((n_rec, 3, n), np.float32))
 
 
+@dataclass
+class RunFrame:
+    """Validated time frame and state shared by the guided and swarm drivers."""
+
+    pos: np.ndarray
+    v_s: float
+    dt_ctrl: float
+    n_ctrl: int
+    t_start: float
+    t_end: float
+    t_lo: float
+    t_hi: float
+    sampling_code: int
+
+
+def prepare_run(flow, pos0, v_s, T, dt_ctrl, sampling, baseline_code, baseline_param,
+                t_start=None) -> RunFrame:
+    """Check the arguments of a guided or swarm run (messages name the argument)."""
+    from .integrate import SAMPLING_MODES, _flow_range, _positive_float
+
+    v_s = _positive_float("v_s", v_s, allow_zero=True)
+    dt_ctrl = _positive_float("dt_ctrl", dt_ctrl)
+    T = _positive_float("T", T)
+    if sampling not in SAMPLING_MODES:
+        raise ValueError(f"sampling must be one of {sorted(SAMPLING_MODES)}, got {sampling!r}")
+    _strat.validate_strategy(np.array([baseline_code]), np.array([baseline_param]))
+    n_ctrl = int(math.floor(T / dt_ctrl * (1.0 + 1e-9)))
+    if n_ctrl < 1:
+        raise ValueError(f"T = {T} is shorter than one control interval dt_ctrl = {dt_ctrl}")
+    lo, hi = _flow_range(flow)
+    t_start = (lo if math.isfinite(lo) else 0.0) if t_start is None else float(t_start)
+    t_end = t_start + n_ctrl * dt_ctrl
+    slack = 1e-9 * max(1.0, abs(t_start), abs(t_end))
+    if t_start < lo - slack or t_end > hi + slack:
+        raise ValueError(f"the run [{t_start}, {t_end}] leaves the flow time range [{lo}, {hi}]")
+    pos = np.ascontiguousarray(np.array(pos0, dtype=np.float64, copy=True))
+    if pos.ndim != 2 or pos.shape[0] != 3 or pos.shape[1] < 1 or not np.all(np.isfinite(pos)):
+        raise ValueError("pos0 must be a finite (3, N) array with N >= 1")
+    return RunFrame(pos=pos, v_s=v_s, dt_ctrl=dt_ctrl, n_ctrl=n_ctrl, t_start=t_start,
+                    t_end=t_end, t_lo=lo, t_hi=hi, sampling_code=SAMPLING_MODES[sampling])
+
+
+def drive_windows(flow, rf: RunFrame, step, threads=None, progress=None) -> None:
+    """Call ``step(fb, k, m, move)`` over the run in flow windows: ``m`` control intervals
+    from control index ``k`` per call (``move`` True), then once for the final control time
+    ``k = n_ctrl`` with ``m = 1`` and ``move`` False (record without stepping)."""
+    from . import _numba
+    from .integrate import _chunk_controls, _make_progress
+
+    chunk = _chunk_controls(flow, rf.dt_ctrl, rf.n_ctrl)
+    report, finish = _make_progress(progress, rf.n_ctrl * rf.dt_ctrl)
+    old = _numba.set_threads(None)
+    if threads is not None:
+        _numba.set_threads(threads)
+    lo, hi = rf.t_lo, rf.t_hi
+    try:
+        k = 0
+        while k <= rf.n_ctrl:
+            m = min(chunk, rf.n_ctrl - k)
+            move = m > 0
+            m = max(m, 1)
+            w_a = rf.t_start + k * rf.dt_ctrl
+            w_b = min(rf.t_start + (k + (m if move else 0)) * rf.dt_ctrl, hi)
+            step(flow.kernel_args(max(min(w_a, hi), lo), max(w_b, lo)), k, m, move)
+            k += m if move else 1
+            if report is not None:
+                report(min(k, rf.n_ctrl) * rf.dt_ctrl)
+        if finish is not None:
+            finish()
+    finally:
+        _numba.set_threads(old)
+
+
 def simulate_guided(flow, pos0, v_s, T, dt_ctrl, targets: TargetPaths, params: GuidedParams,
                     strategy: int, T_E: float, baseline_code: int, baseline_param: float,
                     substeps: int = 10, sampling: str = "every_step", t_start=None,
@@ -589,39 +662,18 @@ def simulate_guided(flow, pos0, v_s, T, dt_ctrl, targets: TargetPaths, params: G
     record arrays named in :data:`GUIDED_RECORD` (one row per control time, the final time
     included), plus ``T``, ``dt_ctrl``, ``v_s``, ``n_ctrl``.
     """
-    from . import _numba
-    from .integrate import SAMPLING_MODES, SCRATCH_COLS, _chunk_controls, _make_progress
-    from .integrate import _flow_range, _positive_float
+    from .integrate import SCRATCH_COLS
 
     if strategy not in (GREEDY, PRED):
         raise ValueError(f"strategy must be guidance.GREEDY or guidance.PRED, got {strategy!r}")
-    v_s = _positive_float("v_s", v_s, allow_zero=True)
-    dt_ctrl = _positive_float("dt_ctrl", dt_ctrl)
-    T = _positive_float("T", T)
-    if sampling not in SAMPLING_MODES:
-        raise ValueError(f"sampling must be one of {sorted(SAMPLING_MODES)}, got {sampling!r}")
-    _strat.validate_strategy(np.array([baseline_code]), np.array([baseline_param]))
-    n_ctrl = int(math.floor(T / dt_ctrl * (1.0 + 1e-9)))
-    if n_ctrl < 1:
-        raise ValueError(f"T = {T} is shorter than one control interval dt_ctrl = {dt_ctrl}")
-    lo, hi = _flow_range(flow)
-    if t_start is None:
-        t_start = lo if math.isfinite(lo) else 0.0
-    t_start = float(t_start)
-    t_end = t_start + n_ctrl * dt_ctrl
-    slack = 1e-9 * max(1.0, abs(t_start), abs(t_end))
-    if t_start < lo - slack or t_end > hi + slack:
-        raise ValueError(f"the run [{t_start}, {t_end}] leaves the flow time range [{lo}, {hi}]")
-    check_time_axes(targets.times, t_start, dt_ctrl, n_ctrl)
-    pos = np.ascontiguousarray(np.array(pos0, dtype=np.float64, copy=True))
-    if pos.ndim != 2 or pos.shape[0] != 3 or not np.all(np.isfinite(pos)):
-        raise ValueError("pos0 must be a finite (3, N) array")
-    n = pos.shape[1]
+    rf = prepare_run(flow, pos0, v_s, T, dt_ctrl, sampling, baseline_code, baseline_param,
+                     t_start)
+    check_time_axes(targets.times, rf.t_start, rf.dt_ctrl, rf.n_ctrl)
+    pos, n = rf.pos, rf.pos.shape[1]
     L = float(flow.box_size)
-    gp = params.kernel_params(strategy, v_s, L, dt_ctrl, T_E, t_end, baseline_code,
+    gp = params.kernel_params(strategy, rf.v_s, L, rf.dt_ctrl, T_E, rf.t_end, baseline_code,
                               baseline_param)
-    tw, tv, tvb, tz = targets.kernel_arrays(L, gp.alpha)
-    tgt = (tw, tv, tvb, tz)
+    tgt = targets.kernel_arrays(L, gp.alpha)
     K = 1 if strategy == GREEDY else params.n_candidates
     hist = np.zeros((2, 3, n))
     n_hist = np.zeros(n, dtype=np.int64)
@@ -631,33 +683,20 @@ def simulate_guided(flow, pos0, v_s, T, dt_ctrl, targets: TargetPaths, params: G
     ubar = np.zeros((3, n))
     sidx = np.zeros((n, K), dtype=np.int64)
     sd2 = np.zeros((n, K))
-    rec = _record_arrays(n_ctrl + 1, n)
-    mode = SAMPLING_MODES[sampling]
-    chunk = _chunk_controls(flow, dt_ctrl, n_ctrl)
-    report, finish = _make_progress(progress, n_ctrl * dt_ctrl)
-    old = _numba.set_threads(None)
-    if threads is not None:
-        _numba.set_threads(threads)
-    try:
-        k = 0
-        while k <= n_ctrl:
-            m = min(chunk, n_ctrl - k)
-            move = m > 0
-            m = max(m, 1)  # the final control time: record without moving
-            w_a = t_start + k * dt_ctrl
-            w_b = min(t_start + (k + (m if move else 0)) * dt_ctrl, hi)
-            fb = flow.kernel_args(max(min(w_a, hi), lo), max(w_b, lo))
-            sub = tuple(r[k:k + m] for r in rec)
-            advance_guided(fb, pos, hist, n_hist, t_start, k, m, dt_ctrl, substeps, mode, ctrl,
-                           hd, aim, ubar, tgt, gp, sidx, sd2, sub, move)
-            k += m if move else 1
-            if report is not None:
-                report(min(k, n_ctrl) * dt_ctrl)
-        if finish is not None:
-            finish()
-    finally:
-        _numba.set_threads(old)
+    rec = _record_arrays(rf.n_ctrl + 1, n)
+
+    def step(fb, k, m, move):
+        advance_guided(fb, pos, hist, n_hist, rf.t_start, k, m, rf.dt_ctrl, substeps,
+                       rf.sampling_code, ctrl, hd, aim, ubar, tgt, gp, sidx, sd2,
+                       tuple(r[k:k + m] for r in rec), move)
+
+    drive_windows(flow, rf, step, threads=threads, progress=progress)
+    return _result(rec, rf, substeps, sampling)
+
+
+def _result(rec, rf: RunFrame, substeps: int, sampling: str) -> dict:
     out = dict(zip(GUIDED_RECORD, rec))
-    out.update(times=t_start + dt_ctrl * np.arange(n_ctrl + 1), T=n_ctrl * dt_ctrl,
-               dt_ctrl=dt_ctrl, v_s=v_s, n_ctrl=n_ctrl, substeps=substeps, sampling=sampling)
+    out.update(times=rf.t_start + rf.dt_ctrl * np.arange(rf.n_ctrl + 1),
+               T=rf.n_ctrl * rf.dt_ctrl, dt_ctrl=rf.dt_ctrl, v_s=rf.v_s, n_ctrl=rf.n_ctrl,
+               substeps=substeps, sampling=sampling)
     return out
