@@ -66,11 +66,9 @@ def test_separation_matches_brute_force_with_the_rule():
                            atol=1e-9)
 
 
-def _brute_nearest(s, targets, L, image_dz, K, eligible=None, exclude=-1):
+def _brute_nearest(s, targets, L, image_dz, K):
     d2 = []
     for m in range(targets.shape[1]):
-        if (eligible is not None and not eligible[m]) or m == exclude:
-            continue
         r = _brute_separation(s, targets[:, m], L, image_dz)
         d2.append((float(r @ r), m))
     d2.sort()
@@ -86,24 +84,22 @@ def test_nearest_targets_equal_brute_force(image_dz):
     # a few targets right across the periodic seam from the swimmer
     tw[:, :5] = np.array([[2.99, 0.01, 1.5, 1.5, 0.02], [1.5, 1.5, 2.995, 0.005, 2.98],
                           [1.5, 1.5, 1.5, 1.5, 0.01]])
-    elig = (rng.uniform(size=M) > 0.2).astype(np.uint8)
     idx = np.zeros(K, np.int64)
     d2 = np.zeros(K)
-    for s in ([0.005, 1.5, 1.5], [1.5, 0.001, 1.5], [2.999, 2.999, 0.0], rng.uniform(0, Lb, 3)):
-        cnt = G.nearest_targets(*s, tw, elig, 7, Lb, image_dz, K, idx, d2)
-        ref_i, ref_d = _brute_nearest(np.array(s), tw, Lb, image_dz, K, elig, exclude=7)
+    for s in ([0.005, 1.5, 1.5], [1.5, 0.001, 1.5], [2.999, 2.999, 0.0], rng.uniform(0, Lb, 3),
+              rng.uniform(-20, 20, 3)):
+        cnt = G.nearest_targets(*s, tw, Lb, image_dz, K, idx, d2)
+        ref_i, ref_d = _brute_nearest(np.array(s), tw, Lb, image_dz, K)
         assert cnt == K
         assert list(idx[:cnt]) == ref_i
-        assert np.allclose(d2[:cnt], ref_d, rtol=1e-12, atol=1e-14)
-        assert 7 not in idx[:cnt]
+        assert np.allclose(d2[:cnt], ref_d, rtol=1e-12, atol=1e-12)
 
 
 def test_nearest_targets_fewer_than_k_and_ties():
     tw = np.array([[1.0, 1.0, 2.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
     idx = np.zeros(5, np.int64)
     d2 = np.zeros(5)
-    cnt = G.nearest_targets(0.0, 0.0, 0.0, tw, np.ones(3, np.uint8), -1, 10.0, np.inf, 5,
-                            idx, d2)
+    cnt = G.nearest_targets(0.0, 0.0, 0.0, tw, 10.0, np.inf, 5, idx, d2)
     # two at equal distance: lower index first
     assert cnt == 3 and list(idx[:3]) == [0, 1, 2]
 
@@ -220,17 +216,15 @@ def _gp(strategy=G.PRED, v_s=1.0, T_end=10.0, T_E=2.0, r_track=0.1, K=50, j_kind
                           baseline_code=S.UP, baseline_param=0.0, reaim=0)
 
 
-def _decide(gp, x, ub, tw, tvb, tz=None, t=0.0, dt=0.1, eligible=None, exclude=-1):
+def _decide(gp, x, ub, tw, tvb, tz=None, t=0.0, dt=0.1):
     M = tw.shape[1]
     tz = np.zeros((2, M)) if tz is None else tz
-    eligible = np.ones(M, np.uint8) if eligible is None else eligible
     n = np.zeros(3)
     aim = np.zeros(7)
     rec = np.zeros(4)
     K = max(1, gp.n_candidates)
-    mode = G.decide(*x, np.zeros(3), np.zeros(9), np.asarray(ub, float), t, tw, tvb, tvb,
-                    eligible, exclude, tz, 0.0, dt, gp, np.zeros(K, np.int64), np.zeros(K), n,
-                    aim, rec)
+    mode = G.decide(*x, np.zeros(3), np.zeros(9), np.asarray(ub, float), t, tw, tvb, tvb, tz,
+                    0.0, dt, gp, np.zeros(K, np.int64), np.zeros(K), n, aim, rec)
     return mode, n, rec
 
 

@@ -7,10 +7,11 @@ in :mod:`turbnav.swarm`; one code path for every formula):
 * :func:`separation` -- minimum-image separation ``R = x_target - x`` in a periodic box, then
   the paper's image rule: if ``R_z > image_dz`` the image one box below is used
   (``R_z - L_box``).
-* :func:`nearest_targets` -- the ``K`` nearest eligible targets under that metric, by brute
-  force over all targets (ties: lower target index first). Brute force honours the image
-  rule exactly whatever the box; ``benchmarks/bench_guided.py`` compares it with
-  ``scipy.spatial.cKDTree`` at 1e3 and 1e4 targets.
+* :func:`target_distances`, :func:`select_nearest`, :func:`nearest_targets` -- the nearest
+  and the ``K`` nearest targets under that metric, by brute force over all targets (ties:
+  lower target index first). Brute force honours the image rule exactly whatever the box;
+  ``benchmarks/bench_guided.py`` compares it with ``scipy.spatial.cKDTree`` at 1e3 and 1e4
+  targets (docs/results.md).
 * :func:`intercept` -- the interception time ``tau`` and aim height ``h`` of paper Eq. 8:
   ``|R' + w tau| = v_s tau`` with ``R' = R + h z_hat`` and ``w = vbar_target - ubar``, the
   smallest positive root of a quadratic in ``tau``, at the highest reachable ``h`` in
@@ -42,7 +43,8 @@ from .integrate import swimmer_interval
 __all__ = [
     "GREEDY", "PRED", "GUIDED_NAMES", "MODE_TRACK", "MODE_INTERCEPT", "MODE_BASELINE",
     "MODE_NAMES", "J_PRECALC", "J_SWARM", "STAY_REMAINING", "STAY_HORIZON",
-    "KernelParams", "GuidedParams", "TargetPaths", "separation", "nearest_targets",
+    "KernelParams", "GuidedParams", "TargetPaths", "separation", "target_distances",
+    "select_nearest", "nearest_targets",
     "intercept", "smooth_update", "smooth_series", "decide", "advance_guided",
     "simulate_guided",
 ]
@@ -118,41 +120,79 @@ def separation(sx, sy, sz, tx, ty, tz, L, image_dz):
 
 
 @njit(cache=True)
-def nearest_targets(sx, sy, sz, tw, eligible, exclude, L, image_dz, K, idx, d2):
-    """Indices of the ``K`` nearest eligible targets, nearest first; returns their count.
+def target_distances(sx, sy, sz, tw, L, image_dz, dq):
+    """Squared distances ``dq (M,)`` from the swimmer to every target under the metric of
+    :func:`separation`; returns ``(index, squared distance)`` of the nearest (lowest index
+    among equals).
 
-    ``sx, sy, sz``: swimmer position wrapped into [0, L); ``tw (3, M)``: target positions
-    wrapped into [0, L); ``eligible (M,)`` uint8 (0: skip); ``exclude``: a target index to
-    skip (-1: none). Distances are those of :func:`separation`. Writes ``idx[:count]``
-    (int64) and the squared distances ``d2[:count]``; equal distances keep the lower index
-    first.
+    ``tw (3, M)``: target positions (any finite coordinates). Branch-free minimum image (a
+    rounding, not comparisons): the sign of a raw difference is random, and mispredicted
+    branches cost more than the arithmetic.
     """
-    half = 0.5 * L
-    cnt = 0
-    M = tw.shape[1]
-    for m in range(M):
-        if eligible[m] == 0 or m == exclude:
-            continue
-        dx = _wrap_delta(tw[0, m] - sx, L, half)
-        dy = _wrap_delta(tw[1, m] - sy, L, half)
-        dz = _wrap_delta(tw[2, m] - sz, L, half)
-        if dz > image_dz:
-            dz -= L
+    inv_L = 1.0 / L
+    best = math.inf
+    m_best = -1
+    for m in range(tw.shape[1]):
+        dx = tw[0, m] - sx
+        dy = tw[1, m] - sy
+        dz = tw[2, m] - sz
+        dx -= L * math.floor(dx * inv_L + 0.5)
+        dy -= L * math.floor(dy * inv_L + 0.5)
+        dz -= L * math.floor(dz * inv_L + 0.5)
+        dz = dz - L if dz > image_dz else dz
         q = dx * dx + dy * dy + dz * dz
+        dq[m] = q
+        if q < best:
+            best = q
+            m_best = m
+    return m_best, best
+
+
+@njit(cache=True)
+def select_nearest(dq, K, idx, d2):
+    """The ``K`` smallest of ``dq`` (nearest first; equal values: lower index first) into
+    ``idx[:count]``, ``d2[:count]``; returns ``count = min(K, M)``.
+
+    One pass in index order with a sorted list of the best ``K`` so far (insertion; a value
+    not below the current K-th is rejected with one comparison). Measured against a binary
+    heap, an introselect (``np.partition``) and a histogram preselection: the fastest or
+    within noise at M = 1e3 (benchmarks/bench_guided.py, docs/results.md).
+    """
+    cnt = 0
+    worst = math.inf
+    for m in range(dq.shape[0]):
+        q = dq[m]
+        if q >= worst:
+            continue
         if cnt < K:
             j = cnt
             cnt += 1
-        elif q < d2[K - 1]:
-            j = K - 1
         else:
-            continue
+            j = K - 1
         while j > 0 and d2[j - 1] > q:
             d2[j] = d2[j - 1]
             idx[j] = idx[j - 1]
             j -= 1
         d2[j] = q
         idx[j] = m
+        if cnt == K:
+            worst = d2[K - 1]
     return cnt
+
+
+@njit(cache=True)
+def nearest_targets(sx, sy, sz, tw, L, image_dz, K, idx, d2):
+    """Indices of the ``K`` nearest targets, nearest first (ties: lower index first), under
+    the metric of :func:`separation`; squared distances in ``d2``. Returns the count."""
+    dq = np.empty(tw.shape[1])
+    m, q = target_distances(sx, sy, sz, tw, L, image_dz, dq)
+    if K == 1:
+        if m < 0:
+            return 0
+        idx[0] = m
+        d2[0] = q
+        return 1
+    return select_nearest(dq, K, idx, d2)
 
 
 @njit(cache=True)
@@ -274,35 +314,35 @@ def _target_z_at(tz, m, t, t_origin, dt_ctrl):
 
 
 @njit(cache=True)
-def decide(x, y, z, u, A, ub, t, tw, tv, tvb, eligible, exclude, tz, t_origin, dt_ctrl, gp,
-           idx, d2, out_n, out_aim, out_rec):
+def decide(x, y, z, u, A, ub, t, tw, tv, tvb, tz, t_origin, dt_ctrl, gp, idx, d2, out_n,
+           out_aim, out_rec):
     """Guided control of one swimmer at time ``t``; returns the mode code.
 
     Inputs: unwrapped position ``x, y, z``; flow sample ``u`` (3,), ``A`` (9,) (for the
     baseline heading); smoothed flow velocity ``ub`` (3,); targets at this control time:
     wrapped positions ``tw (3, M)``, sampled velocities ``tv (3, M)``, smoothed velocities
-    ``tvb (3, M)``, ``eligible (M,)`` uint8, ``exclude`` (a target index never chosen, -1:
-    none); for ``gp.j_kind == J_PRECALC`` the targets' unwrapped z paths ``tz (n_t, M)`` at
+    ``tvb (3, M)`` of the targets that may be chosen (the swarm passes its current targets
+    only); for ``gp.j_kind == J_PRECALC`` their unwrapped z paths ``tz (n_t, M)`` at
     ``t_origin + k dt_ctrl``. Scratch ``idx`` (K,) int64, ``d2`` (K,) float64.
 
     Outputs: heading ``out_n`` (3,) (unit); ``out_aim`` (7,) the re-aim point (see
     :func:`turbnav.integrate.swimmer_interval`; ``out_aim[0] = 0`` for a held heading);
-    ``out_rec`` (4,): chosen target index (-1 none), ``|R|`` to it, ``R_z/|R|``, ``tau``
+    ``out_rec`` (4,): chosen target, an index into the arrays passed (-1 none), ``|R|`` to it, ``R_z/|R|``, ``tau``
     (NaN unless intercepting).
     """
     L = gp.box_size
     sx = wrap_coordinate(x, L)
     sy = wrap_coordinate(y, L)
     sz = wrap_coordinate(z, L)
-    K = 1 if gp.strategy == GREEDY else gp.n_candidates
-    cnt = nearest_targets(sx, sy, sz, tw, eligible, exclude, L, gp.image_dz, K, idx, d2)
+    dq = np.empty(tw.shape[1])
+    m_near, q_near = target_distances(sx, sy, sz, tw, L, gp.image_dz, dq)
     out_aim[0] = 0.0
     out_rec[0] = -1.0
     out_rec[1] = math.nan
     out_rec[2] = math.nan
     out_rec[3] = math.nan
-    if cnt > 0:
-        m = idx[0]
+    if m_near >= 0:
+        m = m_near
         rx, ry, rz = separation(sx, sy, sz, tw[0, m], tw[1, m], tw[2, m], L, gp.image_dz)
         rn = math.sqrt(rx * rx + ry * ry + rz * rz)
         if gp.strategy == GREEDY or rn < gp.r_track:
@@ -326,6 +366,7 @@ def decide(x, y, z, u, A, ub, t, tw, tv, tvb, eligible, exclude, tz, t_origin, d
                 out_aim[6] = tv[2, m]
             return MODE_TRACK if rn < gp.r_track else MODE_INTERCEPT
         # interception (Eqs. 7-9 or 11): rank the K nearest
+        cnt = select_nearest(dq, gp.n_candidates, idx, d2)
         v_s = gp.v_s
         best_j = -math.inf
         best_c = -1
@@ -413,8 +454,6 @@ def advance_guided(fb, pos, hist, n_hist, t_origin, k0, n_ctrl, dt_ctrl, substep
     """
     tw_all, tv_all, tvb_all, tz = targets
     n = pos.shape[1]
-    M = tw_all.shape[2]
-    eligible = np.ones(M, dtype=np.uint8)
     rec4_all = np.empty((n, 4))
     for kk in range(n_ctrl):
         k = k0 + kk
@@ -434,8 +473,8 @@ def advance_guided(fb, pos, hist, n_hist, t_origin, k0, n_ctrl, dt_ctrl, substep
             nb = row[12:15]
             rec4 = rec4_all[i]
             mode = decide(pos[0, i], pos[1, i], pos[2, i], row[0:3], row[3:12], ubar[:, i], t_k,
-                          tw, tv, tvb, eligible, -1, tz, t_origin, dt_ctrl, gp,
-                          scratch_idx[i], scratch_d2[i], nb, aim[i], rec4)
+                          tw, tv, tvb, tz, t_origin, dt_ctrl, gp, scratch_idx[i], scratch_d2[i],
+                          nb, aim[i], rec4)
             hd[0, i] = nb[0]
             hd[1, i] = nb[1]
             hd[2, i] = nb[2]

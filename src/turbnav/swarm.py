@@ -81,14 +81,19 @@ def advance_swarm(fb, pos, hist, n_hist, t_origin, k0, n_ctrl, dt_ctrl, substeps
     Per control time: (1) every swimmer samples u and A and updates ``ubar (3, N)`` (set to
     u at k = 0); (2) election of ``n_target`` targets (serial, stable); (3) targets take the
     baseline heading and update their smoothed velocity ``vbar (3, N)`` with ``u + v_s n``;
-    (4) pursuers :func:`turbnav.guidance.decide` against the current targets (never
-    themselves) and update ``vbar``; (5) record row ``k - k0`` (``rec`` as in
+    (4) pursuers :func:`turbnav.guidance.decide` against the current targets only
+    (compacted; a pursuer is never a target, so it never chooses itself) and update
+    ``vbar``; (5) record row ``k - k0`` (``rec`` as in
     :func:`turbnav.guidance.advance_guided`, plus ``rec_role (n, N)`` int8) and, when
     ``move``, advance one interval. ``gp.j_kind`` must be ``J_SWARM``.
     """
     n = pos.shape[1]
-    tw = np.empty((3, n))
-    tv = np.empty((3, n))
+    # the current targets, compacted (pursuers search only these): positions wrapped into
+    # the box, sampled and smoothed velocities, and their swimmer indices
+    ttw = np.empty((3, n))
+    ttv = np.empty((3, n))
+    ttvb = np.empty((3, n))
+    tmap = np.empty(n, dtype=np.int64)
     dummy_tz = np.zeros((1, n))
     rec4_all = np.empty((n, 4))
     mode_all = np.empty(n, dtype=np.int8)
@@ -104,7 +109,6 @@ def advance_swarm(fb, pos, hist, n_hist, t_origin, k0, n_ctrl, dt_ctrl, substeps
                     ubar[c, i] = row[c]
                 else:
                     ubar[c, i] = smooth_update(ubar[c, i], row[c], gp.alpha)
-                tw[c, i] = wrap_coordinate(pos[c, i], gp.box_size)
         elect(ubar[2], n_target, role)
         for i in prange(n):
             if role[i] == ROLE_TARGET:
@@ -120,17 +124,30 @@ def advance_swarm(fb, pos, hist, n_hist, t_origin, k0, n_ctrl, dt_ctrl, substeps
                 aim[i, 0] = 0.0
                 for c in range(3):
                     hd[c, i] = nb[c]
-                    tv[c, i] = row[c] + gp.v_s * nb[c]
-                    vbar[c, i] = tv[c, i] if k == 0 else smooth_update(vbar[c, i], tv[c, i],
-                                                                       gp.alpha)
+                    v = row[c] + gp.v_s * nb[c]
+                    vbar[c, i] = v if k == 0 else smooth_update(vbar[c, i], v, gp.alpha)
+        m = 0
+        for i in range(n):
+            if role[i] == ROLE_TARGET:
+                for c in range(3):
+                    ttw[c, m] = wrap_coordinate(pos[c, i], gp.box_size)
+                    ttv[c, m] = ctrl[i, c] + gp.v_s * hd[c, i]
+                    ttvb[c, m] = vbar[c, i]
+                tmap[m] = i
+                m += 1
+        tw = ttw[:, :m]
+        tv = ttv[:, :m]
+        tvb = ttvb[:, :m]
         for i in prange(n):
             if role[i] == ROLE_PURSUER:
                 row = ctrl[i]
                 nb = row[12:15]
+                rec4 = rec4_all[i]
                 mode_all[i] = decide(pos[0, i], pos[1, i], pos[2, i], row[0:3], row[3:12],
-                                     ubar[:, i], t_k, tw, tv, vbar, role, i, dummy_tz,
-                                     t_origin, dt_ctrl, gp, scratch_idx[i], scratch_d2[i], nb,
-                                     aim[i], rec4_all[i])
+                                     ubar[:, i], t_k, tw, tv, tvb, dummy_tz, t_origin, dt_ctrl,
+                                     gp, scratch_idx[i], scratch_d2[i], nb, aim[i], rec4)
+                if rec4[0] >= 0:
+                    rec4[0] = tmap[int(rec4[0])]
                 for c in range(3):
                     hd[c, i] = nb[c]
         for i in prange(n):
@@ -140,7 +157,6 @@ def advance_swarm(fb, pos, hist, n_hist, t_origin, k0, n_ctrl, dt_ctrl, substeps
                 for c in range(3):
                     v = row[c] + gp.v_s * hd[c, i]
                     vbar[c, i] = v if k == 0 else smooth_update(vbar[c, i], v, gp.alpha)
-            nb = row[12:15]
             record_guided(i, kk, pos, row, gp.v_s, hd[:, i], mode_all[i], rec4_all[i],
                           ubar[:, i], rec)
             rec_role[kk, i] = role[i]

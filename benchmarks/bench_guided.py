@@ -1,0 +1,139 @@
+"""Benchmark: guided and swarm control steps against a local step, and the target search.
+
+Prints per-swimmer-step costs (ns) measured in the same process on the same 64^3 gridded
+flow, as ratios to a local (surfing) step, for greedy and predictive control at
+N_target = 1e3 and 1e4, and for the swarm at N = 1e3 and 1e4; and the cost of finding the 50
+nearest of M targets for N swimmers with the brute-force numba search (which honours the
+image rule exactly) next to ``scipy.spatial.cKDTree(boxsize=L)`` (minimum image only: it
+cannot express the rule, so it is a lower bound for a tree-based search).
+
+    python benchmarks/bench_guided.py [--quick]
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import time
+
+import numpy as np
+
+from turbnav import guidance as G
+from turbnav import strategies as S
+from turbnav import swarm as W
+from turbnav._numba import set_threads
+from turbnav.analytic import random_modes, sample_on_grid
+from turbnav.fields import GridFlow
+from turbnav.integrate import simulate
+
+L = 2 * np.pi
+
+
+def _flow(n=64, frames=6, dt=0.05):
+    times = np.arange(frames) * dt
+    return GridFlow(sample_on_grid(random_modes(40, 6, seed=1, amplitude=1.0), n, times, L),
+                    times, dt, L)
+
+
+def _targets(M, times, seed=2):
+    rng = np.random.default_rng(seed)
+    start = rng.uniform(0, L, (3, M))
+    v = rng.normal(size=(3, M)) * 0.5
+    v[2] += 1.0
+    pos = start[None] + times[:, None, None] * v[None]
+    return G.TargetPaths(times=times, pos=pos, vel=np.repeat(v[None], times.size, axis=0))
+
+
+def _best(fn, repeat):
+    best = math.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--threads", type=int, default=1)
+    a = ap.parse_args(argv)
+    set_threads(a.threads)
+    flow = _flow()
+    dt, n_ctrl, sub = 0.005, (10 if a.quick else 40), 10
+    T = n_ctrl * dt
+    times = np.arange(n_ctrl + 1) * dt
+    rep = 2 if a.quick else 3
+    # radii as in the embedded flow: r_track = 10 eta ~ 0.64 (paper variant) and a small one
+    # (0.05) where almost every swimmer intercepts: the expensive case
+    params = {"r_track 0.64": G.GuidedParams(0.64, math.inf, 0.64, 1.2, 50),
+              "r_track 0.05": G.GuidedParams(0.05, math.inf, 0.05, 1.2, 50)}
+    kw = dict(T_E=2.3, baseline_code=S.SURF, baseline_param=0.7, substeps=sub, t_start=0.0)
+    print(f"per swimmer-step cost, {a.threads} thread(s), 64^3 grid flow, {n_ctrl} control "
+          f"intervals x {sub} substeps")
+    for N in (1000,) if a.quick else (1000, 10000):
+        pos0 = np.random.default_rng(0).uniform(0, L, (3, N))
+        steps = N * n_ctrl * sub
+        simulate(flow, pos0[:, :10], 1.0, 2 * dt, dt, substeps=sub, strategy_code=S.SURF,
+                 strategy_param=0.7, t_start=0.0)
+        t_loc = _best(lambda: simulate(flow, pos0, 1.0, T, dt, substeps=sub,
+                                       strategy_code=S.SURF, strategy_param=0.7,
+                                       t_start=0.0), rep) / steps
+        print(f"N = {N}: local (surf) step {t_loc * 1e9:.0f} ns")
+        if N == 1000:
+            for M in (1000, 10000):
+                tg = _targets(M, times)
+                for name, p in params.items():
+                    for strat, label in ((G.GREEDY, "greedy"), (G.PRED, "pred")):
+                        G.simulate_guided(flow, pos0[:, :10], 1.0, 2 * dt, dt,
+                                          _targets(M, times[:3]), p, strat, **kw)
+                        t = _best(lambda: G.simulate_guided(flow, pos0, 1.0, T, dt, tg, p, strat,
+                                                            **kw), rep) / steps
+                        print(f"  guided {label:6s} N_target = {M:5d}, {name}: {t * 1e9:6.0f} ns"
+                              f" = {t / t_loc:.2f} x local")
+        for p_t in (0.1, 0.5):
+            p = params["r_track 0.64"]
+            W.simulate_swarm(flow, pos0[:, :20], 1.0, 2 * dt, dt, p, p_t, 1.0, **kw)
+            t = _best(lambda: W.simulate_swarm(flow, pos0, 1.0, T, dt, p, p_t, 1.0, **kw),
+                      rep) / steps
+            print(f"  swarm p_target = {p_t}: {t * 1e9:6.0f} ns = {t / t_loc:.2f} x local")
+
+    # the search alone: 50 nearest of M targets for N swimmers, per swimmer
+    from scipy.spatial import cKDTree
+
+    rng = np.random.default_rng(5)
+    for M in (1000, 10000):
+        N = 1000
+        sw = rng.uniform(0, L, (3, N))
+        tw = rng.uniform(0, L, (3, M))
+        idx = np.zeros(50, np.int64)
+        d2 = np.zeros(50)
+
+
+        search = _brute(sw, tw, idx, d2)
+        t_b = _best(search, 3) / N
+        tree_build = _best(lambda: cKDTree(tw.T, boxsize=L), 3)
+        tree = cKDTree(tw.T, boxsize=L)
+        t_q = _best(lambda: tree.query(sw.T, k=50), 3) / N
+        print(f"50 nearest of {M}: brute force (numba, image rule exact) {t_b * 1e6:.2f} us/"
+              f"swimmer; cKDTree {t_q * 1e6:.2f} us/swimmer + build {tree_build * 1e3:.2f} ms "
+              "per control time")
+
+
+
+
+def _brute(sw, tw, idx, d2):
+    from numba import njit
+
+    @njit(cache=True)
+    def run(sw, tw, idx, d2):
+        s = 0
+        for i in range(sw.shape[1]):
+            s += G.nearest_targets(sw[0, i], sw[1, i], sw[2, i], tw, L, np.inf, 50, idx, d2)
+        return s
+
+    run(sw, tw, idx, d2)
+    return lambda: run(sw, tw, idx, d2)
+
+
+if __name__ == "__main__":
+    main()
