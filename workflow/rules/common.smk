@@ -28,3 +28,9 @@ def local_runs_at(vs):
     return ([f"{LOCAL_DIR}/vs{vs}/up-0.zarr"]
             + [f"{LOCAL_DIR}/vs{vs}/cga-{t}.zarr" for t in THETAS]
             + [f"{LOCAL_DIR}/vs{vs}/surf-{t}.zarr" for t in TAUS])
+
+
+def split_present(speeds, simulated):
+    """Speeds (formatted) asked for, split into those simulated and those missing."""
+    want = [fmt_value(v) for v in speeds]
+    return [v for v in want if v in simulated], [v for v in want if v not in simulated]
