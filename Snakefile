@@ -25,6 +25,11 @@ include: "workflow/rules/common.smk"
 include: "workflow/rules/flow.smk"
 include: "workflow/rules/local.smk"
 include: "workflow/rules/guided.smk"
+if config["flow"]["source"] == "jhtdb":
+
+    include: "workflow/rules/jhtdb.smk"
+
+
 include: "workflow/rules/figures.smk"
 
 

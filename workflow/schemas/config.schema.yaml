@@ -11,7 +11,7 @@ properties:
     additionalProperties: false
     properties:
       name: {type: string, pattern: "^[A-Za-z0-9_.-]+$", description: "folder name under results/flow"}
-      source: {enum: [dns, store], description: "where the flow comes from"}
+      source: {enum: [dns, store, jhtdb], description: "where the flow comes from"}
       dns:
         type: object
         additionalProperties: false
@@ -29,6 +29,62 @@ properties:
         additionalProperties: false
         properties:
           path: {type: ["string", "null"]}
+      jhtdb:
+        type: object
+        additionalProperties: false
+        description: "JHTDB flow source (turbnav.jhtdb); token from the environment variable token_env"
+        properties:
+          dataset: {type: string, description: "JHTDB dataset title, e.g. isotropic1024coarse"}
+          mode: {enum: [points, cutout], description: "point queries (JHTDBFlow) or a cutout into the flow store"}
+          token_env: {type: string, pattern: "^[A-Za-z_][A-Za-z0-9_]*$", description: "name of the environment variable holding the token (never the token itself)"}
+          velocity_method: {enum: [none, lag4, lag6, lag8, m1q4, m2q8]}
+          gradient_method: {enum: [m1q4, m2q8, fd4noint, fd6noint, fd8noint, fd4lag4]}
+          time_method: {enum: [pchip, linear], description: "pchip on the server, or two 'none' queries combined linearly"}
+          max_points: {type: integer, minimum: 1, maximum: 2000000, description: "points per request (4096 with the public testing token)"}
+          cache_dir: {type: ["string", "null"]}
+          rates_points_per_s: {type: array, minItems: 1, items: {type: number, exclusiveMinimum: 0}}
+          lockstep: {enum: [speed]}
+          retry:
+            type: object
+            additionalProperties: false
+            properties:
+              max_attempts: {type: integer, minimum: 1}
+              base_delay_s: {type: number, minimum: 0}
+              max_delay_s: {type: number, minimum: 0}
+              jitter: {type: number, minimum: 0, maximum: 1}
+              min_split_points: {type: integer, minimum: 1}
+          constants:
+            type: object
+            additionalProperties: false
+            properties:
+              nu: {type: number, exclusiveMinimum: 0}
+              u_prime: {type: number, exclusiveMinimum: 0, description: "rms of one velocity component"}
+              epsilon: {type: number, exclusiveMinimum: 0}
+              eta: {type: number, exclusiveMinimum: 0}
+              tau_eta: {type: number, exclusiveMinimum: 0}
+              taylor_lambda: {type: number, exclusiveMinimum: 0}
+              Re_lambda: {type: number, exclusiveMinimum: 0}
+              integral_length: {type: number, exclusiveMinimum: 0}
+              T_L: {type: number, exclusiveMinimum: 0}
+              T_E: {type: ["number", "null"], exclusiveMinimum: 0}
+              grid_n: {type: integer, minimum: 4}
+              box_size: {type: number, exclusiveMinimum: 0}
+              dt_frame: {type: number, exclusiveMinimum: 0}
+              t_start: {type: number}
+              t_end: {type: number}
+              time_steps: {type: integer, minimum: 2}
+              k_max: {type: number, exclusiveMinimum: 0}
+          cutout:
+            type: ["object", "null"]
+            additionalProperties: false
+            properties:
+              x: {type: array, minItems: 2, maxItems: 2, items: {type: integer, minimum: 1}, description: "[first, last] grid index, 1-based inclusive"}
+              y: {type: array, minItems: 2, maxItems: 2, items: {type: integer, minimum: 1}}
+              z: {type: array, minItems: 2, maxItems: 2, items: {type: integer, minimum: 1}}
+              t: {type: array, minItems: 2, maxItems: 2, items: {type: integer, minimum: 1}, description: "[first, last] time index, 1-based inclusive"}
+              stride: {type: integer, minimum: 1}
+              t_stride: {type: integer, minimum: 1}
+              max_points_per_request: {type: integer, minimum: 1}
   swimmers:
     type: object
     required: [n_swimmers, seed, dt_ctrl_tau_eta, substeps, sampling]

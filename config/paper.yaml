@@ -1,0 +1,67 @@
+# The paper's own flow: JHTDB isotropic1024coarse by point queries, the paper's speeds,
+# parameter grids and ensemble sizes. Merged over config/config.yaml:
+#   export JHTDB_AUTH_TOKEN=...            # your token; never put it in a config file
+#   python -m turbnav.jhtdb estimate --configfile config/paper.yaml    # cost first
+#   snakemake --cores 4 --resources jhtdb=1 --configfile config/paper.yaml
+# Needs the optional client: pip install -e ".[jhtdb]". Everything JHTDB-specific is tested
+# offline against a fake client only (no network here); see README "JHTDB".
+
+flow:
+  name: jhtdb1024coarse       # results/flow/<name>/, results/jhtdb/<name>/ (answer caches)
+  source: jhtdb
+  jhtdb:
+    dataset: isotropic1024coarse
+    mode: points              # points: JHTDBFlow; cutout: a sub-box into the flow store
+    token_env: JHTDB_AUTH_TOKEN
+    velocity_method: lag4     # JHTDB Lagrange-4, as our own gridded flows
+    gradient_method: fd4lag4  # 4th-order differences, Lagrange-4 interpolated
+    time_method: pchip        # server-side; 'linear' = two 'none' queries combined linearly
+    max_points: 2000000       # per request (the client's limit; 4096 with the testing token)
+    cache_dir: null           # default results/jhtdb/<flow.name>/ (one SQLite file per speed)
+    rates_points_per_s: [100, 1000, 10000]   # for the estimate; measure yours with a short run
+    retry: {max_attempts: 6, base_delay_s: 2.0, max_delay_s: 120.0, jitter: 0.5,
+            min_split_points: 64}
+    # Dataset constants for the units (the flow card is built from them, the data are never
+    # downloaded whole). JHTDB README-isotropic / public codes; see docs/readings.md.
+    constants:
+      nu: 1.85e-4
+      u_prime: 0.686          # rms of one component; u_rms = sqrt(3) u' (3-D norm, paper unit)
+      epsilon: 0.103
+      eta: 0.00280
+      tau_eta: 0.0424
+      taylor_lambda: 0.113
+      Re_lambda: 418
+      integral_length: 1.364
+      T_L: 1.99
+      T_E: null               # Eulerian integral time: not published; guided stages need it
+      grid_n: 1024
+      box_size: 6.283185307179586
+      dt_frame: 0.002         # stored frame interval
+      t_start: 0.0
+      t_end: 10.056           # 237 tau_eta: the paper's T
+      time_steps: 5024
+      k_max: 482.7          # sqrt(2) n / 3 (k_max eta ~ 1.35)
+
+swimmers:
+  n_swimmers: 1000            # paper: 1000 trajectories per run
+  seed: 20261213
+  dt_ctrl_tau_eta: 0.05       # paper: Delta t ~ 0.05 tau_eta
+  substeps: 10                # paper: AB step 0.1 Delta t
+  # u and A sampled at control times only, frozen linear model in between (the paper's
+  # "sample the flow velocity and gradients at intervals dt"); required here because every
+  # other evaluation would be a network round trip
+  sampling: paper
+  duration_tau_eta: null      # the whole dataset, t in [0, 10.056]
+
+local:
+  v_s: [0.22, 0.44, 0.89, 1.33, 2.0, 3.0, 4.0]          # u_rms
+  theta_c_deg: [10, 20, 30, 45, 60, 75]
+  tau_surf_tau_eta: [0.25, 0.5, 1.0, 2.0, 4.0, 8.0]
+  distributions_at: [0.22, 2.0]
+
+targets:
+  n_target: 1000
+
+threads:
+  flow: 1
+  swimmers: 1

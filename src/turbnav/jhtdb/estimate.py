@@ -1,0 +1,82 @@
+"""Cost of a JHTDB configuration before anything runs: points, requests and time at given rates."""
+from __future__ import annotations
+
+import math
+
+from .settings import card_from_constants, jhtdb_block
+
+__all__ = ["estimate", "format_estimate"]
+
+
+def estimate(config: dict, rates=None) -> dict:
+    """Points and time a config needs (pure arithmetic, no network, no client import).
+
+    Point mode: every swimmer of every local run is sampled at every control time including
+    the last, once per quantity (velocity and gradient) and, with ``time_method: linear``,
+    at two stored frames. Runs of one speed go in one lockstep job, so the request count is
+    per speed and control time ``ceil(swimmers / max_points)`` batches times the requests per
+    batch. Cutout mode: grid points times time indices.
+    """
+    block = jhtdb_block(config)
+    rates = list(rates or block["rates_points_per_s"])
+    out = {"dataset": block["dataset"], "rates_points_per_s": rates}
+    cut = block.get("cutout") or {}
+    if block.get("mode", "points") == "cutout":
+        from .cutout import plan_requests, strided_lengths
+
+        r = [cut["x"], cut["y"], cut["z"], cut["t"]]
+        s = [cut.get("stride", 1)] * 3 + [cut.get("t_stride", 1)]
+        n = strided_lengths(r, s)
+        pts = int(n[0] * n[1] * n[2] * n[3])
+        out.update(mode="cutout", points=pts,
+                   requests=len(plan_requests(r, s, cut.get("max_points_per_request", 200 ** 3))),
+                   bytes=pts * 12)
+    else:
+        card = card_from_constants(block)
+        sw, loc = config["swimmers"], config["local"]
+        dt_ctrl = sw["dt_ctrl_tau_eta"] * card["tau_eta"]
+        T = card["duration"] if sw.get("duration_tau_eta") is None else sw["duration_tau_eta"] * card["tau_eta"]
+        n_ctrl = int(math.floor(T / dt_ctrl * (1.0 + 1e-9)))
+        runs_per_speed = 1 + len(loc["theta_c_deg"]) + len(loc["tau_surf_tau_eta"])
+        n_speeds = len(loc["v_s"])
+        swimmers_per_speed = sw["n_swimmers"] * runs_per_speed
+        per_batch = 2 * (1 if block["time_method"] == "pchip" else 2)
+        positions = n_speeds * swimmers_per_speed * (n_ctrl + 1)
+        batches = math.ceil(swimmers_per_speed / int(block["max_points"]))
+        out.update(mode="points", speeds=n_speeds, runs=n_speeds * runs_per_speed,
+                   swimmers_per_speed=swimmers_per_speed, control_times=n_ctrl + 1,
+                   dt_ctrl=dt_ctrl, duration=T, positions=positions,
+                   points=positions * per_batch,
+                   requests=n_speeds * (n_ctrl + 1) * batches * per_batch,
+                   bytes=positions * 4 * (3 + 9) * (per_batch // 2))
+    out["seconds"] = {r: out["points"] / r for r in rates}
+    return out
+
+
+def _human(s: float) -> str:
+    if s < 120:
+        return f"{s:.0f} s"
+    if s < 7200:
+        return f"{s / 60:.1f} min"
+    if s < 3 * 86400:
+        return f"{s / 3600:.1f} h"
+    return f"{s / 86400:.1f} days"
+
+
+def format_estimate(e: dict) -> str:
+    lines = [f"JHTDB {e['dataset']}, {e['mode']} mode"]
+    if e["mode"] == "points":
+        lines.append(f"  {e['runs']} runs ({e['speeds']} speeds x "
+                     f"{e['runs'] // e['speeds']} strategies/parameters), "
+                     f"{e['swimmers_per_speed']} swimmers per lockstep job (one per speed)")
+        lines.append(f"  {e['control_times']} control times (dt_ctrl {e['dt_ctrl']:.6g}, "
+                     f"duration {e['duration']:.6g}, simulation units)")
+        lines.append(f"  {e['positions']:.4g} sampled positions -> {e['points']:.4g} point "
+                     f"queries (velocity + gradient) in {e['requests']:.4g} requests, "
+                     f"{e['bytes'] / 1e9:.3g} GB of answers in the cache")
+    else:
+        lines.append(f"  {e['points']:.4g} grid points in {e['requests']} requests, "
+                     f"{e['bytes'] / 1e9:.3g} GB")
+    for r, s in e["seconds"].items():
+        lines.append(f"  at {r:>8g} points/s: {_human(s)}")
+    return "\n".join(lines)

@@ -1,0 +1,147 @@
+"""The ``flow.jhtdb`` config block: defaults, start-up checks, and building the flow from it.
+
+Nothing here imports the client at module import; :func:`check_startup` imports it only when
+``flow.source`` is ``jhtdb``.
+"""
+from __future__ import annotations
+
+import copy
+import importlib.util
+import math
+
+from ..config import ConfigError
+from .client import DEFAULT_TOKEN_ENV, JHTDBService, RetryPolicy, read_token
+from .errors import MissingTokenError
+
+__all__ = ["DEFAULTS", "ISOTROPIC1024COARSE", "jhtdb_block", "card_from_constants",
+           "check_startup", "build_service", "build_flow", "preflight"]
+
+#: dataset constants of isotropic1024coarse (JHTDB README-isotropic and the values used by
+#: public codes; see docs/readings.md). u_prime is the rms of one component.
+ISOTROPIC1024COARSE = {
+    "nu": 1.85e-4, "u_prime": 0.686, "epsilon": 0.103, "eta": 0.00280, "tau_eta": 0.0424,
+    "taylor_lambda": 0.113, "Re_lambda": 418.0, "integral_length": 1.364, "T_L": 1.99,
+    "T_E": None, "grid_n": 1024, "box_size": 2 * math.pi, "dt_frame": 0.002,
+    "t_start": 0.0, "t_end": 10.056, "time_steps": 5024,
+    # phase-shift dealiasing with truncation at sqrt(2) n / 3 (k_max eta ~ 1.35)
+    "k_max": math.sqrt(2.0) * 1024 / 3.0,
+}
+
+DEFAULTS = {
+    "dataset": "isotropic1024coarse",
+    "mode": "points",                  # points (JHTDBFlow) | cutout (download into a store)
+    "token_env": DEFAULT_TOKEN_ENV,
+    "velocity_method": "lag4",
+    "gradient_method": "fd4lag4",
+    "time_method": "pchip",
+    "max_points": 2_000_000,
+    "cache_dir": None,                 # default: results/jhtdb/<flow.name>/
+    "retry": {"max_attempts": 6, "base_delay_s": 2.0, "max_delay_s": 120.0, "jitter": 0.5,
+              "min_split_points": 64},
+    "rates_points_per_s": [100, 1000, 10000],
+    "lockstep": "speed",               # one job per speed carries all its runs
+    "constants": ISOTROPIC1024COARSE,
+    "cutout": None,
+}
+
+
+def _merge(base: dict, over: dict | None) -> dict:
+    out = copy.deepcopy(base)
+    for k, v in (over or {}).items():
+        if isinstance(v, dict) and isinstance(out.get(k), dict):
+            out[k] = _merge(out[k], v)
+        else:
+            out[k] = copy.deepcopy(v)
+    return out
+
+
+def jhtdb_block(config: dict) -> dict:
+    """``flow.jhtdb`` merged over :data:`DEFAULTS`."""
+    return _merge(DEFAULTS, (config.get("flow") or {}).get("jhtdb"))
+
+
+def card_from_constants(block: dict) -> dict:
+    """A flow card from the dataset constants (the data are never downloaded whole).
+
+    ``u_rms`` is the 3-D norm ``sqrt(3) u'`` (the paper's unit; SPEC section 2); ``u_eta =
+    eta / tau_eta``. ``T_E`` (Eulerian integral time) is not published: NaN unless given.
+    """
+    c = block["constants"]
+    u_rms = math.sqrt(3.0) * c["u_prime"]
+    duration = c["t_end"] - c["t_start"]
+    T_E = float("nan") if c.get("T_E") is None else float(c["T_E"])
+    return {
+        "source": f"jhtdb:{block['dataset']} (dataset constants, not computed)",
+        "u_rms": u_rms, "u_prime": c["u_prime"], "epsilon": c["epsilon"], "eta": c["eta"],
+        "tau_eta": c["tau_eta"], "u_eta": c["eta"] / c["tau_eta"],
+        "taylor_lambda": c["taylor_lambda"], "Re_lambda": c["Re_lambda"],
+        "integral_length": c["integral_length"], "T_L": c["T_L"], "T_E": T_E,
+        "T_E_tau_eta": T_E / c["tau_eta"], "nu": c["nu"], "box_size": c["box_size"],
+        "grid_n": c["grid_n"], "k_max": c["k_max"], "k_max_eta": c["k_max"] * c["eta"],
+        "L_box_over_eta": c["box_size"] / c["eta"], "duration": duration,
+        "duration_tau_eta": duration / c["tau_eta"], "duration_T_L": duration / c["T_L"],
+        "frame_interval": c["dt_frame"], "frame_interval_tau_eta": c["dt_frame"] / c["tau_eta"],
+        "n_frames": c["time_steps"],
+    }
+
+
+def check_startup(config: dict, environ=None) -> None:
+    """For ``flow.source: jhtdb``: the client is installed and the token variable is set.
+
+    Raises :class:`turbnav.config.ConfigError` naming everything that is missing. Does
+    nothing (and imports nothing) for any other source.
+    """
+    if (config.get("flow") or {}).get("source") != "jhtdb":
+        return
+    block = jhtdb_block(config)
+    problems = []
+    if block["mode"] == "points" and (config.get("swimmers") or {}).get("sampling") != "paper":
+        problems.append("config key swimmers.sampling: must be 'paper' with flow.source 'jhtdb' "
+                        "in point mode (u and A at control times only: every other evaluation "
+                        "would be a network round trip)")
+    if importlib.util.find_spec("givernylocal") is None:
+        problems.append("config key flow.source: 'jhtdb' needs the JHTDB client package "
+                        "'givernylocal', which is not installed; install the extra: "
+                        "pip install -e \".[jhtdb]\"")
+    try:
+        read_token(block["token_env"], environ)
+    except MissingTokenError as e:
+        problems.append(f"config key flow.jhtdb.token_env: {e}")
+    if problems:
+        raise ConfigError("invalid configuration:\n  " + "\n  ".join(problems))
+
+
+def build_service(block: dict, client=None, environ=None, **kw) -> JHTDBService:
+    """A :class:`JHTDBService` from the block (token from the environment)."""
+    token = read_token(block["token_env"], environ)
+    retry = RetryPolicy(**block["retry"])
+    return JHTDBService(block["dataset"], token, client=client, retry=retry, **kw)
+
+
+def build_flow(block: dict, service: JHTDBService, cache_path=None, progress=None):
+    """A :class:`JHTDBFlow` over ``service`` with the cache at ``cache_path``."""
+    from .cache import AnswerCache
+    from .flow import JHTDBFlow
+
+    c = block["constants"]
+    return JHTDBFlow(service, AnswerCache(cache_path), velocity_method=block["velocity_method"],
+                     gradient_method=block["gradient_method"], time_method=block["time_method"],
+                     t_range=(c["t_start"], c["t_end"]), dt_frame=c["dt_frame"],
+                     box_size=c["box_size"], max_points=int(block["max_points"]),
+                     progress=progress)
+
+
+def preflight(config: dict, client=None, environ=None, **kw) -> dict:
+    """Check the client, the token and the service with one one-point query.
+
+    Raises :class:`JHTDBError` (MissingClientError, MissingTokenError, AuthError,
+    ServiceUnavailable, ...) with a message that never contains the token.
+    """
+    block = jhtdb_block(config)
+    service = build_service(block, client=client, environ=environ, **kw)
+    if client is None:
+        service.client  # noqa: B018 - MissingClientError here, before any query
+    service.check(t=block["constants"]["t_start"], method=block["velocity_method"])
+    return {"dataset": block["dataset"], "ok": True, "requests": service.requests}
+
+

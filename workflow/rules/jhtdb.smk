@@ -1,0 +1,95 @@
+# JHTDB flow source (flow.source: jhtdb). The Snakefile includes this file only for that
+# source, so a default or offline run never reaches (or imports) the client.
+#   point mode : one lockstep job per speed carries every run of that speed (one request per
+#                control time for all their swimmers), answers cached in SQLite, resumable
+#   cutout mode: getCutout of a sub-box into the flow store; the usual rules run on it
+# The jhtdb resource keeps requests to the service serial: run with --resources jhtdb=1.
+# JHTDB jobs are local rules: cluster compute nodes often have no outbound network, and the
+# jobs mostly wait on the service.
+from turbnav.jhtdb.settings import check_startup, jhtdb_block
+
+# Client installed and token set, before any job is scheduled (the token itself is read from
+# the environment inside the jobs and never passed through params or logs).
+check_startup(config)
+
+JHTDB = jhtdb_block(config)
+JHTDB_DIR = JHTDB["cache_dir"] or f"results/jhtdb/{FLOW}"
+JHTDB_CHECK = f"{JHTDB_DIR}/preflight.json"
+
+localrules: jhtdb_check
+
+
+rule jhtdb_check:
+    output:
+        JHTDB_CHECK,
+    log:
+        f"{LOGS}/jhtdb/{FLOW}/check.log",
+    resources:
+        jhtdb=1,
+    params:
+        config=config,
+    conda:
+        CONDA_ENV
+    script:
+        "../scripts/jhtdb_check.py"
+
+
+if JHTDB["mode"] == "cutout":
+
+    localrules: jhtdb_cutout
+
+    rule jhtdb_cutout:
+        input:
+            check=JHTDB_CHECK,
+        output:
+            store=directory(FLOW_STORE),
+        log:
+            f"{LOGS}/jhtdb/{FLOW}/cutout.log",
+        resources:
+            jhtdb=1,
+        params:
+            config=config,
+            parts=f"{JHTDB_DIR}/cutout-parts",
+        conda:
+            CONDA_ENV
+        script:
+            "../scripts/jhtdb_cutout.py"
+
+else:
+
+    localrules: jhtdb_card, jhtdb_speed
+    ruleorder: jhtdb_card > flow_card
+    ruleorder: jhtdb_speed > local_run
+
+    rule jhtdb_card:
+        output:
+            card=FLOW_CARD,
+        log:
+            f"{LOGS}/jhtdb/{FLOW}/card.log",
+        params:
+            config=config,
+        conda:
+            CONDA_ENV
+        script:
+            "../scripts/jhtdb_card.py"
+
+    rule jhtdb_speed:
+        input:
+            check=JHTDB_CHECK,
+            card=FLOW_CARD,
+        output:
+            [directory(p) for p in local_runs_at("{vs}")],
+        wildcard_constraints:
+            vs=r"[0-9.e+-]+",
+        log:
+            f"{LOGS}/jhtdb/{FLOW}/vs{{vs}}.log",
+        resources:
+            jhtdb=1,
+        params:
+            config=config,
+            cache=lambda wc: f"{JHTDB_DIR}/answers-vs{wc.vs}.sqlite",
+        threads: 1
+        conda:
+            CONDA_ENV
+        script:
+            "../scripts/jhtdb_speed.py"

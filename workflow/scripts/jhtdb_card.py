@@ -1,0 +1,7 @@
+"""Snakemake script: flow card of the JHTDB dataset from its published constants."""
+from turbnav.progress import tee_output
+
+with tee_output(snakemake.log[0]):
+    from turbnav.jhtdb.jobs import card_job
+
+    card_job(snakemake.params.config, snakemake.output.card)
