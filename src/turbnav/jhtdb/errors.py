@@ -19,7 +19,7 @@ __all__ = ["JHTDBError", "TransientError", "PermanentError", "AuthError", "Missi
 
 REDACTED = "<redacted>"
 # authToken=... (getData), token=... (getCutout), auth_token: ... (JSON bodies)
-_TOKEN_IN_URL = re.compile(r"(?i)((?:auth_?token|token)\s*[=:]\s*['\"]?)([^&\s'\",)]+)")
+_TOKEN_IN_URL = re.compile(r"(?i)((?:auth_?token|token)['\"]?\s*[=:]\s*['\"]?)([^&\s'\",)]+)")
 _HTTP_CODE = re.compile(r"HTTP Error (\d{3})")
 
 

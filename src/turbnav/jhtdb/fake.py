@@ -161,13 +161,13 @@ class FakeGiverny:
         if cube.auth_token == TESTING_TOKEN and len(points) > 4096:
             raise Exception(f"too many points requested for the testing authorization token: "
                             f"{len(points)} > 4096")
-        sint = spatial_method_original + ("" if spatial_operator == "field" else "_" + spatial_operator)
+        sint = spatial_method_original  # the client sends the method as given, the operator apart
         url = (f"/turbulence-svc/values?authToken={cube.auth_token}&dataset={cube.dataset_title}"
                f"&function=GetVariable&var={var}&t={timepoint_original}&sint={sint}"
                f"&sop={spatial_operator}&tint={temporal_method}&timepoint_end={option[0]}"
                f"&delta_t={option[1]}")
         self._before_call(cube, url, {"fn": "getData", "t": float(timepoint_original),
-                                      "tint": temporal_method, "sint": sint,
+                                      "tint": temporal_method, "sint": sint, "sop": spatial_operator,
                                       "n": int(len(points))})
         # the service sees the points as the client formats them ("%.8f")
         text = "\n".join(["\t".join(["%.8f" % c for c in p]) for p in points])
