@@ -44,6 +44,7 @@ properties:
           cache_dir: {type: ["string", "null"]}
           rates_points_per_s: {type: array, minItems: 1, items: {type: number, exclusiveMinimum: 0}}
           lockstep: {enum: [speed]}
+          fake_client: {type: boolean, description: "tests only: answers from an analytic flow, never from JHTDB"}
           retry:
             type: object
             additionalProperties: false

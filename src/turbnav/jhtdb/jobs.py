@@ -58,7 +58,9 @@ def speed_job(config: dict, vs: float, outputs, cache_path, client=None, environ
                              sampling=sw["sampling"], duration_tau_eta=sw.get("duration_tau_eta")))
     dss = run_speed_group(flow, card, specs, progress=progress)
     for ds, p in zip(dss, outputs):
-        ds.attrs["flow_source"] = f"jhtdb:{block['dataset']}"
+        ds.attrs["flow_source"] = (f"FAKE offline double of jhtdb:{block['dataset']} (analytic "
+                                   "flow, flow.jhtdb.fake_client)" if block["fake_client"]
+                                   and client is None else f"jhtdb:{block['dataset']}")
         ds.attrs["jhtdb_query"] = json.dumps({"velocity_method": block["velocity_method"],
                                               "gradient_method": block["gradient_method"],
                                               "time_method": block["time_method"]})

@@ -42,6 +42,9 @@ DEFAULTS = {
     "lockstep": "speed",               # one job per speed carries all its runs
     "constants": ISOTROPIC1024COARSE,
     "cutout": None,
+    # tests and offline demos only: answers come from an analytic flow (turbnav.jhtdb.fake),
+    # never from JHTDB; every output says so in its flow_source attribute
+    "fake_client": False,
 }
 
 
@@ -99,7 +102,7 @@ def check_startup(config: dict, environ=None) -> None:
         problems.append("config key swimmers.sampling: must be 'paper' with flow.source 'jhtdb' "
                         "in point mode (u and A at control times only: every other evaluation "
                         "would be a network round trip)")
-    if importlib.util.find_spec("givernylocal") is None:
+    if not block["fake_client"] and importlib.util.find_spec("givernylocal") is None:
         problems.append("config key flow.source: 'jhtdb' needs the JHTDB client package "
                         "'givernylocal', which is not installed; install the extra: "
                         "pip install -e \".[jhtdb]\"")
@@ -111,8 +114,24 @@ def check_startup(config: dict, environ=None) -> None:
         raise ConfigError("invalid configuration:\n  " + "\n  ".join(problems))
 
 
+def fake_client_for(block: dict):
+    """The offline double for ``fake_client: true``: a fixed random periodic mode flow."""
+    from ..analytic import random_modes
+    from ..fields import ModeFlow
+    from .fake import FakeGiverny
+
+    c = block["constants"]
+    modes = random_modes(12, 3, seed=20261214, L=c["box_size"],
+                         amplitude=math.sqrt(3.0) * c["u_prime"], omega=1.0)
+    return FakeGiverny(ModeFlow(modes, c["box_size"]), dataset=block["dataset"],
+                       t_range=(c["t_start"], c["t_end"]), dt_frame=c["dt_frame"],
+                       n=c["grid_n"], time_steps=c["time_steps"])
+
+
 def build_service(block: dict, client=None, environ=None, **kw) -> JHTDBService:
     """A :class:`JHTDBService` from the block (token from the environment)."""
+    if client is None and block["fake_client"]:
+        client = fake_client_for(block)
     token = read_token(block["token_env"], environ)
     retry = RetryPolicy(**block["retry"])
     return JHTDBService(block["dataset"], token, client=client, retry=retry, **kw)
@@ -139,8 +158,7 @@ def preflight(config: dict, client=None, environ=None, **kw) -> dict:
     """
     block = jhtdb_block(config)
     service = build_service(block, client=client, environ=environ, **kw)
-    if client is None:
-        service.client  # noqa: B018 - MissingClientError here, before any query
+    service.client  # noqa: B018 - MissingClientError here, before any query
     service.check(t=block["constants"]["t_start"], method=block["velocity_method"])
     return {"dataset": block["dataset"], "ok": True, "requests": service.requests}
 

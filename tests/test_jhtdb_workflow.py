@@ -1,0 +1,59 @@
+"""The JHTDB source through Snakemake, offline: start-up checks and an end-to-end run whose
+answers come from the fake client (flow.jhtdb.fake_client)."""
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIGS = [ROOT / "config" / "smoke.yaml", ROOT / "config" / "paper.yaml",
+           ROOT / "tests" / "data" / "jhtdb_smoke.yaml"]
+TOKEN = "SECRET-wf-55e1"
+
+
+def snakemake(workdir, *args, env_extra=None, configs=CONFIGS):
+    cmd = [sys.executable, "-m", "snakemake", *args, "-s", str(ROOT / "Snakefile"), "--directory",
+           str(workdir), "--cores", "2", "--resources", "jhtdb=1", "--configfile",
+           *map(str, configs)]
+    env = {k: v for k, v in os.environ.items() if k != "JHTDB_AUTH_TOKEN"}
+    env.update(env_extra or {})
+    return subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=1500)
+
+
+def test_paper_profile_without_token_stops_at_startup(tmp_path):
+    r = snakemake(tmp_path, "-n", configs=CONFIGS[1:2])
+    out = r.stdout + r.stderr
+    assert r.returncode != 0 and "JHTDB_AUTH_TOKEN" in out and "flow.jhtdb.token_env" in out
+    assert not (tmp_path / "results").exists()
+
+
+def test_paper_profile_dry_run_one_job_per_speed(tmp_path):
+    r = snakemake(tmp_path, "-n", configs=CONFIGS[1:2] + [CONFIGS[2]],
+                  env_extra={"JHTDB_AUTH_TOKEN": TOKEN})
+    out = r.stdout + r.stderr
+    assert r.returncode == 0, out[-3000:]
+    assert "jhtdb_speed" in out and "local_run" not in out and "flow_dns" not in out
+    assert TOKEN not in out
+
+
+@pytest.mark.slow
+def test_jhtdb_fake_end_to_end(tmp_path):
+    r = snakemake(tmp_path, env_extra={"JHTDB_AUTH_TOKEN": TOKEN})
+    assert r.returncode == 0, (r.stdout + r.stderr)[-5000:]
+    for f in ("results/figures/fig1.png", "results/local/jhtdbfake/optimum.csv",
+              "results/jhtdb/jhtdbfake/preflight.json", "results/flow/jhtdbfake/flow_card.json"):
+        assert (tmp_path / f).stat().st_size > 0, f
+    for f in tmp_path.rglob("*"):
+        if f.is_file():
+            assert TOKEN.encode() not in f.read_bytes(), f
+    assert TOKEN not in r.stdout + r.stderr
+    # asking again for a deleted run recomputes its speed's job entirely from the cache
+    import shutil
+    run = "results/local/jhtdbfake/vs2/cga-30.zarr"
+    shutil.rmtree(tmp_path / run)
+    r2 = snakemake(tmp_path, run, env_extra={"JHTDB_AUTH_TOKEN": TOKEN})
+    assert r2.returncode == 0, (r2.stdout + r2.stderr)[-4000:]
+    log = (tmp_path / "results/logs/jhtdb/jhtdbfake/vs2.log").read_text()
+    assert "0 batches fetched" in log and "0 client calls" in log
