@@ -514,6 +514,13 @@ def test_startup_check_names_what_is_missing(monkeypatch):
     with pytest.raises(ConfigError, match="swimmers.sampling"):
         settings.check_startup(cfg, environ={"MY_TOKEN": "x"})
     settings.check_startup({"flow": {"source": "dns"}}, environ={})  # no-op
+    # cutout mode as the workflow's flow: only a periodic (whole-grid) box
+    cut = _job_config(mode="cutout", cutout={"x": [1, 256], "y": [1, 256], "z": [1, 256],
+                                             "t": [1, 11]})
+    with pytest.raises(ConfigError, match="does not cover the whole periodic grid"):
+        settings.check_startup(cut, environ={"JHTDB_AUTH_TOKEN": "x"})
+    cut["flow"]["jhtdb"]["cutout"].update(x=[1, 1024], y=[1, 1024], z=[1, 1024], stride=8)
+    settings.check_startup(cut, environ={"JHTDB_AUTH_TOKEN": "x"})
 
 
 def test_preflight_stops_on_bad_token_or_dead_service(modes, tmp_path):

@@ -15,19 +15,23 @@ check_startup(config)
 JHTDB = jhtdb_block(config)
 JHTDB_DIR = JHTDB["cache_dir"] or f"results/jhtdb/{FLOW}"
 JHTDB_CHECK = f"{JHTDB_DIR}/preflight.json"
+# only what the jobs read, so unrelated config edits do not rerun them (params trigger)
+JHTDB_CFG = {"flow": {"source": "jhtdb", "jhtdb": JHTDB}}
+JHTDB_RUN_CFG = {**JHTDB_CFG, "swimmers": config["swimmers"]}
 
 localrules: jhtdb_check
 
 
+# temp: re-checked whenever a job that needs the service is about to run again
 rule jhtdb_check:
     output:
-        JHTDB_CHECK,
+        temp(JHTDB_CHECK),
     log:
         f"{LOGS}/jhtdb/{FLOW}/check.log",
     resources:
         jhtdb=1,
     params:
-        config=config,
+        config=JHTDB_CFG,
     conda:
         CONDA_ENV
     script:
@@ -48,7 +52,7 @@ if JHTDB["mode"] == "cutout":
         resources:
             jhtdb=1,
         params:
-            config=config,
+            config=JHTDB_CFG,
             parts=f"{JHTDB_DIR}/cutout-parts",
         conda:
             CONDA_ENV
@@ -67,7 +71,7 @@ else:
         log:
             f"{LOGS}/jhtdb/{FLOW}/card.log",
         params:
-            config=config,
+            config=JHTDB_CFG,
         conda:
             CONDA_ENV
         script:
@@ -86,7 +90,7 @@ else:
         resources:
             jhtdb=1,
         params:
-            config=config,
+            config=JHTDB_RUN_CFG,
             cache=lambda wc: f"{JHTDB_DIR}/answers-vs{wc.vs}.sqlite",
         threads: 1
         conda:

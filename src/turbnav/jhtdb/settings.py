@@ -102,6 +102,8 @@ def check_startup(config: dict, environ=None) -> None:
         problems.append("config key swimmers.sampling: must be 'paper' with flow.source 'jhtdb' "
                         "in point mode (u and A at control times only: every other evaluation "
                         "would be a network round trip)")
+    if block["mode"] == "cutout":
+        problems.extend(_cutout_problems(block))
     if not block["fake_client"] and importlib.util.find_spec("givernylocal") is None:
         problems.append("config key flow.source: 'jhtdb' needs the JHTDB client package "
                         "'givernylocal', which is not installed; install the extra: "
@@ -112,6 +114,35 @@ def check_startup(config: dict, environ=None) -> None:
         problems.append(f"config key flow.jhtdb.token_env: {e}")
     if problems:
         raise ConfigError("invalid configuration:\n  " + "\n  ".join(problems))
+
+
+def _cutout_problems(block: dict) -> list[str]:
+    from .cutout import is_periodic, strided_lengths
+
+    cut = block.get("cutout") or {}
+    missing = [k for k in ("x", "y", "z", "t") if k not in cut]
+    if missing:
+        return [f"config key flow.jhtdb.cutout.{k}: required in cutout mode ([first, last], "
+                "1-based inclusive index)" for k in missing]
+    r = [cut["x"], cut["y"], cut["z"], cut["t"]]
+    s = [cut.get("stride", 1)] * 3 + [cut.get("t_stride", 1)]
+    try:
+        n = strided_lengths(r, s)
+    except ConfigError as e:
+        return [str(e)]
+    out = []
+    if not (n[0] == n[1] == n[2]):
+        out.append(f"config key flow.jhtdb.cutout: the strided sub-box is {n[0]} x {n[1]} x {n[2]}; "
+                   "the flow store needs a cube")
+    if n[3] < 2:
+        out.append("config key flow.jhtdb.cutout.t: at least two time indices")
+    if not is_periodic(r, s, block["constants"]["grid_n"]):
+        out.append("config key flow.jhtdb.cutout: the sub-box does not cover the whole periodic "
+                   f"grid ({block['constants']['grid_n']} points per axis), so swimmers in it would "
+                   "wrap around a box that is not periodic; as the workflow's flow use the whole "
+                   "grid with a stride (x, y, z = [1, 1024], stride 8 gives 128^3), and download "
+                   "sub-boxes (flagged periodic=False) with turbnav.jhtdb.cutout.download_cutout")
+    return out
 
 
 def fake_client_for(block: dict):
