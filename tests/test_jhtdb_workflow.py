@@ -43,7 +43,7 @@ def test_jhtdb_fake_end_to_end(tmp_path):
     r = snakemake(tmp_path, env_extra={"JHTDB_AUTH_TOKEN": TOKEN})
     assert r.returncode == 0, (r.stdout + r.stderr)[-5000:]
     for f in ("results/figures/fig1.png", "results/local/jhtdbfake/optimum.csv",
-              "results/jhtdb/jhtdbfake/preflight.json", "results/flow/jhtdbfake/flow_card.json"):
+              "results/logs/jhtdb/jhtdbfake/check.log", "results/flow/jhtdbfake/flow_card.json"):
         assert (tmp_path / f).stat().st_size > 0, f
     for f in tmp_path.rglob("*"):
         if f.is_file():

@@ -37,11 +37,13 @@ __all__ = ["LockstepRun", "run_lockstep", "run_speed_group", "count_points"]
 # the frozen-model interval never evaluates the flow: the arguments of an empty mode flow
 # (the same argument types as every analytic flow, so no extra compilation)
 _NO_FLOW = ModeFlow(np.zeros((0, 10))).kernel_args()
+#: no re-aiming inside the interval: headings are held (see turbnav.integrate.swimmer_interval)
+_NO_AIM = np.empty((0, 7))
 
 
 def _advance(pos, hist, n_hist, t_k, t_k1, substeps, v_s, hd, ctrl, rec_pos, rec_vel, rec_nz, k):
-    advance_interval(*_NO_FLOW, pos, hist, n_hist, t_k, t_k1, substeps, v_s, hd, SAMPLING_PAPER,
-                     ctrl, True, rec_pos, rec_vel, rec_nz, k)
+    advance_interval(_NO_FLOW, pos, hist, n_hist, t_k, t_k1, substeps, v_s, hd, _NO_AIM,
+                     SAMPLING_PAPER, ctrl, True, rec_pos, rec_vel, rec_nz, k)
 
 
 @dataclass
