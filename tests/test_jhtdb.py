@@ -18,9 +18,20 @@ from turbnav.analytic import random_modes
 from turbnav.config import ConfigError
 from turbnav.fields import ModeFlow
 from turbnav.jhtdb.cache import AnswerCache, request_key
-from turbnav.jhtdb.client import GRADIENT_COLUMNS, VELOCITY_COLUMNS, JHTDBService, RetryPolicy, format_points
-from turbnav.jhtdb.errors import (AuthError, JHTDBError, PermanentError, ServiceUnavailable,
-                                  TransientError, redact)
+from turbnav.jhtdb.client import (
+    GRADIENT_COLUMNS,
+    VELOCITY_COLUMNS,
+    JHTDBService,
+    RetryPolicy,
+    format_points,
+)
+from turbnav.jhtdb.errors import (
+    AuthError,
+    JHTDBError,
+    PermanentError,
+    ServiceUnavailable,
+    redact,
+)
 from turbnav.jhtdb.fake import TESTING_TOKEN, FakeGiverny
 from turbnav.jhtdb.flow import JHTDBFlow
 

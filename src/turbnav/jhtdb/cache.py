@@ -40,7 +40,7 @@ def request_key(dataset: str, var: str, operator: str, spatial_method: str,
     h.update(text.encode())
     desc = {"dataset": dataset, "var": var, "operator": operator,
             "spatial_method": spatial_method, "temporal_method": temporal_method,
-            "time": float(t), "n_points": int(len(points))}
+            "time": float(t), "n_points": len(points)}
     return h.hexdigest(), desc
 
 

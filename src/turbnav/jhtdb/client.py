@@ -21,12 +21,28 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import (JHTDBError, MissingClientError, MissingTokenError,
-                     PermanentError, ServiceUnavailable, TransientError, classify, redact,
-                     silence_url_logging)
+from .errors import (
+    JHTDBError,
+    MissingClientError,
+    MissingTokenError,
+    PermanentError,
+    ServiceUnavailable,
+    TransientError,
+    classify,
+    redact,
+    silence_url_logging,
+)
 
-__all__ = ["RetryPolicy", "JHTDBService", "load_client", "read_token", "VELOCITY_COLUMNS",
-           "GRADIENT_COLUMNS", "DEFAULT_TOKEN_ENV", "format_points"]
+__all__ = [
+    "DEFAULT_TOKEN_ENV",
+    "GRADIENT_COLUMNS",
+    "VELOCITY_COLUMNS",
+    "JHTDBService",
+    "RetryPolicy",
+    "format_points",
+    "load_client",
+    "read_token",
+]
 
 DEFAULT_TOKEN_ENV = "JHTDB_AUTH_TOKEN"
 #: columns of a velocity 'field' answer (component codes of 'velocity' in the metadata)
@@ -37,7 +53,8 @@ GRADIENT_COLUMNS = tuple(f"d{c}d{x}" for c in VELOCITY_COLUMNS for x in "xyz")
 
 def format_points(points: np.ndarray) -> str:
     """The points exactly as the client puts them on the wire (``"%.8f"``, tab, newline)."""
-    return "\n".join("\t".join("%.8f" % c for c in p) for p in np.asarray(points, dtype=np.float64))
+    # exactly the client's formatting ("%.8f" per coordinate), byte for byte
+    return "\n".join("\t".join("%.8f" % c for c in p) for p in np.asarray(points, dtype=np.float64))  # noqa: UP031
 
 
 def load_client():
@@ -148,7 +165,7 @@ class JHTDBService:
                 if self._json_url:
                     kw["json_url"] = self._json_url
                 box["cube"] = self.client.turb_dataset(**kw)
-            except BaseException as e:  # noqa: BLE001 - re-raised below, redacted
+            except BaseException as e:  # re-raised below, redacted
                 box["error"] = e
 
         th = threading.Thread(target=build, daemon=True)
@@ -172,7 +189,7 @@ class JHTDBService:
             self.requests += 1
             try:
                 return fn(*args, **kwargs)
-            except BaseException as e:  # noqa: BLE001
+            except BaseException as e:
                 if isinstance(e, (KeyboardInterrupt, SystemExit)):
                     raise
                 err = self._wrap(e)

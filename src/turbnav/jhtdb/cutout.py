@@ -30,8 +30,13 @@ import numpy as np
 from ..config import ConfigError
 from ..store import FlowStoreWriter
 
-__all__ = ["plan_requests", "cutout_to_frames", "download_cutout", "check_inside",
-           "is_periodic"]
+__all__ = [
+    "check_inside",
+    "cutout_to_frames",
+    "download_cutout",
+    "is_periodic",
+    "plan_requests",
+]
 
 
 def _ranges(ranges, strides):

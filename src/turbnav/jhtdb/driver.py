@@ -27,12 +27,17 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..fields import ModeFlow
-from ..integrate import (SAMPLING_PAPER, SCRATCH_COLS, SimulationResult, SwimmerState,
-                         advance_interval)
+from ..integrate import (
+    SAMPLING_PAPER,
+    SCRATCH_COLS,
+    SimulationResult,
+    SwimmerState,
+    advance_interval,
+)
 from ..progress import _fmt_seconds
 from ..strategies import headings
 
-__all__ = ["LockstepRun", "run_lockstep", "run_speed_group", "count_points"]
+__all__ = ["LockstepRun", "count_points", "run_lockstep", "run_speed_group"]
 
 # the frozen-model interval never evaluates the flow: the arguments of an empty mode flow
 # (the same argument types as every analytic flow, so no extra compilation)

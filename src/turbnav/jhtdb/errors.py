@@ -13,9 +13,19 @@ import json
 import logging
 import re
 
-__all__ = ["JHTDBError", "TransientError", "PermanentError", "AuthError", "MissingTokenError",
-           "MissingClientError", "ServiceUnavailable", "redact", "classify",
-           "silence_url_logging", "REDACTED"]
+__all__ = [
+    "REDACTED",
+    "AuthError",
+    "JHTDBError",
+    "MissingClientError",
+    "MissingTokenError",
+    "PermanentError",
+    "ServiceUnavailable",
+    "TransientError",
+    "classify",
+    "redact",
+    "silence_url_logging",
+]
 
 REDACTED = "<redacted>"
 # authToken=... (getData), token=... (getCutout), auth_token: ... (JSON bodies)

@@ -28,6 +28,7 @@ raised the way the client raises them: inside an ``except HTTPError`` block, so 
 context carries the URL with the token. Every call also logs its URL (with the token) at
 DEBUG on ``urllib3.connectionpool``, as urllib3 does.
 """
+# ruff: noqa: TRY002  (bare Exception on purpose: the real client raises exactly these)
 from __future__ import annotations
 
 import logging
@@ -37,7 +38,7 @@ import numpy as np
 
 from ..fields import ModeFlow
 
-__all__ = ["FakeGiverny", "FakeCube", "TESTING_TOKEN", "MAX_DATA_POINTS"]
+__all__ = ["MAX_DATA_POINTS", "TESTING_TOKEN", "FakeCube", "FakeGiverny"]
 
 TESTING_TOKEN = "edu.jhu.pha.turbulence.testing-201406"
 MAX_DATA_POINTS = 2_000_000
@@ -168,9 +169,9 @@ class FakeGiverny:
                f"&delta_t={option[1]}")
         self._before_call(cube, url, {"fn": "getData", "t": float(timepoint_original),
                                       "tint": temporal_method, "sint": sint, "sop": spatial_operator,
-                                      "n": int(len(points))})
+                                      "n": len(points)})
         # the service sees the points as the client formats them ("%.8f")
-        text = "\n".join(["\t".join(["%.8f" % c for c in p]) for p in points])
+        text = "\n".join(["\t".join(["%.8f" % c for c in p]) for p in points])  # noqa: UP031
         wire = np.array([[float(c) for c in line.split("\t")] for line in text.split("\n")])
         wire = np.mod(wire, 2 * math.pi)
         t = float(timepoint_original)

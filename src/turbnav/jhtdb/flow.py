@@ -33,7 +33,7 @@ from .cache import AnswerCache, request_key
 from .client import GRADIENT_COLUMNS, VELOCITY_COLUMNS, JHTDBService
 from .errors import ServiceUnavailable
 
-__all__ = ["JHTDBFlow", "TIME_METHODS", "VELOCITY_METHODS", "GRADIENT_METHODS"]
+__all__ = ["GRADIENT_METHODS", "TIME_METHODS", "VELOCITY_METHODS", "JHTDBFlow"]
 
 TIME_METHODS = ("pchip", "linear")
 #: isotropic1024coarse, velocity, from the client's metadata (jhtdb_config.json)
@@ -54,7 +54,6 @@ class JHTDBFlow(Flow):
     dt_frame : stored frame interval (0.002), used by ``time_method="linear"``.
     box_size : period (2 pi).
     max_points : points per request.
-    progress : callable ``(points_done_in_call, points_in_call, info)`` or None.
     """
 
     _range_name = "the JHTDB dataset's time range"
@@ -62,7 +61,7 @@ class JHTDBFlow(Flow):
     def __init__(self, service: JHTDBService, cache: AnswerCache | None = None, *,
                  velocity_method: str = "lag4", gradient_method: str = "fd4lag4",
                  time_method: str = "pchip", t_range=(0.0, 10.056), dt_frame: float = 0.002,
-                 box_size: float = 2 * math.pi, max_points: int = 2_000_000, progress=None):
+                 box_size: float = 2 * math.pi, max_points: int = 2_000_000):
         if velocity_method not in VELOCITY_METHODS:
             raise ValueError(f"flow.jhtdb.velocity_method {velocity_method!r}: allowed "
                              f"{', '.join(VELOCITY_METHODS)}")
@@ -83,7 +82,6 @@ class JHTDBFlow(Flow):
         self.dt_frame = float(dt_frame)
         self._L = float(box_size)
         self.max_points = int(max_points)
-        self.progress = progress
         self.batches_fetched = 0
         self.points_fetched = 0
         self.fetch_seconds = 0.0

@@ -6,9 +6,15 @@ import re
 from pathlib import Path
 
 from ..flowcard import write_flow_card_json
-from .settings import build_flow, build_service, card_from_constants, jhtdb_block, preflight
+from .settings import (
+    build_flow,
+    build_service,
+    card_from_constants,
+    jhtdb_block,
+    preflight,
+)
 
-__all__ = ["check_job", "card_job", "speed_job", "cutout_job", "parse_run_path"]
+__all__ = ["card_job", "check_job", "cutout_job", "parse_run_path", "speed_job"]
 
 _RUN = re.compile(r"(?P<strategy>up|cga|surf)-(?P<param>[0-9.e+-]+)\.zarr$")
 

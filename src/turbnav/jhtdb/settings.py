@@ -13,8 +13,16 @@ from ..config import ConfigError
 from .client import DEFAULT_TOKEN_ENV, JHTDBService, RetryPolicy, read_token
 from .errors import MissingTokenError
 
-__all__ = ["DEFAULTS", "ISOTROPIC1024COARSE", "jhtdb_block", "card_from_constants",
-           "check_startup", "build_service", "build_flow", "preflight"]
+__all__ = [
+    "DEFAULTS",
+    "ISOTROPIC1024COARSE",
+    "build_flow",
+    "build_service",
+    "card_from_constants",
+    "check_startup",
+    "jhtdb_block",
+    "preflight",
+]
 
 #: dataset constants of isotropic1024coarse (JHTDB README-isotropic and the values used by
 #: public codes; see docs/readings.md). u_prime is the rms of one component.
@@ -168,7 +176,7 @@ def build_service(block: dict, client=None, environ=None, **kw) -> JHTDBService:
     return JHTDBService(block["dataset"], token, client=client, retry=retry, **kw)
 
 
-def build_flow(block: dict, service: JHTDBService, cache_path=None, progress=None):
+def build_flow(block: dict, service: JHTDBService, cache_path=None):
     """A :class:`JHTDBFlow` over ``service`` with the cache at ``cache_path``."""
     from .cache import AnswerCache
     from .flow import JHTDBFlow
@@ -177,8 +185,7 @@ def build_flow(block: dict, service: JHTDBService, cache_path=None, progress=Non
     return JHTDBFlow(service, AnswerCache(cache_path), velocity_method=block["velocity_method"],
                      gradient_method=block["gradient_method"], time_method=block["time_method"],
                      t_range=(c["t_start"], c["t_end"]), dt_frame=c["dt_frame"],
-                     box_size=c["box_size"], max_points=int(block["max_points"]),
-                     progress=progress)
+                     box_size=c["box_size"], max_points=int(block["max_points"]))
 
 
 def preflight(config: dict, client=None, environ=None, **kw) -> dict:
