@@ -17,6 +17,8 @@ flow:
     gradient_method: fd4lag4  # 4th-order differences, Lagrange-4 interpolated
     time_method: pchip        # server-side; 'linear' = two 'none' queries combined linearly
     max_points: 2000000       # per request (the client's limit; 4096 with the testing token)
+    lockstep: speed           # speed: one job per speed (13 runs, 13000 swimmers per request);
+                              # all: one job, 91000 swimmers per request, 7x fewer requests
     cache_dir: null           # default results/jhtdb/<flow.name>/ (one SQLite file per speed)
     rates_points_per_s: [100, 1000, 10000]   # for the estimate; measure yours with a short run
     retry: {max_attempts: 6, base_delay_s: 2.0, max_delay_s: 120.0, jitter: 0.5,

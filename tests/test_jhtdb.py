@@ -366,13 +366,13 @@ def test_token_never_leaks(modes, tmp_path, caplog, capsys):
     # retried failures whose messages and contexts carry the token, then a 401
     fake.script = ["conn", "503", "timeout", "unfilled"]
     out = [tmp_path / "vs0.5" / n for n in ("up-0.zarr", "cga-30.zarr", "surf-0.5.zarr")]
-    speed_job(cfg, 0.5, [str(p) for p in out], tmp_path / "cache.sqlite", client=fake,
+    speed_job(cfg, [str(p) for p in out], tmp_path / "cache.sqlite", client=fake,
               environ=env, progress=True, sleep=lambda s: None)
     texts = []
     for script in (["conn"] * 10, ["401"]):
         fake.script = list(script)
         with pytest.raises(JHTDBError) as ei:
-            speed_job(cfg, 0.7, [str(tmp_path / "vs0.7" / "up-0.zarr")], tmp_path / "c2.sqlite",
+            speed_job(cfg, [str(tmp_path / "vs0.7" / "up-0.zarr")], tmp_path / "c2.sqlite",
                       client=fake, environ=env, progress=True, sleep=lambda s: None)
         e = ei.value
         assert e.__cause__ is None and e.__suppress_context__
@@ -439,12 +439,14 @@ def test_speed_job_writes_runs_with_exact_flow(modes, tmp_path):
     fake = FakeGiverny(ModeFlow(modes))
     cfg = _job_config()
     out = [str(tmp_path / "vs2" / n) for n in ("up-0.zarr", "cga-45.zarr", "surf-2.zarr")]
-    speed_job(cfg, 2.0, out, tmp_path / "c.sqlite", client=fake,
+    out.append(str(tmp_path / "vs0.5" / "up-0.zarr"))   # another speed in the same lockstep
+    speed_job(cfg, out, tmp_path / "c.sqlite", client=fake,
               environ={"JHTDB_AUTH_TOKEN": TOKEN}, progress=None)
     # 0.3 tau_eta / 0.05 tau_eta = 6 intervals: 7 control times including the last
     assert len({round(c["t"], 12) for c in fake.calls}) == 7
-    # 3 runs x 6 swimmers = 18 points per control time: 2 batches of <= 10, 2 quantities
-    assert len(fake.calls) == 7 * 2 * 2
+    # 4 runs x 6 swimmers = 24 points per control time: 3 batches of <= 10, 2 quantities
+    assert len(fake.calls) == 7 * 3 * 2
+    assert open_dataset(out[3]).attrs["v_s_u_rms"] == 0.5
     card = card_from_constants(jhtdb_block(cfg))
     ds = open_dataset(out[1])
     assert ds.attrs["sampling"] == "paper" and ds.attrs["flow_source"] == f"jhtdb:{DATASET}"
@@ -603,6 +605,9 @@ def test_estimate_paper_profile():
     assert e["points"] == 2 * e["positions"]
     assert e["requests"] == 7 * 4744 * 2
     assert e["seconds"][1000] == pytest.approx(e["points"] / 1000)
+    cfg["flow"]["jhtdb"]["lockstep"] = "all"       # one job: 91000 swimmers per request
+    e_all = estimate(cfg, [1000])
+    assert e_all["points"] == e["points"] and e_all["requests"] == 4744 * 2
     r = subprocess.run([sys.executable, "-m", "turbnav.jhtdb", "estimate", "--configfile",
                         "config/paper.yaml", "--rates", "100", "1000", "10000"], cwd=ROOT,
                        capture_output=True, text=True)

@@ -38,6 +38,17 @@ def test_paper_profile_dry_run_one_job_per_speed(tmp_path):
     assert TOKEN not in out
 
 
+def test_lockstep_all_is_one_job(tmp_path):
+    extra = tmp_path / "all.yaml"
+    extra.write_text("flow: {jhtdb: {lockstep: all}}\n")
+    r = snakemake(tmp_path, "-n", configs=CONFIGS + [extra],
+                  env_extra={"JHTDB_AUTH_TOKEN": TOKEN})
+    out = r.stdout + r.stderr
+    assert r.returncode == 0, out[-3000:]
+    import re
+    assert re.search(r"jhtdb_speed\s+1\n", out) and "local_run" not in out
+
+
 @pytest.mark.slow
 def test_jhtdb_fake_end_to_end(tmp_path):
     r = snakemake(tmp_path, env_extra={"JHTDB_AUTH_TOKEN": TOKEN})

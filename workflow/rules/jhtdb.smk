@@ -77,23 +77,47 @@ else:
         script:
             "../scripts/jhtdb_card.py"
 
-    rule jhtdb_speed:
-        input:
-            check=JHTDB_CHECK,
-            card=FLOW_CARD,
-        output:
-            [directory(p) for p in local_runs_at("{vs}")],
-        wildcard_constraints:
-            vs=r"[0-9.e+-]+",
-        log:
-            f"{LOGS}/jhtdb/{FLOW}/vs{{vs}}.log",
-        resources:
-            jhtdb=1,
-        params:
-            config=JHTDB_RUN_CFG,
-            cache=lambda wc: f"{JHTDB_DIR}/answers-vs{wc.vs}.sqlite",
-        threads: 1
-        conda:
-            CONDA_ENV
-        script:
-            "../scripts/jhtdb_speed.py"
+    if JHTDB["lockstep"] == "all":
+        # one job for every run of every speed: one request per quantity and control time
+        # carries all swimmers (up to max_points)
+        rule jhtdb_speed:
+            input:
+                check=JHTDB_CHECK,
+                card=FLOW_CARD,
+            output:
+                [directory(p) for p in ALL_LOCAL_RUNS],
+            log:
+                f"{LOGS}/jhtdb/{FLOW}/all.log",
+            resources:
+                jhtdb=1,
+            params:
+                config=JHTDB_RUN_CFG,
+                cache=f"{JHTDB_DIR}/answers-all.sqlite",
+            threads: 1
+            conda:
+                CONDA_ENV
+            script:
+                "../scripts/jhtdb_speed.py"
+
+    else:
+        # one job per speed carries all runs of that speed
+        rule jhtdb_speed:
+            input:
+                check=JHTDB_CHECK,
+                card=FLOW_CARD,
+            output:
+                [directory(p) for p in local_runs_at("{vs}")],
+            wildcard_constraints:
+                vs=r"[0-9.e+-]+",
+            log:
+                f"{LOGS}/jhtdb/{FLOW}/vs{{vs}}.log",
+            resources:
+                jhtdb=1,
+            params:
+                config=JHTDB_RUN_CFG,
+                cache=lambda wc: f"{JHTDB_DIR}/answers-vs{wc.vs}.sqlite",
+            threads: 1
+            conda:
+                CONDA_ENV
+            script:
+                "../scripts/jhtdb_speed.py"

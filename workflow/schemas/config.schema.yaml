@@ -43,7 +43,7 @@ properties:
           max_points: {type: integer, minimum: 1, maximum: 2000000, description: "points per request (4096 with the public testing token)"}
           cache_dir: {type: ["string", "null"]}
           rates_points_per_s: {type: array, minItems: 1, items: {type: number, exclusiveMinimum: 0}}
-          lockstep: {enum: [speed]}
+          lockstep: {enum: [speed, all], description: "runs advanced together in one job: all runs of one speed, or all runs"}
           fake_client: {type: boolean, description: "tests only: answers from an analytic flow, never from JHTDB"}
           retry:
             type: object

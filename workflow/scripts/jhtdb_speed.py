@@ -1,4 +1,4 @@
-"""Snakemake script: every local run of one speed in lockstep on JHTDB point queries."""
+"""Snakemake script: local runs (one speed, or all) in lockstep on JHTDB point queries."""
 import sys
 
 from turbnav.progress import tee_output
@@ -10,8 +10,7 @@ with tee_output(snakemake.log[0]):
 
     set_threads(snakemake.threads)
     try:
-        speed_job(snakemake.params.config, float(snakemake.wildcards.vs), list(snakemake.output),
-                  snakemake.params.cache)
+        speed_job(snakemake.params.config, list(snakemake.output), snakemake.params.cache)
     except JHTDBError as e:
         print(f"JHTDB job failed (rerun resumes from the cache): {e}", file=sys.stderr, flush=True)
         sys.exit(2)

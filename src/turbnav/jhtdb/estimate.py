@@ -42,12 +42,17 @@ def estimate(config: dict, rates=None) -> dict:
         swimmers_per_speed = sw["n_swimmers"] * runs_per_speed
         per_batch = 2 * (1 if block["time_method"] == "pchip" else 2)
         positions = n_speeds * swimmers_per_speed * (n_ctrl + 1)
-        batches = math.ceil(swimmers_per_speed / int(block["max_points"]))
+        if block["lockstep"] == "all":
+            jobs, per_job = 1, n_speeds * swimmers_per_speed
+        else:
+            jobs, per_job = n_speeds, swimmers_per_speed
+        batches = math.ceil(per_job / int(block["max_points"]))
         out.update(mode="points", speeds=n_speeds, runs=n_speeds * runs_per_speed,
-                   swimmers_per_speed=swimmers_per_speed, control_times=n_ctrl + 1,
+                   swimmers_per_speed=swimmers_per_speed, lockstep=block["lockstep"],
+                   jobs=jobs, swimmers_per_job=per_job, control_times=n_ctrl + 1,
                    dt_ctrl=dt_ctrl, duration=T, positions=positions,
                    points=positions * per_batch,
-                   requests=n_speeds * (n_ctrl + 1) * batches * per_batch,
+                   requests=jobs * (n_ctrl + 1) * batches * per_batch,
                    bytes=positions * 4 * (3 + 9) * (per_batch // 2))
     out["seconds"] = {r: out["points"] / r for r in rates}
     return out
@@ -67,8 +72,8 @@ def format_estimate(e: dict) -> str:
     lines = [f"JHTDB {e['dataset']}, {e['mode']} mode"]
     if e["mode"] == "points":
         lines.append(f"  {e['runs']} runs ({e['speeds']} speeds x "
-                     f"{e['runs'] // e['speeds']} strategies/parameters), "
-                     f"{e['swimmers_per_speed']} swimmers per lockstep job (one per speed)")
+                     f"{e['runs'] // e['speeds']} strategies/parameters) in {e['jobs']} lockstep "
+                     f"job(s) (lockstep: {e['lockstep']}) of {e['swimmers_per_job']} swimmers")
         lines.append(f"  {e['control_times']} control times (dt_ctrl {e['dt_ctrl']:.6g}, "
                      f"duration {e['duration']:.6g}, simulation units)")
         lines.append(f"  {e['positions']:.4g} sampled positions -> {e['points']:.4g} point "

@@ -16,14 +16,15 @@ from .settings import (
 
 __all__ = ["card_job", "check_job", "cutout_job", "parse_run_path", "speed_job"]
 
-_RUN = re.compile(r"(?P<strategy>up|cga|surf)-(?P<param>[0-9.e+-]+)\.zarr$")
+_RUN = re.compile(r"vs(?P<vs>[0-9.e+-]+)/(?P<strategy>up|cga|surf)-(?P<param>[0-9.e+-]+)\.zarr/?$")
 
 
-def parse_run_path(path) -> tuple[str, float]:
+def parse_run_path(path) -> tuple[float, str, float]:
+    """``(v_s, strategy, param)`` of a local run path ``.../vs<v_s>/<strategy>-<param>.zarr``."""
     m = _RUN.search(str(path))
     if not m:
-        raise ValueError(f"not a local run path (<strategy>-<param>.zarr): {path}")
-    return m.group("strategy"), float(m.group("param"))
+        raise ValueError(f"not a local run path (.../vs<v_s>/<strategy>-<param>.zarr): {path}")
+    return float(m.group("vs")), m.group("strategy"), float(m.group("param"))
 
 
 def check_job(config: dict, out_json, client=None, environ=None, **kw) -> dict:
@@ -39,12 +40,13 @@ def card_job(config: dict, out_json) -> dict:
     return card
 
 
-def speed_job(config: dict, vs: float, outputs, cache_path, client=None, environ=None,
+def speed_job(config: dict, outputs, cache_path, client=None, environ=None,
               progress=True, log=print, **service_kw) -> list:
-    """All local runs of one speed in lockstep through one :class:`JHTDBFlow`.
+    """Local runs in lockstep through one :class:`JHTDBFlow`: every control time is one
+    batched query for all their swimmers (the workflow groups one speed, or all speeds).
 
-    ``outputs``: the run store paths (``.../<strategy>-<param>.zarr``), each written
-    atomically. Returns the datasets.
+    ``outputs``: the run store paths (``.../vs<v_s>/<strategy>-<param>.zarr``, which give
+    each run's speed, strategy and parameter), each written atomically. Returns the datasets.
     """
     from ..runs import RunSpec
     from ..store import write_dataset_atomic
@@ -57,8 +59,8 @@ def speed_job(config: dict, vs: float, outputs, cache_path, client=None, environ
     flow = build_flow(block, service, cache_path)
     specs = []
     for p in outputs:
-        strategy, param = parse_run_path(p)
-        specs.append(RunSpec(strategy=strategy, v_s=float(vs), param=param,
+        vs, strategy, param = parse_run_path(p)
+        specs.append(RunSpec(strategy=strategy, v_s=vs, param=param,
                              n_swimmers=sw["n_swimmers"], seed=sw["seed"],
                              dt_ctrl_tau_eta=sw["dt_ctrl_tau_eta"], substeps=sw["substeps"],
                              sampling=sw["sampling"], duration_tau_eta=sw.get("duration_tau_eta")))
@@ -73,7 +75,8 @@ def speed_job(config: dict, vs: float, outputs, cache_path, client=None, environ
         write_dataset_atomic(ds, p)
     if log:
         st = flow.cache.stats()
-        log(f"[jhtdb] vs {vs}: {flow.batches_fetched} batches fetched "
+        speeds = sorted({sp.v_s for sp in specs})
+        log(f"[jhtdb] v_s {speeds}: {len(specs)} runs, {flow.batches_fetched} batches fetched "
             f"({flow.points_fetched} points, {service.requests} client calls, "
             f"{service.retries} retries); cache: {st['answers']} answers, {st['hits']} hits")
     flow.cache.close()

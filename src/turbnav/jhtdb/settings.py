@@ -47,7 +47,7 @@ DEFAULTS = {
     "retry": {"max_attempts": 6, "base_delay_s": 2.0, "max_delay_s": 120.0, "jitter": 0.5,
               "min_split_points": 64},
     "rates_points_per_s": [100, 1000, 10000],
-    "lockstep": "speed",               # one job per speed carries all its runs
+    "lockstep": "speed",               # speed: one job per speed carries its runs; all: one job
     "constants": ISOTROPIC1024COARSE,
     "cutout": None,
     # tests and offline demos only: answers come from an analytic flow (turbnav.jhtdb.fake),
