@@ -53,7 +53,9 @@ def estimate(config: dict, rates=None) -> dict:
                    dt_ctrl=dt_ctrl, duration=T, positions=positions,
                    points=positions * per_batch,
                    requests=jobs * (n_ctrl + 1) * batches * per_batch,
-                   bytes=positions * 4 * (3 + 9) * (per_batch // 2))
+                   bytes=positions * 4 * (3 + 9) * (per_batch // 2),
+                   # the job holds its runs' records: float64 positions + float32 v, n_z
+                   job_memory_bytes=per_job * (n_ctrl + 1) * (3 * 8 + 4 * 4))
     out["seconds"] = {r: out["points"] / r for r in rates}
     return out
 
@@ -79,6 +81,8 @@ def format_estimate(e: dict) -> str:
         lines.append(f"  {e['positions']:.4g} sampled positions -> {e['points']:.4g} point "
                      f"queries (velocity + gradient) in {e['requests']:.4g} requests, "
                      f"{e['bytes'] / 1e9:.3g} GB of answers in the cache")
+        lines.append(f"  trajectory records held per lockstep job: "
+                     f"{e['job_memory_bytes'] / 1e9:.3g} GB")
     else:
         lines.append(f"  {e['points']:.4g} grid points in {e['requests']} requests, "
                      f"{e['bytes'] / 1e9:.3g} GB")
