@@ -39,6 +39,21 @@ class Stub:
             def do_GET(self):
                 if self.path.startswith("/meta.json"):
                     self._send(200, META.read_text())
+                elif self.path.startswith("/turbulence-svc/cutout/api/local"):
+                    q = {k: v[0] for k, v in parse_qs(urlparse(self.path).query).items()}
+                    stub.requests.append({"path": self.path, "query": q, "body": ""})
+                    if stub.fail_with:
+                        code = stub.fail_with.pop(0)
+                        self._send(code, json.dumps({"description": [f"stub error {code}"]}))
+                        return
+                    cube = stub.fake.turb_dataset(stub.fake.dataset, "stub-out", q["token"])
+                    i = lambda k: int(q[k])  # noqa: E731
+                    ranges = np.array([[i("xs"), i("xe")], [i("ys"), i("ye")], [i("zs"), i("ze")],
+                                       [i("ts"), i("te")]])
+                    strides = np.array([i("stridex"), i("stridey"), i("stridez"), i("stridet")])
+                    ds = stub.fake.getCutout(cube, q["function"], ranges, strides)
+                    # the service's JSON is xarray's dict form: data_vars/coords with dims, data
+                    self._send(200, json.dumps(ds.to_dict(data="list")))
                 else:
                     self._send(404, json.dumps({"description": "not found"}))
 

@@ -167,11 +167,17 @@ def real_client(monkeypatch, modes):
     with Stub(fake) as stub:
         orig = tt.requests.post
 
+        orig_get = tt.requests.get
+
         def post(url, *a, **k):  # the client's service URL is hard-coded: point it here
             assert url.startswith("https://web.idies.jhu.edu/turbulence-svc/values?")
             return orig(url.replace("https://web.idies.jhu.edu", stub.base), *a, **k)
 
+        def get(url, *a, **k):
+            return orig_get(url.replace("https://web.idies.jhu.edu", stub.base), *a, **k)
+
         monkeypatch.setattr(tt.requests, "post", post)
+        monkeypatch.setattr(tt.requests, "get", get)
         yield tt, fake, stub
 
 
@@ -228,6 +234,33 @@ def test_contract_real_client_through_flow_and_errors(real_client, tmp_path):
         JHTDBFlow(svc_dead).evaluate(2.0, *p)
     text = "".join(traceback.format_exception(ei.value))
     assert "ConnectionError" in text and TOKEN not in text and "authToken=<redacted>" in text
+
+
+def test_contract_real_getcutout_converts(real_client, tmp_path):
+    """The real getCutout's Dataset (from the service's JSON) has the format the fake
+    returns, and the conversion reads it into exact frames."""
+    from turbnav.jhtdb.cutout import cutout_to_frames
+
+    tt, fake, stub = real_client
+    cube = tt.turb_dataset(DATASET, str(tmp_path / "client"), TOKEN,
+                           json_url=stub.base + "/meta.json")
+    ranges = np.array([[3, 8], [1, 6], [10, 15], [2, 3]])
+    strides = np.array([1, 1, 1, 1])
+    real = tt.getCutout(cube, "velocity", ranges, strides, verbose=False)
+    mine = fake.getCutout(fake.turb_dataset(DATASET, "x", TOKEN), "velocity", ranges, strides)
+    assert list(real.data_vars) == list(mine.data_vars) == ["velocity_0002", "velocity_0003"]
+    for name in real.data_vars:
+        assert real[name].dims == mine[name].dims == ("zcoor", "ycoor", "xcoor", "values")
+        assert real[name].dtype == mine[name].dtype == np.float32
+    assert sorted(real.coords) == sorted(mine.coords)
+    for c in real.coords:
+        assert real[c].dtype == mine[c].dtype == np.float64
+        assert np.array_equal(real[c].values, mine[c].values)
+    assert {k: v for k, v in real.attrs.items()} == {k: v for k, v in mine.attrs.items()}
+    ir, fr = cutout_to_frames(real)
+    im, fm = cutout_to_frames(mine)
+    assert ir == im == [2, 3] and np.array_equal(fr, fm) and fr.shape == (2, 3, 6, 6, 6)
+    assert stub.requests[-1]["query"]["token"] == TOKEN
 
 
 # ---------------------------------------------------------------------------------------
