@@ -68,3 +68,14 @@ def test_jhtdb_fake_end_to_end(tmp_path):
     assert r2.returncode == 0, (r2.stdout + r2.stderr)[-4000:]
     log = (tmp_path / "results/logs/jhtdb/jhtdbfake/vs2.log").read_text()
     assert "0 batches fetched" in log and "0 client calls" in log
+
+
+def test_check_command(tmp_path):
+    base = [sys.executable, "-m", "turbnav.jhtdb", "check", "--configfile",
+            str(ROOT / "config" / "paper.yaml"), str(ROOT / "tests" / "data" / "jhtdb_smoke.yaml")]
+    env = {k: v for k, v in os.environ.items() if k != "JHTDB_AUTH_TOKEN"}
+    r = subprocess.run(base, cwd=tmp_path, env=env, capture_output=True, text=True)
+    assert r.returncode == 2 and "JHTDB_AUTH_TOKEN" in r.stderr
+    r = subprocess.run(base, cwd=tmp_path, env={**env, "JHTDB_AUTH_TOKEN": TOKEN},
+                       capture_output=True, text=True)
+    assert r.returncode == 0 and '"ok": true' in r.stdout and TOKEN not in r.stdout + r.stderr

@@ -173,6 +173,8 @@ def build_service(block: dict, client=None, environ=None, **kw) -> JHTDBService:
         client = fake_client_for(block)
     token = read_token(block["token_env"], environ)
     retry = RetryPolicy(**block["retry"])
+    # the client insists on an output folder (and creates it); keep it under results/
+    kw.setdefault("output_path", f"{block['cache_dir'] or 'results/jhtdb'}/client")
     return JHTDBService(block["dataset"], token, client=client, retry=retry, **kw)
 
 
