@@ -64,6 +64,11 @@ local:
 targets:
   n_target: 1000
 
+# Guided runs (Figs. 2-4) sample the flow inside numba kernels, which a point-query flow
+# cannot serve: not yet available on this source (use flow.jhtdb.mode: cutout for them).
+guided:
+  strategies: []
+
 threads:
   flow: 1
   swimmers: 1

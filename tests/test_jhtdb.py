@@ -556,6 +556,10 @@ def test_startup_check_names_what_is_missing(monkeypatch):
     cfg["flow"]["jhtdb"]["token_env"] = "MY_TOKEN"
     with pytest.raises(ConfigError, match="MY_TOKEN"):
         settings.check_startup(cfg, environ={"JHTDB_AUTH_TOKEN": "x"})
+    cfg["guided"] = {"strategies": ["greedy"]}
+    with pytest.raises(ConfigError, match="guided.strategies"):
+        settings.check_startup(cfg, environ={"MY_TOKEN": "x"})
+    cfg["guided"] = {"strategies": []}
     cfg["swimmers"]["sampling"] = "every_step"
     with pytest.raises(ConfigError, match="swimmers.sampling"):
         settings.check_startup(cfg, environ={"MY_TOKEN": "x"})

@@ -110,6 +110,12 @@ def check_startup(config: dict, environ=None) -> None:
         problems.append("config key swimmers.sampling: must be 'paper' with flow.source 'jhtdb' "
                         "in point mode (u and A at control times only: every other evaluation "
                         "would be a network round trip)")
+    if block["mode"] == "points" and (config.get("guided") or {}).get("strategies"):
+        problems.append("config key guided.strategies: guided runs are not available on the "
+                        "JHTDB point-query source yet (turbnav.runs.run_guided samples the flow "
+                        "inside numba kernels, a JHTDBFlow answers only evaluate()); set "
+                        "guided.strategies: [] (config/paper.yaml does) or use "
+                        "flow.jhtdb.mode: cutout")
     if block["mode"] == "cutout":
         problems.extend(_cutout_problems(block))
     if not block["fake_client"] and importlib.util.find_spec("givernylocal") is None:
