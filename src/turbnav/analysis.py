@@ -163,6 +163,8 @@ def guided_summary(datasets, optimum: pd.DataFrame) -> pd.DataFrame:
             "track_R_eta": float(R[track].mean() / ds.attrs["eta"]) if track.any() else float("nan"),
             "run_key": ds.attrs["run_key"],
         })
+    if not rows:  # no guided runs configured (guided.strategies: [], e.g. config/paper.yaml)
+        return pd.DataFrame(columns=["variant", "heading", "v_s", "strategy"])
     df = pd.DataFrame(rows)
     return df.sort_values(["variant", "v_s", "strategy"], ignore_index=True)
 
