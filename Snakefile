@@ -31,6 +31,7 @@ if config["flow"]["source"] == "jhtdb":
 
 
 include: "workflow/rules/figures.smk"
+include: "workflow/rules/swarm.smk"
 
 
 rule all:
@@ -40,4 +41,6 @@ rule all:
         TARGETS,
         f"{LOCAL_DIR}/optimum.csv",
         f"{GUIDED_DIR}/summary.csv",
+        [f"{SWARM_DIR}/summary.csv"] if ALL_SWARM_RUNS else [],
+        [f"results/headline/{FLOW}/headline.csv"] if GUIDED_STRATEGIES else [],
     default_target: True

@@ -71,3 +71,12 @@ guided:
     vz_at: [0.89, 2.0]      # Fig. 3c, d
     p_chi_at: 2.0           # Fig. 3b
     stats_at: 0.89          # Fig. 4
+
+swarm:
+  v_s: [2.0, 4.0]                          # u_rms (paper: 2 and 4)
+  p_target: [0.1, 0.25, 0.5, 0.75, 0.9, 1.0]   # fraction of targets; 1.0 = all baseline
+  T_p_T_E: [1.0, 0.5]                      # prediction horizon in T_E
+  variant: paper                           # guided parameters of the pursuers
+  j_stay: horizon                          # horizon | remaining (docs/readings.md)
+  n_swimmers: null                         # null: swimmers.n_swimmers (paper: 1000)
+  fig5b: {v_s: 4.0, p_target: 0.5, T_p_T_E: 1.0}

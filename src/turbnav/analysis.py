@@ -217,3 +217,161 @@ def mean_vz_series(ds) -> tuple[np.ndarray, np.ndarray]:
     t = (ds["time"].values - ds["time"].values[0]) / ds.attrs["tau_eta"]
     vz = ds["v_z"].values.astype(np.float64).mean(axis=0)
     return t, vz / ds.attrs["u_rms"]
+
+
+def swarm_summary(datasets, optimum: pd.DataFrame) -> pd.DataFrame:
+    """One row per swarm run: chi_z statistics of the whole swarm, of the swimmers that
+    ended as targets and as pursuers, beside the baseline of that speed."""
+    rows = []
+    for ds in datasets:
+        st = chi_stats(ds["chi_z"].values)
+        v_s = float(ds.attrs["v_s_u_rms"])
+        b = optimum[(optimum["baseline"]) & np.isclose(optimum["v_s"], v_s, rtol=1e-9)]
+        bm = float(b["mean"].iloc[0]) if len(b) else float("nan")
+        bse = float(b["se"].iloc[0]) if len(b) else float("nan")
+        role = ds["role"].values
+        rows.append({
+            "variant": ds.attrs["variant"], "j_stay": ds.attrs["j_stay"], "v_s": v_s,
+            "p_target": float(ds.attrs["p_target"]), "T_p_T_E": float(ds.attrs["T_p_T_E"]),
+            **st, "baseline_mean": bm, "baseline_se": bse,
+            "diff": st["mean"] - bm, "diff_se": float(np.hypot(st["se"], bse)),
+            "f_target_time": float(role.mean()),
+            "run_key": ds.attrs["run_key"],
+        })
+    df = pd.DataFrame(rows)
+    if df.empty:
+        return df
+    return df.sort_values(["variant", "j_stay", "v_s", "T_p_T_E", "p_target"], ignore_index=True)
+
+
+def role_vz_series(ds) -> dict:
+    """``<v_z>(t)/u_rms`` of the swimmers that are targets and of those that are pursuers at
+    each control time (paper Fig. 5b); times in tau_eta."""
+    from .swarm import ROLE_TARGET
+
+    t = (ds["time"].values - ds["time"].values[0]) / ds.attrs["tau_eta"]
+    vz = ds["v_z"].values.astype(np.float64) / ds.attrs["u_rms"]
+    tgt = ds["role"].values == ROLE_TARGET
+    with np.errstate(invalid="ignore"):
+        return {"t_tau_eta": t,
+                "targets": np.where(tgt, vz, 0).sum(0) / np.maximum(tgt.sum(0), 1),
+                "pursuers": np.where(~tgt, vz, 0).sum(0) / np.maximum((~tgt).sum(0), 1)}
+
+
+def baseline_split_series(ds) -> dict:
+    """Baseline swimmers split at each control time into the top and bottom halves by the
+    instantaneous flow velocity ``u_z = v_z - v_s n_z`` (ties: lower index in the top half);
+    ``<v_z>(t)/u_rms`` of each half (paper Fig. 5b). Times in tau_eta."""
+    t = (ds["time"].values - ds["time"].values[0]) / ds.attrs["tau_eta"]
+    vz = ds["v_z"].values.astype(np.float64)
+    uz = vz - ds.attrs["v_s"] * ds["n_z"].values.astype(np.float64)
+    n = vz.shape[0]
+    order = np.argsort(-uz, axis=0, kind="stable")
+    top = np.zeros_like(vz, dtype=bool)
+    np.put_along_axis(top, order[: n // 2], True, axis=0)
+    u = ds.attrs["u_rms"]
+    return {"t_tau_eta": t, "top": np.where(top, vz, 0).sum(0) / top.sum(0) / u,
+            "bottom": np.where(~top, vz, 0).sum(0) / (~top).sum(0) / u}
+
+
+#: the paper's headline numbers (Qiu & Gustavsson): what each row of the headline table
+#: compares, and the paper's value
+PAPER_HEADLINES = [
+    ("best local <chi_z> (baseline, max over v_s)", "~0.1"),
+    ("best guided <chi_z> (max over v_s and strategy)", "~0.4"),
+    ("predictive / best baseline (max over v_s)", "up to ~5"),
+    ("greedy break-even speed v_s/u_rms (greedy >= baseline above it)", "~0.3"),
+    ("swarm at v_s = 4: best over p_target / precalculated guidance", "~75 %"),
+    ("swarm at v_s = 2: best over p_target minus baseline", "slightly below 0"),
+]
+
+
+def headline_table(optimum: pd.DataFrame, guided: pd.DataFrame, swarm: pd.DataFrame,
+                   card: dict, variant: str, swarm_label: str | None = None) -> pd.DataFrame:
+    """The paper's headline numbers beside this run's, with standard errors over swimmers
+    (not the flow-to-flow scatter; see docs/results.md). ``guided``: the guided summary;
+    ``swarm``: the swarm summary (T_p = T_E rows of ``swarm_label`` = "variant-j_stay" are
+    used); ``variant``: the guided variant the figures show."""
+    rows = []
+
+    def add(i, value, se, note=""):
+        q, paper = PAPER_HEADLINES[i]
+        rows.append({"quantity": q, "paper": paper, "this_run": value, "se": se, "note": note})
+
+    base = optimum[optimum["baseline"]].sort_values("v_s")
+    b = base.loc[base["mean"].idxmax()]
+    add(0, float(b["mean"]), float(b["se"]),
+        f"at v_s = {b.v_s:g} ({b.strategy}); range over v_s {base['mean'].min():.3f}-"
+        f"{base['mean'].max():.3f}")
+    g = guided[guided["variant"] == variant]
+    if len(g):
+        gb = g.loc[g["mean"].idxmax()]
+        add(1, float(gb["mean"]), float(gb["se"]), f"{gb.strategy} at v_s = {gb.v_s:g}")
+        p = g[g.strategy == "pred"]
+        if len(p):
+            pb = p.loc[p["ratio"].idxmax()]
+            rse = abs(pb["ratio"]) * float(np.hypot(pb["se"] / pb["mean"],
+                                                    pb["baseline_se"] / pb["baseline_mean"]))
+            add(2, float(pb["ratio"]), rse, f"at v_s = {pb.v_s:g}")
+        gr = g[g.strategy == "greedy"].sort_values("v_s")
+        if len(gr):
+            wins = (gr["mean"] >= gr["baseline_mean"]).to_numpy()
+            v = gr["v_s"].to_numpy()
+            if wins.all():
+                add(3, float(v[0]), float("nan"), f"greedy beats the baseline at every speed "
+                    f"(break-even below v_s = {v[0]:g})")
+            elif not wins[-1]:
+                add(3, float("nan"), float("nan"), "greedy is below the baseline at the "
+                    "largest speed")
+            else:
+                j = len(wins) - 1
+                while j > 0 and wins[j - 1]:
+                    j -= 1
+                d = (gr["mean"] - gr["baseline_mean"]).to_numpy()
+                # crossing of the difference between the last losing and the first winning
+                # speed, linear in log v_s
+                x0, x1 = np.log(v[j - 1]), np.log(v[j])
+                xc = x0 + (x1 - x0) * (-d[j - 1]) / (d[j] - d[j - 1])
+                add(3, float(np.exp(xc)), float("nan"),
+                    f"interpolated between v_s = {v[j - 1]:g} and {v[j]:g}")
+    if swarm is not None and len(swarm):
+        s = swarm if swarm_label is None else swarm[(swarm["variant"] + "-" + swarm["j_stay"]) == swarm_label]
+        s = s[np.isclose(s["T_p_T_E"], 1.0)]
+        for i, v_s in ((4, 4.0), (5, 2.0)):
+            sv = s[np.isclose(s["v_s"], v_s)]
+            if not len(sv):
+                continue
+            sb = sv.loc[sv["mean"].idxmax()]
+            if i == 4:
+                gv = g[np.isclose(g["v_s"], v_s)] if len(g) else g
+                if len(gv):
+                    gm = gv.loc[gv["mean"].idxmax()]
+                    frac = float(sb["mean"] / gm["mean"])
+                    fse = abs(frac) * float(np.hypot(sb["se"] / sb["mean"], gm["se"] / gm["mean"]))
+                    add(4, frac, fse, f"swarm {sb['mean']:.3f} at p_target = {sb.p_target:g} vs "
+                        f"{gm.strategy} {gm['mean']:.3f}")
+            else:
+                add(5, float(sb["diff"]), float(sb["diff_se"]),
+                    f"swarm {sb['mean']:.3f} at p_target = {sb.p_target:g} vs baseline "
+                    f"{sb['baseline_mean']:.3f}")
+    for k, paper, mine in (("Re_lambda", "~433", card.get("Re_lambda")),
+                           ("L_box / eta", "2200", card.get("L_box_over_eta")),
+                           ("T / tau_eta", "~237", card.get("duration_tau_eta")),
+                           ("T / T_L", "~5", card.get("duration_T_L")),
+                           ("u_rms / u_eta", "~18", card["u_rms"] / card["u_eta"])):
+        rows.append({"quantity": f"flow: {k}", "paper": paper, "this_run": float(mine),
+                     "se": float("nan"), "note": ""})
+    return pd.DataFrame(rows)
+
+
+def table_markdown(df: pd.DataFrame) -> str:
+    """A small DataFrame as a Markdown table (numbers to 4 significant digits)."""
+    def fmt(v):
+        if isinstance(v, float):
+            return "" if np.isnan(v) else f"{v:.4g}"
+        return str(v)
+
+    cols = list(df.columns)
+    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    lines += ["| " + " | ".join(fmt(r[c]) for c in cols) + " |" for _, r in df.iterrows()]
+    return "\n".join(lines) + "\n"

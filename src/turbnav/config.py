@@ -122,6 +122,21 @@ def _guided_checks(cfg: dict) -> list[str]:
                 out.append(f"config key guided.variants.{name}: give exactly one of "
                            + ", ".join(f"{stem}_{u}" for u in units)
                            + f" (got {given or 'none'})")
+    sw = cfg.get("swarm")
+    if sw:
+        if sw.get("variant", "paper") not in g["variants"]:
+            out.append(f"config key swarm.variant: {sw.get('variant', 'paper')!r} is not a "
+                       f"guided variant (allowed: {', '.join(g['variants'])})")
+        for v in sw["v_s"]:
+            if not any(math.isclose(v, w, rel_tol=1e-9) for w in local):
+                out.append(f"config key swarm.v_s: {v} is not in local.v_s (the baseline of "
+                           f"a speed comes from there; allowed: {local})")
+        f5 = sw.get("fig5b")
+        if f5:
+            for key, lst in (("v_s", "v_s"), ("p_target", "p_target"), ("T_p_T_E", "T_p_T_E")):
+                if not any(math.isclose(f5[key], w, rel_tol=1e-9) for w in sw[lst]):
+                    out.append(f"config key swarm.fig5b.{key}: {f5[key]} is not in swarm.{lst} "
+                               f"(allowed: {sw[lst]})")
     fig = g.get("figures", {})
     if fig.get("variant") is not None and fig["variant"] not in g["variants"]:
         out.append(f"config key guided.figures.variant: {fig['variant']!r} is not a variant "

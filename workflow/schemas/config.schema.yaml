@@ -156,3 +156,23 @@ properties:
           vz_at: {type: array, items: {type: number, exclusiveMinimum: 0}, description: "Fig. 3c, d speeds"}
           p_chi_at: {type: number, exclusiveMinimum: 0, description: "Fig. 3b speed"}
           stats_at: {type: number, exclusiveMinimum: 0, description: "Fig. 4 speed"}
+  swarm:
+    type: object
+    description: "swarm navigation (paper Sec. IV)"
+    required: [v_s, p_target, T_p_T_E]
+    additionalProperties: false
+    properties:
+      v_s: {type: array, uniqueItems: true, items: {type: number, exclusiveMinimum: 0}, description: "speeds in u_rms (each must be in local.v_s: the baseline comes from there)"}
+      p_target: {type: array, minItems: 1, uniqueItems: true, items: {type: number, exclusiveMinimum: 0, maximum: 1}, description: "fractions of targets"}
+      T_p_T_E: {type: array, minItems: 1, uniqueItems: true, items: {type: number, exclusiveMinimum: 0}, description: "horizons in units of T_E"}
+      variant: {type: string, description: "the guided variant whose parameters (radii, smoothing, candidates, heading) the pursuers use"}
+      j_stay: {enum: [horizon, remaining], description: "J_stay over the horizon T_p, or over the remaining time T - t (Eq. 9 as written)"}
+      n_swimmers: {type: ["integer", "null"], minimum: 2, description: "swarm size (null: swimmers.n_swimmers)"}
+      fig5b:
+        type: object
+        required: [v_s, p_target, T_p_T_E]
+        additionalProperties: false
+        properties:
+          v_s: {type: number, exclusiveMinimum: 0}
+          p_target: {type: number, exclusiveMinimum: 0, maximum: 1}
+          T_p_T_E: {type: number, exclusiveMinimum: 0}

@@ -1,0 +1,26 @@
+"""Snakemake script: the paper's headline numbers beside this run's (CSV and Markdown)."""
+import json
+from pathlib import Path
+
+from turbnav.progress import tee_output
+
+with tee_output(snakemake.log[0]):
+    import pandas as pd
+
+    from turbnav.analysis import headline_table, table_markdown
+    from turbnav.tables import write_csv_atomic
+
+    with open(snakemake.input.card) as fh:
+        card = json.load(fh)
+    swarm = pd.read_csv(snakemake.input.swarm) if snakemake.input.swarm else None
+    table = headline_table(pd.read_csv(snakemake.input.optimum),
+                           pd.read_csv(snakemake.input.guided), swarm, card,
+                           snakemake.params.variant, snakemake.params.swarm_label)
+    write_csv_atomic(table, snakemake.output.csv)
+    md = Path(snakemake.output.md)
+    tmp = md.with_name(md.name + ".tmp")
+    tmp.write_text("# Headline numbers: paper vs this run\n\nSE: standard error over swimmers "
+                   "of this one flow (the flow-to-flow scatter is larger; docs/results.md).\n\n"
+                   + table_markdown(table))
+    tmp.replace(md)
+    print(table.to_string(), flush=True)
