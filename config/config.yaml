@@ -20,6 +20,11 @@ flow:
     duration_T_L: 5.0        # recorded duration in large-eddy times T_L = L/u'
   store:
     path: null            # for source: store, a turbnav flow store made elsewhere
+  checks:                 # checked on the flow card before any swimmer runs
+    min_duration_T_L: 1.0    # shortest accepted flow (large-eddy times, measured)
+    min_k_max_eta: 1.0       # smallest accepted resolution k_max eta
+    override: []             # waive: short_flow, under_resolved, spinup_not_converged
+                             # (a waiver is recorded in the card and shown in figure titles)
 
 swimmers:
   n_swimmers: 1000        # per (v_s, strategy, parameter) run; paper: 1000

@@ -12,6 +12,10 @@ flow:
     seed: 3
     dt_store_tau_eta: 0.3
     duration_T_L: 1.0
+  checks:
+    # the measured duration of this tiny flow is ~0.98 T_L (its T_L is measured on the
+    # recording, the DNS aims at the spin-up's T_L)
+    min_duration_T_L: 0.5
 
 swimmers:
   n_swimmers: 64

@@ -8,6 +8,7 @@ uses the library directly passes simulation units to the library functions and m
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -60,22 +61,102 @@ def _allowed(err) -> str:
 def validate_config(config: dict, schema: dict) -> dict:
     """Check ``config`` against the JSON schema and the cross-key rules.
 
+    Before the schema check, numbers that YAML 1.1 (PyYAML, Snakemake) reads as strings,
+    such as ``1.0e6`` or ``1e-3`` (YAML 1.1 wants ``1.0e+6``), are converted in place to
+    numbers wherever the schema expects a number; NaN and infinities are refused everywhere.
+
     Raises :class:`ConfigError` listing every problem as ``config key <key>: <what is
-    wrong> (allowed: ...)``. Returns the config unchanged when valid.
+    wrong> (allowed: ...)``. Returns the config (numbers converted) when valid.
     """
     import jsonschema
 
+    _coerce_numbers(config, schema, ())
+    problems = _nonfinite(config, ())
     validator = jsonschema.Draft202012Validator(schema)
-    problems = []
     for err in sorted(validator.iter_errors(config), key=lambda e: list(map(str, e.absolute_path))):
         allowed = _allowed(err)
-        problems.append(f"config key {_key(err.absolute_path)}: {err.message}"
+        msg = err.message
+        if err.validator == "type" and isinstance(err.instance, str) and _wants_number(err.schema):
+            msg += (" (a string: YAML 1.1 reads exponent numbers without a dot or sign, "
+                    "e.g. 1e6, as text; write 1.0e+6 or 1000000)")
+        problems.append(f"config key {_key(err.absolute_path)}: {msg}"
                         + (f" (allowed: {allowed})" if allowed else ""))
     if not problems:
         problems.extend(_cross_checks(config))
     if problems:
         raise ConfigError("invalid configuration:\n  " + "\n  ".join(problems))
     return config
+
+
+_NUMBER = re.compile(r"^[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?$")
+
+
+def _types(schema) -> set:
+    t = schema.get("type", []) if isinstance(schema, dict) else []
+    return {t} if isinstance(t, str) else set(t)
+
+
+def _wants_number(schema) -> bool:
+    t = _types(schema)
+    return bool(t & {"number", "integer"}) and "string" not in t
+
+
+def _coerce_numbers(node, schema, path):
+    """Replace numeric strings by numbers where ``schema`` expects a number (in place)."""
+    if not isinstance(schema, dict):
+        return
+    if isinstance(node, dict):
+        props = schema.get("properties", {})
+        for k, v in list(node.items()):
+            sub = props.get(k)
+            if sub is None:
+                continue
+            node[k] = _coerced(v, sub)
+            _coerce_numbers(node[k], sub, path + (k,))
+    elif isinstance(node, list) and isinstance(schema.get("items"), dict):
+        for i, v in enumerate(node):
+            node[i] = _coerced(v, schema["items"])
+            _coerce_numbers(node[i], schema["items"], path + (i,))
+
+
+def _coerced(v, schema):
+    if isinstance(v, str) and _wants_number(schema) and _NUMBER.match(v.strip()):
+        f = float(v)
+        if "integer" in _types(schema) and f.is_integer() and "number" not in _types(schema):
+            return int(f)
+        return f
+    return v
+
+
+def _nonfinite(node, path) -> list[str]:
+    if isinstance(node, bool):
+        return []
+    if isinstance(node, float) and not math.isfinite(node):
+        return [f"config key {_key(path)}: {node!r} is not a finite number "
+                "(NaN and infinities are not allowed anywhere in the config)"]
+    if isinstance(node, dict):
+        return [m for k, v in node.items() for m in _nonfinite(v, path + (k,))]
+    if isinstance(node, list):
+        return [m for i, v in enumerate(node) for m in _nonfinite(v, path + (i,))]
+    return []
+
+
+#: config lists whose values name files through :func:`fmt_value`
+FILE_NAMED_LISTS = (("local", "v_s"), ("local", "theta_c_deg"), ("local", "tau_surf_tau_eta"),
+                    ("local", "distributions_at"))
+
+#: flow checks and the override names that waive them (``flow.checks.override``)
+FLOW_CHECKS = {
+    "short_flow": "the recorded flow is shorter than flow.checks.min_duration_T_L",
+    "under_resolved": "k_max eta of the flow is below flow.checks.min_k_max_eta",
+    "spinup_not_converged": "the DNS spin-up did not reach a stationary state",
+}
+DEFAULT_CHECKS = {"min_duration_T_L": 1.0, "min_k_max_eta": 1.0, "override": []}
+
+
+def flow_checks_config(cfg: dict) -> dict:
+    """``flow.checks`` with defaults filled in."""
+    return {**DEFAULT_CHECKS, **(cfg.get("flow", {}).get("checks") or {})}
 
 
 def _cross_checks(cfg: dict) -> list[str]:
@@ -96,7 +177,87 @@ def _cross_checks(cfg: dict) -> list[str]:
         if not any(math.isclose(v, w, rel_tol=1e-9) for w in loc["v_s"]):
             out.append(f"config key local.distributions_at: {v} is not in local.v_s "
                        f"(allowed: {loc['v_s']})")
+    for keys in FILE_NAMED_LISTS:
+        values = cfg.get(keys[0], {}).get(keys[1]) or []
+        seen = {}
+        for i, v in enumerate(values):
+            name = fmt_value(v)
+            if name in seen:
+                j = seen[name]
+                out.append(f"config key {'.'.join(keys)}: values [{j}] = {values[j]!r} and "
+                           f"[{i}] = {v!r} both map to the file name '{name}' (6 significant "
+                           "digits); make them differ in the first 6 digits or drop one")
+            else:
+                seen[name] = i
+    checks = flow_checks_config(cfg)
+    if (flow["source"] == "dns" and "dns" in flow and "short_flow" not in checks["override"]
+            and flow["dns"]["duration_T_L"] < checks["min_duration_T_L"]):
+        out.append(f"config key flow.dns.duration_T_L: {flow['dns']['duration_T_L']} is shorter "
+                   f"than flow.checks.min_duration_T_L = {checks['min_duration_T_L']} (allowed: "
+                   ">= the minimum, or add 'short_flow' to flow.checks.override)")
     return out
+
+
+def check_flow(card: dict, cfg: dict) -> dict:
+    """The flow checks of a computed flow card against the config (the first job after the
+    flow exists runs this; see ``workflow/rules/flow.smk``).
+
+    Returns ``{"checks": {name: {...}}, "overrides": [names that failed and are waived]}``.
+    Raises :class:`ConfigError` naming the config key for every check that fails and is not
+    in ``flow.checks.override``, and always for a swimmer duration longer than the flow
+    (``swimmers.duration_tau_eta``: nothing can be integrated beyond the stored flow).
+    """
+    checks = flow_checks_config(cfg)
+    override = set(checks["override"])
+    res, problems, waived = {}, [], []
+
+    def one(name, key, value, threshold, ok, what):
+        res[name] = {"key": key, "value": value, "threshold": threshold, "passed": bool(ok),
+                     "overridden": (not ok) and name in override}
+        if ok:
+            return
+        if name in override:
+            waived.append(name)
+        else:
+            problems.append(f"config key {key}: {what} (allowed: fix the flow or add "
+                            f"'{name}' to flow.checks.override)")
+
+    dur = _finite_or_nan(card.get("duration_T_L"))
+    one("short_flow", "flow.checks.min_duration_T_L", dur, checks["min_duration_T_L"],
+        dur >= checks["min_duration_T_L"],
+        f"the flow lasts {dur:.3g} T_L, less than the minimum {checks['min_duration_T_L']} T_L "
+        "(statistics over less than a large-eddy time are not stationary averages)")
+    kme = _finite_or_nan(card.get("k_max_eta"))
+    one("under_resolved", "flow.checks.min_k_max_eta", kme, checks["min_k_max_eta"],
+        kme >= checks["min_k_max_eta"],
+        f"k_max eta = {kme:.3g} is below {checks['min_k_max_eta']}: the grid does not resolve "
+        "the dissipative scales (raise flow.dns.n or flow.dns.nu)")
+    conv = card.get("spinup_converged")
+    if conv is not None:
+        one("spinup_not_converged", "flow.dns", bool(conv), True, bool(conv),
+            "the DNS spin-up did not converge to a stationary state (see the flow log; "
+            "raise the viscosity or the resolution)")
+    dur_sw = (cfg.get("swimmers") or {}).get("duration_tau_eta")
+    flow_tau = _finite_or_nan(card.get("duration_tau_eta"))
+    if dur_sw is not None:
+        ok = dur_sw <= flow_tau * (1 + 1e-9)
+        res["swimmer_duration"] = {"key": "swimmers.duration_tau_eta", "value": dur_sw,
+                                   "threshold": flow_tau, "passed": ok, "overridden": False}
+        if not ok:
+            problems.append(f"config key swimmers.duration_tau_eta: {dur_sw} tau_eta is longer "
+                            f"than the flow ({flow_tau:.4g} tau_eta) (allowed: <= the flow "
+                            "duration, or null for the whole flow)")
+    if problems:
+        raise ConfigError("the flow does not pass its checks:\n  " + "\n  ".join(problems))
+    return {"checks": res, "overrides": waived}
+
+
+def _finite_or_nan(v) -> float:
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        return math.nan
+    return f if math.isfinite(f) else math.nan
 
 
 def fmt_value(v: float) -> str:

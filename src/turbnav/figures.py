@@ -118,9 +118,12 @@ def figure1(summary, optimum, distributions, thresholds, stem, card=None):
         ax.set_title(f"{tag} $v_{{\\rm s}}/u_{{\\rm rms}}={v_s:g}$", loc="left")
         ax.legend(frameon=False, fontsize=8)
     if card:
+        from .flowcard import override_note
+
         fig.suptitle(f"Local strategies; flow: $Re_\\lambda={card['Re_lambda']:.0f}$, "
                      f"$L_{{\\rm box}}={card['L_box_over_eta']:.0f}\\eta$, "
-                     f"$T={card['duration_tau_eta']:.0f}\\tau_\\eta$", fontsize=10)
+                     f"$T={card['duration_tau_eta']:.0f}\\tau_\\eta$" + override_note(card),
+                     fontsize=10)
     fig.tight_layout()
     paths = save_figure(fig, stem)
     plt.close(fig)

@@ -41,7 +41,8 @@ from .spectral import frame_statistics
 
 TWO_PI = 2.0 * math.pi
 
-__all__ = ["compute_flow_card", "plot_spectrum", "write_flow_card_json",
+__all__ = ["compute_flow_card", "check_card", "override_note", "plot_spectrum",
+           "write_flow_card_json",
            "temporal_autocorrelation", "integral_time"]
 
 
@@ -116,6 +117,10 @@ def compute_flow_card(velocity, times, L: float, nu: float, *, k_max: float | No
         u = first if it == 0 else _frame(velocity, it)
         if u.shape != first.shape:
             raise ValueError(f"frame {it} has shape {u.shape}, expected {first.shape}")
+        if not np.all(np.isfinite(u)):
+            raise ValueError(f"frame {it} (t = {times[it]:.6g}) holds "
+                             f"{int(np.count_nonzero(~np.isfinite(u)))} non-finite values: "
+                             "no flow card of non-finite data")
         st = frame_statistics(u, nu, L)
         # Vertical-column average of u_z (the k_z = 0 part): in a periodic box a swimmer
         # moving up through one column samples it again every box height, so its strength
@@ -190,7 +195,23 @@ def compute_flow_card(velocity, times, L: float, nu: float, *, k_max: float | No
         "autocorr_lag": (np.arange(R.size) * (frame_interval if nt > 1 else 0.0)).tolist(),
         "autocorr": R.tolist(),
     }
+    check_card(card)
     return card
+
+
+#: card entries every downstream stage divides by or converts with
+ESSENTIAL = ("u_rms", "epsilon", "eta", "tau_eta", "u_eta", "T_L", "k_max_eta",
+             "box_size", "nu")
+
+
+def check_card(card: dict, source: str = "the flow") -> None:
+    """Raise ValueError unless every :data:`ESSENTIAL` entry of ``card`` is finite and > 0
+    (a zero or non-finite u_rms, epsilon, ... would turn every result into NaN or inf)."""
+    bad = {k: card.get(k) for k in ESSENTIAL
+           if not (isinstance(card.get(k), (int, float)) and math.isfinite(card[k])
+                   and card[k] > 0)}
+    if bad:
+        raise ValueError(f"flow card of {source}: entries not finite and > 0: {bad}")
 
 
 def plot_spectrum(card: dict, path_stem) -> list[str]:
@@ -224,7 +245,8 @@ def plot_spectrum(card: dict, path_stem) -> list[str]:
     ax1.set_ylabel(r"$E(k)/(\epsilon\nu^5)^{1/4}$")
     ax1.legend(frameon=False)
     ax1.set_title(rf"$Re_\lambda$ = {card['Re_lambda']:.0f}, $k_{{max}}\eta$ = "
-                  f"{card['k_max_eta']:.2f}, n = {card.get('grid_n', '?')}", fontsize=10)
+                  f"{card['k_max_eta']:.2f}, n = {card.get('grid_n', '?')}"
+                  + override_note(card), fontsize=10)
     ax2.loglog(keta, comp, "o-", ms=3, lw=1.2)
     ax2.axhline(1.6, color="k", ls="--", lw=1, label=r"$C_K = 1.6$")
     ax2.set_xlabel(r"$k\eta$")
@@ -237,6 +259,13 @@ def plot_spectrum(card: dict, path_stem) -> list[str]:
     fig.savefig(paths[0])
     fig.savefig(paths[1], dpi=150)
     return paths
+
+
+def override_note(card: dict | None) -> str:
+    """Text for figure titles naming the waived flow checks (``flow.checks.override``)."""
+    waived = (card or {}).get("overrides") or []
+    return ("" if not waived else
+            "\nOVERRIDDEN flow checks: " + ", ".join(waived))
 
 
 def _jsonable(o):

@@ -502,8 +502,10 @@ def simulate(flow, pos0, v_s, T, dt_ctrl, substeps=10, strategy_code=0, strategy
                 rp, rv, rn, do_rec = rec_pos[0:1], rec_vel[0:1], rec_nz[0:1], True
             else:
                 rp, rv, rn, do_rec = no_pos, no_vel, no_nz, False
+            pos_before = pos.copy()
             advance_local(*args, pos, hist, n_hist, t_origin, kg, m, dt_ctrl, substeps, v_s,
                           code, param, mode, ctrl, hd, do_rec, rp, rv, rn)
+            _check_finite(flow, times, k, m, pos_before, pos, rp, rv, do_rec)
             k += m
             if report is not None:
                 report(k * dt_ctrl)
@@ -511,6 +513,8 @@ def simulate(flow, pos0, v_s, T, dt_ctrl, substeps=10, strategy_code=0, strategy
         args = flow.kernel_args(max(min(t_end, hi), lo), min(t_end, hi))
         record_control(*args, pos, t_end, code, param, v_s, mode, ctrl, hd, rec_pos, rec_vel,
                        rec_nz, n_rec - 1)
+        _check_finite(flow, times, n_ctrl, 0, pos, pos, rec_pos[n_rec - 1:], rec_vel[n_rec - 1:],
+                      True)
         if finish is not None:
             finish()
     finally:
@@ -525,6 +529,42 @@ def simulate(flow, pos0, v_s, T, dt_ctrl, substeps=10, strategy_code=0, strategy
                             state=state, T=n_ctrl * dt_ctrl, dt_ctrl=dt_ctrl,
                             substeps=substeps, sampling=sampling, v_s=v_s,
                             info={"n_ctrl": n_ctrl, "chunk": chunk, "t_start": t_a})
+
+
+class NonFiniteFlowError(ValueError):
+    """A flow sample at a swimmer was not finite: the run is stopped, never recorded."""
+
+
+def _check_finite(flow, times, k, m, pos_before, pos, rp, rv, recorded):
+    """Raise :class:`NonFiniteFlowError` naming time, swimmer and position if a kernel call
+    left a non-finite position or recorded a non-finite velocity (a NaN or inf flow sample:
+    corrupt frames, or a position the flow cannot evaluate). ``times[k + r]`` is the time of
+    recorded row ``r``; without a record the interval ``[times[k], times[k + m]]`` is named.
+    Costs one pass over the positions and the recorded rows."""
+    if np.isfinite(pos).all() and (not recorded or (np.isfinite(rp).all()
+                                                    and np.isfinite(rv).all())):
+        return
+    src = getattr(getattr(flow, "ds", None), "encoding", {}).get("source") or repr(flow)
+    if recorded:
+        bad_rows = ~(np.isfinite(rp).all(axis=1) & np.isfinite(rv).all(axis=1))  # (rows, N)
+        if bad_rows.any():
+            r = int(np.argmax(bad_rows.any(axis=1)))
+            i = int(np.argmax(bad_rows[r]))
+            x = rp[r, :, i] if np.isfinite(rp[r, :, i]).all() else (
+                rp[r - 1, :, i] if r > 0 else pos_before[:, i])
+            raise NonFiniteFlowError(
+                f"flow sample not finite at t = {times[k + r]:.9g} (simulation time) for swimmer "
+                f"{i} at position ({x[0]:.9g}, {x[1]:.9g}, {x[2]:.9g}); flow: {src}")
+        last = rp[-1] if len(rp) else pos_before
+        t_lo = times[k + max(len(rp) - 1, 0)]
+    else:
+        last, t_lo = pos_before, times[k]
+    i = int(np.argmax(~np.isfinite(pos).all(axis=0)))
+    x = last[:, i]
+    raise NonFiniteFlowError(
+        f"flow sample not finite between t = {t_lo:.9g} and {times[min(k + m, len(times) - 1)]:.9g} "
+        f"(simulation time) for swimmer {i}, last finite position ({x[0]:.9g}, {x[1]:.9g}, "
+        f"{x[2]:.9g}); flow: {src}")
 
 
 def chi_z(z0, zT, v_s, T, u_rms):

@@ -7,7 +7,15 @@ Layout (see docs/architecture.md):
 - coordinates ``time`` (simulation time units), ``x``, ``y``, ``z`` (node positions ``i*dx``).
 - global attributes: ``turbnav_store_version``, ``box_size``, ``grid_spacing``, ``grid_n``,
   ``frame_interval``, ``viscosity``, ``source``, ``provenance`` (JSON), ``flow_card`` (JSON,
-  once computed) and ``units``.
+  stores made by :func:`turbnav.flowstage.make_dns_flow` only), ``units`` and
+  ``frame_crc32`` (list: CRC-32 of each frame's float32 little-endian C-order bytes, recorded
+  at write time).
+
+Integrity (see :func:`check_chunk_files`, :func:`verify_flow_store`): the fill value is NaN,
+so a chunk that is missing reads as non-finite data, never as plausible numbers; every open
+checks that every chunk file is present (and, uncompressed, of the exact size), and a full
+verification reads every frame, checks it is finite and compares it with ``frame_crc32``.
+A user store is never written to: its card lives in ``results/flow/<name>/``.
 
 Frames are stored uncompressed: lossless codecs gain only 1.1-1.3x on turbulent float32
 velocity (NOTES.md) and decompression would cost every swimmer run a second read pass.
@@ -17,9 +25,13 @@ only once complete, so a killed job never leaves a store that looks finished.
 """
 from __future__ import annotations
 
+import hashlib
 import json
+import math
 import os
 import shutil
+import time as _time
+import zlib
 from collections import OrderedDict
 from contextlib import contextmanager
 from pathlib import Path
@@ -42,7 +54,67 @@ SIM_TIME_UNIT = "simulation time unit"
 
 
 class FlowStoreError(ValueError):
-    """A flow store is missing, incomplete, or not in the turbnav layout."""
+    """A flow store is missing, incomplete, corrupt, or not in the turbnav layout."""
+
+
+class NonFiniteDataError(ValueError):
+    """A result would contain non-finite values where only finite ones are meaningful."""
+
+
+def frame_crc32(frame: np.ndarray) -> int:
+    """CRC-32 of a frame as stored: float32, little-endian, C order."""
+    a = np.ascontiguousarray(frame, dtype="<f4")
+    return zlib.crc32(memoryview(a).cast("B"))
+
+
+def remove_stale_temporaries(path, any_pid: bool = False) -> list[str]:
+    """Remove the temporaries a killed writer of ``path`` left behind; returns their paths.
+
+    Covers ``<name>.tmp-<pid>`` / ``<name>.old-<pid>`` (:func:`atomic_path`),
+    ``.<name>.tmp-<pid>`` (CSV tables, figures) and, with ``any_pid``, ``.<name>.*.tmp``
+    (``tempfile`` names of the JSON card writer). Temporaries of a live process other than
+    this one are kept unless ``any_pid`` (Snakemake never runs two jobs for one output, so at
+    the start of a job every temporary of its outputs is stale).
+    """
+    final = Path(path)
+    removed = []
+    if not final.parent.is_dir():
+        return removed
+    name = final.name
+    for q in final.parent.iterdir():
+        qn = q.name
+        stem = qn[1:] if qn.startswith(".") else qn
+        if not stem.startswith(name + "."):
+            continue
+        rest = stem[len(name) + 1:]
+        tag, _, pid = rest.rpartition("-")
+        if tag in ("tmp", "old") and pid.isdigit():
+            if not any_pid and int(pid) != os.getpid() and _pid_alive(int(pid)):
+                continue
+        elif not (any_pid and qn.startswith(".") and rest.endswith(".tmp")):
+            continue
+        _remove(q)
+        removed.append(str(q))
+    return removed
+
+
+def clean_stale_outputs(paths, log=print) -> list[str]:
+    """:func:`remove_stale_temporaries` with ``any_pid`` for every output of a job (call at
+    the start of a Snakemake script)."""
+    removed = [r for p in paths for r in remove_stale_temporaries(p, any_pid=True)]
+    if removed and log:
+        log(f"[cleanup] removed stale temporaries: {removed}")
+    return removed
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
 
 
 @contextmanager
@@ -54,6 +126,7 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
     """
     final = Path(path)
     final.parent.mkdir(parents=True, exist_ok=True)
+    remove_stale_temporaries(final)
     tmp = final.with_name(f"{final.name}.tmp-{os.getpid()}")
     _remove(tmp)
     try:
@@ -116,6 +189,7 @@ class FlowStoreWriter:
             "Conventions": "CF-1.10",
         }
         self._times: dict[int, float] = {}
+        self._crc: dict[int, int] = {}
         self._ctx = None
 
     def __enter__(self):
@@ -152,8 +226,10 @@ class FlowStoreWriter:
             if self.n_frames is not None:
                 raise FlowStoreError(f"frame index {index} >= n_frames {self.n_frames}")
             self._vel.resize((index + 1,) + self._vel.shape[1:])
-        self._vel[index] = frame.astype(np.float32, copy=False)
+        f32 = np.ascontiguousarray(frame, dtype=np.float32)
+        self._vel[index] = f32
         self._times[int(index)] = float(time)
+        self._crc[int(index)] = frame_crc32(f32)
 
     def set_attrs(self, **attrs) -> None:
         """Add global attributes (dicts and lists are stored as JSON strings)."""
@@ -185,6 +261,7 @@ class FlowStoreWriter:
         t[:] = times
         t.attrs.update({"units": SIM_TIME_UNIT, "standard_name": "time"})
         self._attrs["frame_interval"] = float(dt.mean())
+        self._attrs["frame_crc32"] = [self._crc[i] for i in range(nt)]
         self._group.attrs.update(self._attrs)
         self._group.attrs["complete"] = True
 
@@ -221,11 +298,14 @@ _REQUIRED_ATTRS = ("turbnav_store_version", "box_size", "grid_n", "frame_interva
                    "source")
 
 
-def open_flow_store(path):
+def open_flow_store(path, check_files: bool = True):
     """Open a flow store with xarray and check its layout. Returns an ``xarray.Dataset``.
 
     Raises :class:`FlowStoreError` with a message saying what is wrong (missing path,
-    unfinished write, missing variable or attribute, wrong dims, non-uniform frame times).
+    unfinished write, missing variable or attribute, wrong dims, non-uniform frame times,
+    and with ``check_files`` a missing or truncated chunk file, naming file and frame). The
+    file check only stats files (about a millisecond per hundred frames); the data check is
+    :func:`verify_flow_store`.
     """
     import xarray as xr
 
@@ -260,9 +340,199 @@ def open_flow_store(path):
         if t.size < 2 or not np.allclose(np.diff(t), dt, rtol=1e-6, atol=0):
             problems.append("frame times are not uniform with spacing frame_interval "
                             f"= {dt}")
+        crc = ds.attrs.get("frame_crc32")
+        if crc is not None and len(crc) != ds["velocity"].shape[0]:
+            problems.append(f"frame_crc32 has {len(crc)} entries for "
+                            f"{ds['velocity'].shape[0]} frames")
     if problems:
         raise FlowStoreError(f"flow store {p} is not a valid turbnav store: " + "; ".join(problems))
+    if check_files:
+        check_chunk_files(p, times=np.asarray(ds["time"].values))
     return ds
+
+
+def _velocity_array(p: Path):
+    import zarr
+
+    try:
+        return zarr.open_array(str(p / "velocity"), mode="r")
+    except Exception as e:
+        raise FlowStoreError(f"flow store {p}: cannot open the velocity array: {e}") from e
+
+
+def _frames_of_chunk(arr, coords) -> range:
+    step = (arr.shards or arr.chunks)[0]
+    return range(coords[0] * step, min(arr.shape[0], (coords[0] + 1) * step))
+
+
+def check_chunk_files(path, times=None) -> int:
+    """Check that every chunk (or shard) file of ``velocity`` exists and, for an
+    uncompressed unsharded array, has exactly the size of its decoded data.
+
+    Zarr silently fills a missing chunk with the fill value, and a truncated chunk fails deep
+    inside a reshape; this check names the file and the frame instead. Returns the number of
+    chunk files checked. Costs one ``stat`` per chunk.
+    """
+    import itertools
+    import math as _m
+
+    p = Path(path)
+    arr = _velocity_array(p)
+    grid_chunks = arr.shards or arr.chunks
+    grid = tuple(_m.ceil(s / c) for s, c in zip(arr.shape, grid_chunks))
+    plain = arr.shards is None and not arr.compressors and not arr.filters
+    exact = int(np.prod(arr.chunks)) * arr.dtype.itemsize
+    nchecked = 0
+    for coords in itertools.product(*(range(g) for g in grid)):
+        key = arr.metadata.encode_chunk_key(coords)
+        f = p / "velocity" / key
+        frames = _frames_of_chunk(arr, coords)
+        what = _frame_text(frames, times)
+        try:
+            size = f.stat().st_size
+        except FileNotFoundError:
+            raise FlowStoreError(f"flow store {p}: chunk file {f} of {what} is missing (the "
+                                 "store is incomplete; zarr would read it as fill value "
+                                 f"{arr.fill_value})") from None
+        # the last chunk along time is full-size too in zarr's regular grid
+        if plain and size != exact:
+            raise FlowStoreError(f"flow store {p}: chunk file {f} of {what} has {size} bytes, "
+                                 f"expected {exact} (truncated or overwritten)")
+        nchecked += 1
+    return nchecked
+
+
+def _frame_text(frames: range, times) -> str:
+    j0, j1 = frames.start, frames.stop - 1
+    tt = ""
+    if times is not None and len(times) > j1:
+        tt = f" (t = {float(times[j0]):.6g})" if j0 == j1 else \
+            f" (t = {float(times[j0]):.6g}..{float(times[j1]):.6g})"
+    return (f"frame {j0}" if j0 == j1 else f"frames {j0}-{j1}") + tt
+
+
+def _bad_index_text(frame: np.ndarray) -> str:
+    bad = ~np.isfinite(frame)
+    idx = np.unravel_index(int(np.argmax(bad)), frame.shape)
+    return (f"{int(bad.sum())} of {frame.size} values non-finite, the first at "
+            f"(component, z, y, x) = {tuple(int(i) for i in idx)}")
+
+
+class VerifiedFrames:
+    """``frames[j]`` of a store's velocity, each checked on read: the read succeeds (a
+    truncated or unreadable chunk names its file and frame), the values are finite, and the
+    CRC-32 matches ``frame_crc32`` when the store has one. Reads every frame exactly once
+    when used by :func:`turbnav.flowcard.compute_flow_card`; ``checked`` counts the frames."""
+
+    def __init__(self, path, times=None, crcs=None):
+        self.path = Path(path)
+        self._arr = _velocity_array(self.path)
+        self.times = times
+        self.crcs = crcs
+        self.checked = 0
+        self.shape = self._arr.shape
+
+    def __len__(self) -> int:
+        return self._arr.shape[0]
+
+    def __getitem__(self, j: int) -> np.ndarray:
+        j = int(j)
+        what = _frame_text(range(j, j + 1), self.times)
+        try:
+            frame = np.asarray(self._arr[j])
+        except Exception as e:
+            key = self._arr.metadata.encode_chunk_key(
+                (j // (self._arr.shards or self._arr.chunks)[0], 0, 0, 0, 0))
+            raise FlowStoreError(f"flow store {self.path}: {what} cannot be read from chunk "
+                                 f"file {self.path / 'velocity' / key}: {e}") from e
+        if not np.all(np.isfinite(frame)):
+            raise FlowStoreError(f"flow store {self.path}: {what} is not finite: "
+                                 f"{_bad_index_text(frame)}")
+        if self.crcs is not None:
+            c = frame_crc32(frame)
+            if c != int(self.crcs[j]):
+                raise FlowStoreError(f"flow store {self.path}: {what} does not match the "
+                                     f"checksum recorded at write time (crc32 {c:#010x}, "
+                                     f"recorded {int(self.crcs[j]):#010x}): the data changed "
+                                     "after the store was written")
+        self.checked += 1
+        return frame
+
+
+def verify_flow_store(path, progress=None) -> dict:
+    """Full integrity check of a flow store: layout, chunk files, and every frame finite and
+    matching its recorded checksum (when the store has ``frame_crc32``).
+
+    Raises :class:`FlowStoreError` naming the file and frame. Returns
+    ``{"frames": n, "checksums": bool, "seconds": wall time}``. Reads every frame once.
+    """
+    t0 = _time.perf_counter()
+    ds = open_flow_store(path)
+    frames = VerifiedFrames(path, times=np.asarray(ds["time"].values),
+                            crcs=ds.attrs.get("frame_crc32"))
+    for j in range(len(frames)):
+        frames[j]
+        if progress is not None and (j % 100 == 0 or j == len(frames) - 1):
+            progress(f"[store] verified frame {j + 1}/{len(frames)}")
+    return {"frames": frames.checked, "checksums": frames.crcs is not None,
+            "seconds": _time.perf_counter() - t0}
+
+
+_FP_IGNORE = (".snakemake_timestamp",)
+
+
+def store_fingerprint(path, cache=None) -> dict:
+    """Content fingerprint of a store directory: every file's relative path, size and CRC-32,
+    hashed into ``digest`` (SHA-256 hex, 16 characters).
+
+    Changes when any frame or attribute file is rewritten with different bytes, or a file is
+    added, removed or truncated; not when the store is copied unchanged. ``cache`` (a JSON
+    file path) keeps each file's CRC keyed by (size, mtime_ns, inode), so repeated calls on
+    an unchanged store only stat its files. Returns ``{"digest", "files", "bytes"}``;
+    ``{"digest": "missing"}`` when ``path`` does not exist.
+    """
+    p = Path(path)
+    if not p.exists():
+        return {"digest": "missing", "files": 0, "bytes": 0}
+    old = {}
+    if cache is not None and Path(cache).exists():
+        try:
+            old = json.loads(Path(cache).read_text())
+            if old.get("root") != str(p.resolve()):
+                old = {}
+        except (OSError, ValueError):
+            old = {}
+    old_files = old.get("files", {})
+    files = {}
+    h = hashlib.sha256()
+    total = 0
+    for root, dirs, names in os.walk(p):
+        dirs.sort()
+        for name in sorted(names):
+            if name in _FP_IGNORE:
+                continue
+            f = Path(root) / name
+            rel = f.relative_to(p).as_posix()
+            st = f.stat()
+            stamp = [st.st_size, st.st_mtime_ns, st.st_ino]
+            prev = old_files.get(rel)
+            if prev is not None and prev[:3] == stamp:
+                crc = prev[3]
+            else:
+                with open(f, "rb") as fh:
+                    crc = zlib.crc32(fh.read())
+            files[rel] = stamp + [crc]
+            total += st.st_size
+            h.update(f"{rel}\0{st.st_size}\0{crc}\n".encode())
+    if cache is not None:
+        try:
+            Path(cache).parent.mkdir(parents=True, exist_ok=True)
+            tmp = Path(f"{cache}.tmp-{os.getpid()}")
+            tmp.write_text(json.dumps({"root": str(p.resolve()), "files": files}))
+            os.replace(tmp, cache)
+        except OSError:
+            pass  # a cache that cannot be written only costs time
+    return {"digest": h.hexdigest()[:16], "files": len(files), "bytes": total}
 
 
 def read_flow_card(ds_or_path) -> dict:
@@ -331,14 +601,55 @@ class StoreFlow(Flow):
         return (KIND_GRID, window, self.t_first + j0 * self.dt_frame, self.dt_frame,
                 self.inv_dx, DUMMY_MODES)
 
-    def evaluate(self, t: float, x, y, z, want_grad: bool = True):
-        """u (3, N) and A (3, 3, N) at time ``t`` and points (x, y, z), simulation units."""
-        _, frames, t_first, dt_frame, _, _ = self.kernel_args(t, t)
-        return grid_eval(frames, t_first, dt_frame, self._L, t, x, y, z, want_grad=want_grad)
+    def evaluate(self, t, x, y, z, want_grad: bool = True):
+        """u (3, N) and A (3, 3, N) at time(s) ``t`` (scalar or (N,)) and points (x, y, z),
+        simulation units (the :class:`turbnav.fields.Flow` contract)."""
+        tt = np.asarray(t, dtype=np.float64)
+        if tt.size == 0:
+            raise ValueError("evaluate: empty time array")
+        t_lo, t_hi = float(np.min(tt)), float(np.max(tt))
+        if not (math.isfinite(t_lo) and math.isfinite(t_hi)):
+            raise ValueError("times must be finite")
+        _, frames, t_first, dt_frame, _, _ = self.kernel_args(t_lo, t_hi)
+        t_arg = float(tt) if tt.ndim == 0 else tt
+        return grid_eval(frames, t_first, dt_frame, self._L, t_arg, x, y, z, want_grad=want_grad)
+
+
+#: variables and attributes that must be finite in every dataset written by the workflow
+FINITE_VARIABLES = ("chi_z",)
+FINITE_ATTRS = ("threshold_chi_z",)
+
+
+def check_finite_dataset(ds, path="<dataset>") -> None:
+    """Raise :class:`NonFiniteDataError` if a variable in :data:`FINITE_VARIABLES` or an
+    attribute in :data:`FINITE_ATTRS` holds a non-finite value (naming it, the count and the
+    first bad trajectory)."""
+    for name in FINITE_VARIABLES:
+        if name in ds.variables:
+            v = np.asarray(ds[name].values)
+            bad = ~np.isfinite(v)
+            if bad.any():
+                first = np.unravel_index(int(np.argmax(bad)), v.shape)
+                raise NonFiniteDataError(
+                    f"refusing to write {path}: {name} has {int(bad.sum())} non-finite "
+                    f"value(s) of {v.size}, the first at {dict(zip(ds[name].dims, first))}")
+    for name in FINITE_ATTRS:
+        if name in ds.attrs:
+            try:
+                ok = np.isfinite(float(ds.attrs[name]))
+            except (TypeError, ValueError):
+                ok = False
+            if not ok:
+                raise NonFiniteDataError(f"refusing to write {path}: attribute {name} = "
+                                         f"{ds.attrs[name]!r} is not finite")
 
 
 def write_dataset_atomic(ds, path) -> None:
-    """Write an xarray Dataset as a Zarr v3 store at ``path`` atomically."""
+    """Write an xarray Dataset as a Zarr v3 store at ``path`` atomically.
+
+    Refuses (:class:`NonFiniteDataError`, nothing written) a dataset whose ``chi_z`` or
+    ``threshold_chi_z`` is not finite: such a result must never look finished."""
+    check_finite_dataset(ds, path)
     with atomic_path(path) as tmp:
         ds.to_zarr(str(tmp), mode="w", zarr_format=3, consolidated=False)
 

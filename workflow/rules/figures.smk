@@ -20,6 +20,7 @@ rule figure1:
     params:
         dist_at=DIST_AT,
         version=VERSION,
+        code=code("figure1.py"),
     conda:
         CONDA_ENV
     script:

@@ -21,6 +21,7 @@ rule local_run:
     params:
         swimmers=config["swimmers"],
         version=VERSION,
+        code=code("local_run.py"),
     threads: THREADS_SWIM
     conda:
         CONDA_ENV
@@ -39,6 +40,7 @@ rule local_summary:
         f"{LOGS}/local/{FLOW}/summary.log",
     params:
         version=VERSION,
+        code=code("local_summary.py"),
     conda:
         CONDA_ENV
     script:
@@ -57,6 +59,7 @@ rule targets:
     params:
         n_target=config["targets"]["n_target"],
         version=VERSION,
+        code=code("targets.py"),
     conda:
         CONDA_ENV
     script:

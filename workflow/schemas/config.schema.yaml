@@ -14,6 +14,7 @@ properties:
       source: {enum: [dns, store], description: "where the flow comes from"}
       dns:
         type: object
+        required: [n, nu, power, k_force, cfl, seed, dt_store_tau_eta, duration_T_L]
         additionalProperties: false
         properties:
           n: {type: integer, minimum: 8, maximum: 1024, multipleOf: 2, description: "grid points per side (even)"}
@@ -29,6 +30,18 @@ properties:
         additionalProperties: false
         properties:
           path: {type: ["string", "null"]}
+      checks:
+        type: object
+        additionalProperties: false
+        description: "checks of the flow before any swimmer runs (first job after the flow)"
+        properties:
+          min_duration_T_L: {type: number, exclusiveMinimum: 0, description: "shortest accepted flow, in T_L (measured on the flow card)"}
+          min_k_max_eta: {type: number, minimum: 0, description: "smallest accepted k_max eta"}
+          override:
+            type: array
+            uniqueItems: true
+            description: "checks to waive; recorded in the flow card and shown in figure titles"
+            items: {enum: [short_flow, under_resolved, spinup_not_converged]}
   swimmers:
     type: object
     required: [n_swimmers, seed, dt_ctrl_tau_eta, substeps, sampling]

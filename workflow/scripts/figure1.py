@@ -9,7 +9,9 @@ with tee_output(snakemake.log[0]):
 
     from turbnav.config import fmt_value
     from turbnav.figures import figure1
-    from turbnav.store import open_dataset
+    from turbnav.store import clean_stale_outputs, open_dataset
+
+    clean_stale_outputs(snakemake.output)
 
     summary = pd.read_csv(snakemake.input.summary)
     optimum = pd.read_csv(snakemake.input.optimum)

@@ -6,7 +6,11 @@ from turbnav.progress import tee_output
 
 with tee_output(snakemake.log[0]):
     from turbnav.flowstage import card_for_store
+    from turbnav.store import clean_stale_outputs
+
+    clean_stale_outputs(snakemake.output)
 
     set_threads(snakemake.threads)
     card_for_store(snakemake.input.store, card_json=snakemake.output.card,
-                   spectrum_stem=str(Path(snakemake.output.spectrum_pdf).with_suffix("")))
+                   spectrum_stem=str(Path(snakemake.output.spectrum_pdf).with_suffix("")),
+                   fingerprint_cache=snakemake.params.fingerprint_cache)

@@ -7,6 +7,9 @@ from turbnav.progress import tee_output
 with tee_output(snakemake.log[0]):
     from turbnav.dns import DNSParams
     from turbnav.flowstage import make_dns_flow
+    from turbnav.store import clean_stale_outputs
+
+    clean_stale_outputs(snakemake.output)
 
     threads = set_threads(snakemake.threads)
     dns = dict(snakemake.params.dns)

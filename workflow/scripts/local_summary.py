@@ -5,6 +5,9 @@ with tee_output(snakemake.log[0]):
     from turbnav.analysis import optimum_table, summarize_runs
     from turbnav.store import open_dataset
     from turbnav.tables import write_csv_atomic
+    from turbnav.store import clean_stale_outputs
+
+    clean_stale_outputs(snakemake.output)
 
     summary = summarize_runs(open_dataset(p) for p in snakemake.input.runs)
     optimum = optimum_table(summary)

@@ -3,7 +3,9 @@ from turbnav.progress import tee_output
 
 with tee_output(snakemake.log[0]):
     from turbnav.analysis import build_target_population
-    from turbnav.store import open_dataset, write_dataset_atomic
+    from turbnav.store import clean_stale_outputs, open_dataset, write_dataset_atomic
+
+    clean_stale_outputs(snakemake.output)
 
     ds = build_target_population([open_dataset(p) for p in snakemake.input.runs],
                                  snakemake.params.n_target)
