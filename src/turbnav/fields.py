@@ -123,7 +123,10 @@ class Flow(abc.ABC):
     ``evaluate(t, x, y, z, want_grad=True)``
         ``u`` float64 (3, N) and ``A`` float64 (3, 3, N) (``A[i, j] = du_i/dx_j``; None when
         ``want_grad`` is False). ``t`` scalar or (N,). ValueError for times outside
-        ``t_range``.
+        ``t_range`` and for non-finite positions; a gridded flow also raises ValueError for
+        positions at or beyond 2^50 grid spacings from the origin (~1e15 box lengths / n),
+        where float64 cannot resolve a cell (its kernel returns NaN there, and
+        :func:`turbnav.integrate.simulate` stops on any non-finite sample).
     ``kernel_args(t_start, t_end)``
         ``(kind, frames, t_first, dt_frame, inv_dx, modes)`` for
         :func:`eval_point`, valid for every time in ``[t_start, t_end]``. A gridded flow

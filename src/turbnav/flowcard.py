@@ -139,6 +139,9 @@ def compute_flow_card(velocity, times, L: float, nu: float, *, k_max: float | No
     k_shell = np.arange(E_sum.size) * (TWO_PI / L)
     E_mean = E_sum / nt
 
+    if not (m["mean_u2"] > 0 and m["epsilon"] > 0):
+        raise ValueError(f"flow card: u_rms^2 = {m['mean_u2']!r}, epsilon = {m['epsilon']!r}; "
+                         "a flow card needs a moving flow (both > 0)")
     u_rms = math.sqrt(m["mean_u2"])
     u_prime = u_rms / math.sqrt(3.0)
     eps = m["epsilon"]

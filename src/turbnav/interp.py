@@ -374,6 +374,13 @@ def _prepare(frames, t_first, dt_frame, L, t, x, y, z):
     t, x, y, z = _as_points(t, x, y, z)
     if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y)) and np.all(np.isfinite(z))):
         raise ValueError("positions must be finite")
+    if x.size:
+        far = max(float(np.max(np.abs(x))), float(np.max(np.abs(y))), float(np.max(np.abs(z))))
+        if far * frames.shape[4] / L >= _BIG:
+            # the kernel returns NaN there; at the Python level that is an error, not data
+            raise ValueError(f"position {far:.6g} is too far from the origin: allowed "
+                             f"|x|, |y|, |z| < 2^50 grid spacings = {_BIG * L / frames.shape[4]:.6g} "
+                             "(beyond, a float64 cannot resolve a grid cell)")
     m = frames.shape[0]
     lo, hi = window_time_range(t_first, dt_frame, m)
     if t.size:
