@@ -61,3 +61,98 @@ def test_fmt_value_is_stable():
 def test_units_convert_with_the_card():
     u = Units(u_rms=2.0, eta=0.05, tau_eta=0.3, u_eta=0.1, T_E=3.0, box_size=6.0)
     assert u.speed(0.5) == 1.0 and u.time(2) == pytest.approx(0.6) and u.length(10) == pytest.approx(0.5)
+
+
+# ---- issue 6: late or silent config failures now stop at start-up, naming the key -----------
+
+from turbnav.config import check_flow  # noqa: E402
+
+
+@pytest.mark.parametrize("edit, key, why", [
+    (lambda c: c["flow"]["dns"].pop("nu"), "flow.dns", "'nu' is a required property"),
+    (lambda c: c["flow"]["dns"].pop("seed"), "flow.dns", "'seed' is a required property"),
+    (lambda c: c["flow"]["dns"].pop("duration_T_L"), "flow.dns", "'duration_T_L' is a required"),
+    (lambda c: c["local"].update(v_s=[float("nan"), 2.0]), "local.v_s[0]", "not a finite number"),
+    (lambda c: c["local"].update(theta_c_deg=[30, float("inf")]), "local.theta_c_deg[1]",
+     "not a finite number"),
+    (lambda c: c["swimmers"].update(dt_ctrl_tau_eta=float("-inf")), "swimmers.dt_ctrl_tau_eta",
+     "not a finite number"),
+    (lambda c: c["flow"]["dns"].update(nu=float("nan")), "flow.dns.nu", "not a finite number"),
+    (lambda c: c["local"].update(theta_c_deg=[30, 30.0000001]), "local.theta_c_deg",
+     "both map to the file name '30'"),
+    (lambda c: c["local"].update(v_s=[0.5, 0.50000001, 2.0]), "local.v_s",
+     "both map to the file name '0.5'"),
+    (lambda c: c["local"].update(tau_surf_tau_eta=[1, 1.0000004]), "local.tau_surf_tau_eta",
+     "file name '1'"),
+    (lambda c: c["flow"]["dns"].update(duration_T_L=0.01), "flow.dns.duration_T_L",
+     "shorter than flow.checks.min_duration_T_L"),
+    (lambda c: c["flow"]["checks"].update(override=["everything"]), "flow.checks.override[0]",
+     "short_flow"),
+    (lambda c: c["targets"].update(n_target="many"), "targets.n_target", "not of type"),
+    (lambda c: c["swimmers"].update(n_swimmers="1e9x"), "swimmers.n_swimmers", "is not a number"),
+    (lambda c: c["swimmers"].update(n_swimmers="1.5e2"), "swimmers.n_swimmers", "not of type"),
+])
+def test_issue6_bad_values_name_the_key(edit, key, why):
+    cfg = copy.deepcopy(default())
+    edit(cfg)
+    with pytest.raises(ConfigError) as e:
+        validate_config(cfg, SCHEMA)
+    msg = str(e.value)
+    assert f"config key {key}" in msg, msg
+    assert why in msg, msg
+
+
+def test_yaml11_exponent_strings_accepted_as_numbers():
+    cfg = yaml.safe_load("""
+flow: {name: x, source: dns, dns: {n: 16, nu: 5e-2, power: 0.1, k_force: 2, cfl: 0.5, seed: 1,
+       dt_store_tau_eta: 0.15, duration_T_L: 2}}
+swimmers: {n_swimmers: 1e3, seed: 0, dt_ctrl_tau_eta: 5.0e-2, substeps: 10, sampling: paper}
+local: {v_s: [1.0e0, 2], theta_c_deg: [30], tau_surf_tau_eta: [1]}
+targets: {n_target: 10}
+""")
+    assert cfg["flow"]["dns"]["nu"] == "5e-2"          # what YAML 1.1 gives
+    validate_config(cfg, SCHEMA)
+    assert cfg["flow"]["dns"]["nu"] == 0.05 and cfg["swimmers"]["n_swimmers"] == 1000
+    assert isinstance(cfg["swimmers"]["n_swimmers"], int)
+    assert cfg["local"]["v_s"] == [1.0, 2] and cfg["swimmers"]["dt_ctrl_tau_eta"] == 0.05
+
+
+def test_short_flow_override_accepted():
+    cfg = copy.deepcopy(default())
+    cfg["flow"]["dns"]["duration_T_L"] = 0.5
+    cfg["flow"]["checks"]["override"] = ["short_flow"]
+    validate_config(cfg, SCHEMA)
+
+
+GOOD_CARD = {"duration_T_L": 5.0, "k_max_eta": 1.4, "spinup_converged": True,
+             "duration_tau_eta": 33.0}
+
+
+@pytest.mark.parametrize("card_edit, cfg_edit, key", [
+    ({"k_max_eta": 0.057}, {}, "flow.checks.min_k_max_eta"),
+    ({"k_max_eta": float("nan")}, {}, "flow.checks.min_k_max_eta"),
+    ({"duration_T_L": 0.02}, {}, "flow.checks.min_duration_T_L"),
+    ({"spinup_converged": False}, {}, "flow.dns"),
+    ({}, {"duration_tau_eta": 1000}, "swimmers.duration_tau_eta"),
+    ({"duration_tau_eta": None}, {"duration_tau_eta": 10}, "swimmers.duration_tau_eta"),
+])
+def test_flow_checks_stop_naming_the_key(card_edit, cfg_edit, key):
+    card = {**GOOD_CARD, **card_edit}
+    cfg = {"flow": {}, "swimmers": {"duration_tau_eta": None, **cfg_edit}}
+    with pytest.raises(ConfigError) as e:
+        check_flow(card, cfg)
+    assert f"config key {key}" in str(e.value)
+
+
+def test_flow_check_override_is_recorded():
+    card = {**GOOD_CARD, "k_max_eta": 0.057, "spinup_converged": False}
+    cfg = {"flow": {"checks": {"override": ["under_resolved", "spinup_not_converged"]}},
+           "swimmers": {}}
+    res = check_flow(card, cfg)
+    assert res["overrides"] == ["under_resolved", "spinup_not_converged"]
+    assert res["checks"]["under_resolved"]["overridden"] and res["checks"]["short_flow"]["passed"]
+    # a swimmer duration beyond the flow has no override: nothing exists to integrate
+    cfg["swimmers"]["duration_tau_eta"] = 100.0
+    with pytest.raises(ConfigError, match="swimmers.duration_tau_eta"):
+        check_flow(card, cfg)
+    assert check_flow(GOOD_CARD, {"flow": {}, "swimmers": {}})["overrides"] == []

@@ -77,8 +77,8 @@ def validate_config(config: dict, schema: dict) -> dict:
         allowed = _allowed(err)
         msg = err.message
         if err.validator == "type" and isinstance(err.instance, str) and _wants_number(err.schema):
-            msg += (" (a string: YAML 1.1 reads exponent numbers without a dot or sign, "
-                    "e.g. 1e6, as text; write 1.0e+6 or 1000000)")
+            # numeric text (YAML 1.1 reads 1e6 and 1.0e6 as strings) was converted above
+            msg += f" (the text {err.instance!r} is not a number)"
         problems.append(f"config key {_key(err.absolute_path)}: {msg}"
                         + (f" (allowed: {allowed})" if allowed else ""))
     if not problems:
