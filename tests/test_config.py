@@ -90,7 +90,7 @@ from turbnav.config import check_flow  # noqa: E402
      "short_flow"),
     (lambda c: c["targets"].update(n_target="many"), "targets.n_target", "not of type"),
     (lambda c: c["swimmers"].update(n_swimmers="1e9x"), "swimmers.n_swimmers", "is not a number"),
-    (lambda c: c["swimmers"].update(n_swimmers="1.5e2"), "swimmers.n_swimmers", "not of type"),
+    (lambda c: c["swimmers"].update(n_swimmers="1.5e0"), "swimmers.n_swimmers", "not of type"),
 ])
 def test_issue6_bad_values_name_the_key(edit, key, why):
     cfg = copy.deepcopy(default())
