@@ -75,5 +75,12 @@ def tee_output(log_path):
         sys.stdout, sys.stderr = _Tee(old_out, fh), _Tee(old_err, fh)
         try:
             yield
+        except BaseException:
+            # the error is what the reader of a failed job's log needs most; Python would
+            # print it only after the streams are restored, i.e. not into the log
+            import traceback
+
+            fh.write(traceback.format_exc())
+            raise
         finally:
             sys.stdout, sys.stderr = old_out, old_err

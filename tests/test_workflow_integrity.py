@@ -1,0 +1,180 @@
+"""Issue 6 through Snakemake: reruns follow content and code, user stores are only read, bad
+flows stop at the first job naming the key or the file and frame.
+
+A tiny synthetic user store (no DNS) keeps these runs short. Library edits are made in a
+temporary copy of the package (``PYTHONPATH`` points the dry runs at it); the code digests
+are content-based, so the untouched copy is "Nothing to be done".
+"""
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from test_integrity import chunk_file, poke_nan, smooth_frames, write_store
+from turbnav.store import store_fingerprint
+
+ROOT = Path(__file__).resolve().parents[1]
+SRC = Path(__import__("turbnav").__file__).resolve().parents[1]
+
+
+def smk(workdir, config, *args, pythonpath=None, check=True):
+    cmd = [sys.executable, "-m", "snakemake", "-s", str(ROOT / "Snakefile"), "--directory",
+           str(workdir), "--cores", "2", *args, "--configfile", str(config)]
+    env = {**os.environ, "PYTHONUNBUFFERED": "1", "PYTHONPATH": str(pythonpath or SRC)}
+    r = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=900)
+    if check and r.returncode != 0:
+        raise AssertionError(f"snakemake {args} failed:\n{r.stdout[-3000:]}\n{r.stderr[-5000:]}")
+    return r, r.stdout + r.stderr
+
+
+def job_counts(out):
+    m = re.search(r"Job stats:\s*\n(.*?)\n\s*\n", out, re.S)
+    counts = {}
+    for line in (m.group(1).splitlines() if m else []):
+        parts = line.split()
+        if len(parts) == 2 and parts[1].isdigit() and parts[0] not in ("job", "total"):
+            counts[parts[0]] = int(parts[1])
+    return counts
+
+
+def user_config(tmp_path, store, **swimmers):
+    cfg = {
+        "flow": {"name": "usr", "source": "store", "store": {"path": str(store)},
+                 # the synthetic flow is short and coarse: waived, and so recorded
+                 "checks": {"override": ["short_flow", "under_resolved"]}},
+        "swimmers": {"n_swimmers": 16, "seed": 1, "dt_ctrl_tau_eta": 0.1, "substeps": 2,
+                     "sampling": "every_step", "duration_tau_eta": None, **swimmers},
+        "local": {"v_s": [1.0], "theta_c_deg": [30], "tau_surf_tau_eta": [1.0],
+                  "distributions_at": [1.0]},
+        "targets": {"n_target": 4},
+        "threads": {"flow": 1, "swimmers": 1},
+    }
+    p = tmp_path / "user.yaml"
+    p.write_text(yaml.safe_dump(cfg))
+    return p
+
+
+@pytest.fixture(scope="module")
+def finished(tmp_path_factory):
+    """One complete run on a user store; returns (workdir, config, store)."""
+    tmp = tmp_path_factory.mktemp("wf")
+    store = tmp / "user_store.zarr"
+    write_store(store, smooth_frames(n=12, nt=12))
+    cfg = user_config(tmp, store)
+    before = store_fingerprint(store)
+    smk(tmp / "work", cfg)
+    assert store_fingerprint(store) == before, "the workflow wrote into the user's store"
+    return tmp / "work", cfg, store
+
+
+def test_user_store_card_lives_in_results(finished):
+    import json
+
+    work, cfg, store = finished
+    card = json.loads((work / "results/flow/usr/flow_card.json").read_text())
+    assert card["store_fingerprint"]["digest"] == store_fingerprint(store)["digest"]
+    assert card["overrides"] and set(card["overrides"]) <= {"short_flow", "under_resolved"}
+    assert not list(Path(store).rglob("*card*"))
+    _, out = smk(work, cfg, "-n")
+    assert "Nothing to be done" in out, out[-2000:]
+
+
+def _package_copy(tmp):
+    dst = tmp / "src_copy"
+    if dst.exists():
+        shutil.rmtree(dst)
+    shutil.copytree(SRC / "turbnav", dst / "turbnav",
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    return dst
+
+
+@pytest.mark.parametrize("module, expect", [
+    (None, {}),
+    ("figures.py", {"figure1": 1}),
+    ("analysis.py", {"local_summary": 1, "targets": 1, "figure1": 1}),
+    ("integrate.py", {"local_run": 3, "local_summary": 1, "targets": 1, "figure1": 1}),
+])
+def test_library_edit_reruns_exactly_its_stages(finished, tmp_path, module, expect):
+    work, cfg, _ = finished
+    src = _package_copy(tmp_path)
+    if module:
+        with open(src / "turbnav" / module, "a") as fh:
+            fh.write("\n# an edit\n")
+    _, out = smk(work, cfg, "-n", pythonpath=src)
+    counts = job_counts(out)
+    counts.pop("all", None)
+    assert counts == expect, out[-3000:]
+
+
+def test_rewritten_store_frame_reruns_the_card(finished, tmp_path):
+    work, cfg, store = finished
+    copy = tmp_path / "store_copy.zarr"
+    shutil.copytree(store, copy)
+    f = chunk_file(copy, 5)
+    a = np.frombuffer(f.read_bytes(), dtype="<f4").copy()
+    a[:10] *= 1.01
+    f.write_bytes(a.tobytes())
+    cfg2 = tmp_path / "cfg2.yaml"
+    c = yaml.safe_load(Path(cfg).read_text())
+    c["flow"]["store"]["path"] = str(copy)
+    cfg2.write_text(yaml.safe_dump(c))
+    _, out = smk(work, cfg2, "-n")
+    counts = job_counts(out)
+    assert counts.get("flow_card") == 1 and counts.get("local_run") == 3, out[-3000:]
+
+
+def test_deleted_chunk_stops_the_first_job_naming_file_and_frame(tmp_path):
+    store = tmp_path / "s.zarr"
+    write_store(store, smooth_frames(n=12, nt=12))
+    shutil.rmtree(Path(store) / "velocity" / "c" / "8")
+    r, out = smk(tmp_path / "work", user_config(tmp_path, store), check=False)
+    assert r.returncode != 0
+    log = (tmp_path / "work/results/logs/flow_card_usr.log").read_text()
+    assert "frame 8" in log and "missing" in log and str(chunk_file(store, 8)) in log
+    assert not (tmp_path / "work/results/local").exists()
+    assert not (tmp_path / "work/results/flow/usr/flow_card.json").exists()
+
+
+def test_nan_block_stops_the_card(tmp_path):
+    store = tmp_path / "s.zarr"
+    write_store(store, smooth_frames(n=12, nt=12))
+    poke_nan(store, 3, start=500, count=20)
+    poke_nan(store, 4, start=500, count=20)
+    r, _ = smk(tmp_path / "work", user_config(tmp_path, store), check=False)
+    assert r.returncode != 0
+    log = (tmp_path / "work/results/logs/flow_card_usr.log").read_text()
+    assert "frame 3" in log and "not finite" in log
+    assert not (tmp_path / "work/results/local").exists()
+
+
+def test_swimmer_duration_beyond_the_flow_stops_at_the_flow_check(tmp_path):
+    store = tmp_path / "s.zarr"
+    write_store(store, smooth_frames(n=12, nt=12))
+    r, out = smk(tmp_path / "work", user_config(tmp_path, store, duration_tau_eta=1000),
+                 check=False)
+    assert r.returncode != 0
+    log = (tmp_path / "work/results/logs/flow_check_usr.log").read_text()
+    assert "config key swimmers.duration_tau_eta" in log and "1000" in log
+    assert not (tmp_path / "work/results/local").exists()
+    assert not (tmp_path / "work/results/flow/usr/flow_card.json").exists()
+
+
+def test_start_up_failures_name_the_key(tmp_path):
+    store = tmp_path / "s.zarr"
+    write_store(store)
+    for edit, key in [({"local": {"v_s": [".nan", 2]}}, "local.v_s[0]"),
+                      ({"local": {"theta_c_deg": [30, 30.0000001]}}, "local.theta_c_deg")]:
+        c = yaml.safe_load(user_config(tmp_path, store).read_text())
+        for k, v in edit.items():
+            c[k].update(v)
+        p = tmp_path / "bad.yaml"
+        p.write_text(yaml.safe_dump(c).replace("'.nan'", ".nan"))
+        r, out = smk(tmp_path / "work", p, "-n", check=False)
+        assert r.returncode != 0 and f"config key {key}" in out, out[-2000:]
+        assert not (tmp_path / "work/results").exists()
