@@ -6,7 +6,9 @@ from pathlib import Path
 import turbnav
 from turbnav.config import load_schema, validate_config
 
+
 configfile: str(Path(workflow.basedir) / "config/config.yaml")
+
 
 # Validated at start-up so a bad value stops the workflow before any job runs.
 validate_config(config, load_schema(Path(workflow.basedir) / "workflow/schemas/config.schema.yaml"))
@@ -28,9 +30,9 @@ include: "workflow/rules/figures.smk"
 
 
 rule all:
+    default_target: True
     input:
         FLOW_CARD,
         FIGURES,
         TARGETS,
         f"{LOCAL_DIR}/optimum.csv",
-    default_target: True

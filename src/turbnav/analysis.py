@@ -54,7 +54,7 @@ def optimum_table(summary: pd.DataFrame, z: float = 2.0) -> pd.DataFrame:
     if opt.empty:
         return opt
     opt["baseline"] = False
-    for v_s, g in opt.groupby("v_s"):
+    for _, g in opt.groupby("v_s"):
         opt.loc[g["mean"].idxmax(), "baseline"] = True
     return opt.sort_values(["v_s", "strategy"], ignore_index=True)
 

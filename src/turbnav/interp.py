@@ -506,13 +506,14 @@ def grid_eval_numpy(frames, t_first, dt_frame, L, t, x, y, z, want_grad=True, bl
             ws.append(w)
             dws.append(dw)
         ix, iy, iz = idx
-        gather = lambda j: frames[
-            j[None, None, None, None, :],
-            comp,
-            iz[None, :, None, None, :],
-            iy[None, None, :, None, :],
-            ix[None, None, None, :, :],
-        ].astype(np.float64)  # (3, 4z, 4y, 4x, Nb)
+        def gather(j, ix=ix, iy=iy, iz=iz):  # (3, 4z, 4y, 4x, Nb)
+            return frames[
+                j[None, None, None, None, :],
+                comp,
+                iz[None, :, None, None, :],
+                iy[None, None, :, None, :],
+                ix[None, None, None, :, :],
+            ].astype(np.float64)
         v = (1.0 - a) * gather(j0) + a * gather(j1)
         wx, wy, wz = ws
         u[:, sl] = np.einsum("czyxn,zn,yn,xn->cn", v, wz, wy, wx)

@@ -39,13 +39,15 @@ SCRIPTS = Path(workflow.basedir) / "workflow" / "scripts"
 
 
 def code(script):
-    """Digest of a script and the turbnav modules it imports (a rule param: a change reruns
-    exactly the stages that run the changed code)."""
+    """Digest of a script and the turbnav modules it imports; as a param of a stage, a change
+    reruns exactly the stages that run the changed code."""
     return code_digest(SCRIPTS / script)
 
 
 def local_runs_at(vs):
     """All baseline runs at one speed: up, every theta_c, every tau_surf."""
-    return ([f"{LOCAL_DIR}/vs{vs}/up-0.zarr"]
-            + [f"{LOCAL_DIR}/vs{vs}/cga-{t}.zarr" for t in THETAS]
-            + [f"{LOCAL_DIR}/vs{vs}/surf-{t}.zarr" for t in TAUS])
+    return (
+        [f"{LOCAL_DIR}/vs{vs}/up-0.zarr"]
+        + [f"{LOCAL_DIR}/vs{vs}/cga-{t}.zarr" for t in THETAS]
+        + [f"{LOCAL_DIR}/vs{vs}/surf-{t}.zarr" for t in TAUS]
+    )

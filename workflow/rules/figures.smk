@@ -13,15 +13,19 @@ rule figure1:
         targets=[f"{TARGET_DIR}/vs{vs}.zarr" for vs in DIST_AT],
     output:
         pdf="results/figures/fig1.pdf",
-        png=report("results/figures/fig1.png", caption="../report/fig1.rst", category="Figures",
-                   labels={"figure": "1", "content": "local strategies"}),
+        png=report(
+            "results/figures/fig1.png",
+            caption="../report/fig1.rst",
+            category="Figures",
+            labels={"figure": "1", "content": "local strategies"},
+        ),
     log:
         f"{LOGS}/figures/fig1.log",
+    conda:
+        CONDA_ENV
     params:
         dist_at=DIST_AT,
         version=VERSION,
         code=code("figure1.py"),
-    conda:
-        CONDA_ENV
     script:
         "../scripts/figure1.py"

@@ -16,13 +16,13 @@ if config["flow"]["source"] == "dns":
             ),
         log:
             f"{LOGS}/flow_dns_{FLOW}.log",
+        conda:
+            CONDA_ENV
+        threads: THREADS_FLOW
         params:
             dns=config["flow"]["dns"],
             version=VERSION,
             code=code("flow_dns.py"),
-        threads: THREADS_FLOW
-        conda:
-            CONDA_ENV
         script:
             "../scripts/flow_dns.py"
 
@@ -41,14 +41,14 @@ else:
             ),
         log:
             f"{LOGS}/flow_card_{FLOW}.log",
+        conda:
+            CONDA_ENV
+        threads: THREADS_FLOW
         params:
             version=VERSION,
             code=code("flow_card.py"),
             store_fingerprint=STORE_FINGERPRINT,
             fingerprint_cache=f"{FLOW_DIR}/.store_fingerprint_cache.json",
-        threads: THREADS_FLOW
-        conda:
-            CONDA_ENV
         script:
             "../scripts/flow_card.py"
 
@@ -60,12 +60,12 @@ rule flow_check:
         card=report(FLOW_CARD, caption="../report/flow_card.rst", category="Flow"),
     log:
         f"{LOGS}/flow_check_{FLOW}.log",
+    conda:
+        CONDA_ENV
     params:
         checks=FLOW_CHECKS,
         duration_tau_eta=config["swimmers"].get("duration_tau_eta"),
         version=VERSION,
         code=code("flow_check.py"),
-    conda:
-        CONDA_ENV
     script:
         "../scripts/flow_check.py"

@@ -12,19 +12,19 @@ rule local_run:
         card=FLOW_CARD,
     output:
         directory(f"{LOCAL_DIR}/vs{{vs}}/{{strategy}}-{{param}}.zarr"),
+    log:
+        f"{LOGS}/local/{FLOW}/vs{{vs}}/{{strategy}}-{{param}}.log",
     wildcard_constraints:
         strategy="up|cga|surf",
         vs=r"[0-9.e+-]+",
         param=r"[0-9.e+-]+",
-    log:
-        f"{LOGS}/local/{FLOW}/vs{{vs}}/{{strategy}}-{{param}}.log",
+    conda:
+        CONDA_ENV
+    threads: THREADS_SWIM
     params:
         swimmers=config["swimmers"],
         version=VERSION,
         code=code("local_run.py"),
-    threads: THREADS_SWIM
-    conda:
-        CONDA_ENV
     script:
         "../scripts/local_run.py"
 
@@ -34,15 +34,16 @@ rule local_summary:
         runs=ALL_LOCAL_RUNS,
     output:
         summary=f"{LOCAL_DIR}/summary.csv",
-        optimum=report(f"{LOCAL_DIR}/optimum.csv", caption="../report/optimum.rst",
-                       category="Tables"),
+        optimum=report(
+            f"{LOCAL_DIR}/optimum.csv", caption="../report/optimum.rst", category="Tables"
+        ),
     log:
         f"{LOGS}/local/{FLOW}/summary.log",
+    conda:
+        CONDA_ENV
     params:
         version=VERSION,
         code=code("local_summary.py"),
-    conda:
-        CONDA_ENV
     script:
         "../scripts/local_summary.py"
 
@@ -52,15 +53,15 @@ rule targets:
         runs=lambda wc: local_runs_at(wc.vs),
     output:
         directory(f"{TARGET_DIR}/vs{{vs}}.zarr"),
-    wildcard_constraints:
-        vs=r"[0-9.e+-]+",
     log:
         f"{LOGS}/targets/{FLOW}/vs{{vs}}.log",
+    wildcard_constraints:
+        vs=r"[0-9.e+-]+",
+    conda:
+        CONDA_ENV
     params:
         n_target=config["targets"]["n_target"],
         version=VERSION,
         code=code("targets.py"),
-    conda:
-        CONDA_ENV
     script:
         "../scripts/targets.py"

@@ -19,5 +19,5 @@ with tee_output(snakemake.log[0]):
         print(f"[flow] WARNING: flow check {name!r} failed and is overridden "
               "(flow.checks.override); recorded in the card and figure titles", flush=True)
     write_flow_card_json(card, snakemake.output.card)
-    print(f"[flow] checks: " + ", ".join(f"{k}={'ok' if v['passed'] else 'OVERRIDDEN'}"
+    print("[flow] checks: " + ", ".join(f"{k}={'ok' if v['passed'] else 'OVERRIDDEN'}"
                                         for k, v in result["checks"].items()), flush=True)
