@@ -86,6 +86,7 @@ from turbnav.config import check_flow  # noqa: E402
      "file name '1'"),
     (lambda c: c["flow"]["dns"].update(duration_T_L=0.01), "flow.dns.duration_T_L",
      "shorter than flow.checks.min_duration_T_L"),
+    (lambda c: c["flow"]["dns"].update(n=24, nu=0.0005), "flow.dns.nu", "k_max eta = 0.0"),
     (lambda c: c["flow"]["checks"].update(override=["everything"]), "flow.checks.override[0]",
      "short_flow"),
     (lambda c: c["targets"].update(n_target="many"), "targets.n_target", "not of type"),
@@ -120,8 +121,18 @@ targets: {n_target: 10}
 def test_short_flow_override_accepted():
     cfg = copy.deepcopy(default())
     cfg["flow"]["dns"]["duration_T_L"] = 0.5
-    cfg["flow"]["checks"]["override"] = ["short_flow"]
+    cfg["flow"]["dns"].update(n=24, nu=0.0005)
+    cfg["flow"]["checks"]["override"] = ["short_flow", "under_resolved"]
     validate_config(cfg, SCHEMA)
+
+
+def test_predicted_resolution_matches_the_shipped_flows():
+    from turbnav.config import predicted_k_max_eta
+
+    # measured on the flow cards: 1.286 (a smoke run) and 1.36 (default, docs/results.md)
+    smoke = {"n": 24, "nu": 0.04, "power": 0.1}
+    assert predicted_k_max_eta(smoke) == pytest.approx(1.286, rel=0.03)
+    assert predicted_k_max_eta(default()["flow"]["dns"]) == pytest.approx(1.36, rel=0.03)
 
 
 GOOD_CARD = {"duration_T_L": 5.0, "k_max_eta": 1.4, "spinup_converged": True,

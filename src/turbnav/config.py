@@ -195,7 +195,27 @@ def _cross_checks(cfg: dict) -> list[str]:
         out.append(f"config key flow.dns.duration_T_L: {flow['dns']['duration_T_L']} is shorter "
                    f"than flow.checks.min_duration_T_L = {checks['min_duration_T_L']} (allowed: "
                    ">= the minimum, or add 'short_flow' to flow.checks.override)")
+    if (flow["source"] == "dns" and "dns" in flow
+            and "under_resolved" not in checks["override"]):
+        kme = predicted_k_max_eta(flow["dns"])
+        if kme < checks["min_k_max_eta"]:
+            out.append(f"config key flow.dns.nu: with n = {flow['dns']['n']}, nu = "
+                       f"{flow['dns']['nu']} and power = {flow['dns']['power']} the DNS will "
+                       f"have k_max eta = {kme:.3g} (eta = (nu^3/power)^(1/4): the stationary "
+                       f"dissipation equals the injected power), below "
+                       f"flow.checks.min_k_max_eta = {checks['min_k_max_eta']} (allowed: raise "
+                       "flow.dns.nu or flow.dns.n, or add 'under_resolved' to "
+                       "flow.checks.override)")
     return out
+
+
+def predicted_k_max_eta(dns: dict) -> float:
+    """k_max eta of the embedded DNS before it runs: with constant power input P the
+    stationary dissipation is P, so ``eta = (nu^3 / P)^(1/4)`` (the card measures it; within
+    a few per cent of this on the shipped configs)."""
+    from .dns import dealias_k_max
+
+    return dealias_k_max(int(dns["n"])) * (float(dns["nu"]) ** 3 / float(dns["power"])) ** 0.25
 
 
 def check_flow(card: dict, cfg: dict) -> dict:
