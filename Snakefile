@@ -26,6 +26,7 @@ onstart:
 include: "workflow/rules/common.smk"
 include: "workflow/rules/flow.smk"
 include: "workflow/rules/local.smk"
+include: "workflow/rules/guided.smk"
 include: "workflow/rules/figures.smk"
 
 
@@ -36,3 +37,4 @@ rule all:
         FIGURES,
         TARGETS,
         f"{LOCAL_DIR}/optimum.csv",
+        f"{GUIDED_DIR}/summary.csv",
