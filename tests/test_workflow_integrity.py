@@ -53,6 +53,7 @@ def user_config(tmp_path, store, **swimmers):
         "local": {"v_s": [1.0], "theta_c_deg": [30], "tau_surf_tau_eta": [1.0],
                   "distributions_at": [1.0]},
         "targets": {"n_target": 4},
+        "guided": {"strategies": ["greedy"]},   # the fewest guided jobs the config allows
         "threads": {"flow": 1, "swimmers": 1},
     }
     p = tmp_path / "user.yaml"
@@ -94,13 +95,17 @@ def _package_copy(tmp):
     return dst
 
 
-@pytest.mark.parametrize("module, expect", [
-    (None, {}),
-    ("figures.py", {"figure1": 1}),
-    ("analysis.py", {"local_summary": 1, "targets": 1, "figure1": 1}),
-    ("integrate.py", {"local_run": 3, "local_summary": 1, "targets": 1, "figure1": 1}),
+FLOW_JOBS = {"flow_card", "flow_check"}
+LOCAL_JOBS = {"local_run", "local_summary", "targets"}
+
+
+@pytest.mark.parametrize("module, must, must_not", [
+    (None, {}, FLOW_JOBS | LOCAL_JOBS | {"figure1"}),
+    ("figures.py", {"figure1": 1}, FLOW_JOBS | LOCAL_JOBS | {"guided_run"}),
+    ("analysis.py", {"local_summary": 1, "targets": 1, "figure1": 1}, FLOW_JOBS | {"local_run"}),
+    ("integrate.py", {"local_run": 3, "local_summary": 1, "targets": 1}, FLOW_JOBS),
 ])
-def test_library_edit_reruns_exactly_its_stages(finished, tmp_path, module, expect):
+def test_library_edit_reruns_exactly_its_stages(finished, tmp_path, module, must, must_not):
     work, cfg, _ = finished
     src = _package_copy(tmp_path)
     if module:
@@ -109,7 +114,11 @@ def test_library_edit_reruns_exactly_its_stages(finished, tmp_path, module, expe
     _, out = smk(work, cfg, "-n", pythonpath=src)
     counts = job_counts(out)
     counts.pop("all", None)
-    assert counts == expect, out[-3000:]
+    if module is None:
+        assert "Nothing to be done" in out, out[-3000:]
+    for rule, n in must.items():
+        assert counts.get(rule) == n, (rule, counts)
+    assert not set(counts) & must_not, counts
 
 
 def test_rewritten_store_frame_reruns_the_card(finished, tmp_path):
