@@ -244,8 +244,10 @@ def figure3(guided, optimum, distributions, vz_series, stem, card=None, missing=
         ax.legend(frameon=False, fontsize=7, ncol=2)
     title = "Guided strategies" + (f" (variant {variant})" if variant else "")
     if card:
+        from .flowcard import override_note
+
         title += (f"; flow: $Re_\\lambda={card['Re_lambda']:.0f}$, "
-                  f"$L_{{\\rm box}}={card['L_box_over_eta']:.0f}\\eta$")
+                  f"$L_{{\\rm box}}={card['L_box_over_eta']:.0f}\\eta$") + override_note(card)
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     paths = save_figure(fig, stem)

@@ -27,7 +27,6 @@ from numba import njit, prange
 from . import strategies as _strat
 from .fields import eval_point
 from .guidance import (
-    GUIDED_RECORD,
     J_SWARM,
     MODE_BASELINE,
     PRED,

@@ -55,14 +55,19 @@ if set(GUIDED_STRATEGIES) == {"greedy", "pred"} and FIG4_AT:
 rule figure2:
     output:
         pdf="results/figures/fig2.pdf",
-        png=report("results/figures/fig2.png", caption="../report/fig2.rst", category="Figures",
-                   labels={"figure": "2", "content": "predictive modes (schematic)"}),
+        png=report(
+            "results/figures/fig2.png",
+            caption="../report/fig2.rst",
+            category="Figures",
+            labels={"figure": "2", "content": "predictive modes (schematic)"},
+        ),
     log:
         f"{LOGS}/figures/fig2.log",
-    params:
-        version=VERSION,
     conda:
         CONDA_ENV
+    params:
+        version=VERSION,
+        code=code("figure2.py"),
     script:
         "../scripts/figure2.py"
 
@@ -72,24 +77,32 @@ rule figure3:
         summary=f"{GUIDED_DIR}/summary.csv",
         optimum=f"{LOCAL_DIR}/optimum.csv",
         card=FLOW_CARD,
-        guided=[f"{GUIDED_DIR}/{GFIG_VARIANT}/vs{vs}/{s}.zarr" for vs in FIG3_SPEEDS
-                for s in GUIDED_STRATEGIES],
+        guided=[
+            f"{GUIDED_DIR}/{GFIG_VARIANT}/vs{vs}/{s}.zarr"
+            for vs in FIG3_SPEEDS
+            for s in GUIDED_STRATEGIES
+        ],
         local=[r for vs in FIG3_SPEEDS for r in local_runs_at(vs)],
         targets=[f"{TARGET_DIR}/vs{vs}.zarr" for vs in FIG3_VZ],
     output:
         pdf="results/figures/fig3.pdf",
-        png=report("results/figures/fig3.png", caption="../report/fig3.rst", category="Figures",
-                   labels={"figure": "3", "content": "guided strategies"}),
+        png=report(
+            "results/figures/fig3.png",
+            caption="../report/fig3.rst",
+            category="Figures",
+            labels={"figure": "3", "content": "guided strategies"},
+        ),
     log:
         f"{LOGS}/figures/fig3.log",
+    conda:
+        CONDA_ENV
     params:
         variant=GFIG_VARIANT,
         vz_at=FIG3_VZ,
         p_chi_at=FIG3_P,
         missing=FIG3_VZ_MISSING + FIG3_P_MISSING,
         version=VERSION,
-    conda:
-        CONDA_ENV
+        code=code("figure3.py"),
     script:
         "../scripts/figure3.py"
 
@@ -97,19 +110,27 @@ rule figure3:
 rule figure4:
     input:
         card=FLOW_CARD,
-        guided=[f"{GUIDED_DIR}/{GFIG_VARIANT}/vs{vs}/{s}.zarr" for vs in FIG4_AT
-                for s in ("greedy", "pred")],
+        guided=[
+            f"{GUIDED_DIR}/{GFIG_VARIANT}/vs{vs}/{s}.zarr"
+            for vs in FIG4_AT
+            for s in ("greedy", "pred")
+        ],
     output:
         pdf="results/figures/fig4.pdf",
-        png=report("results/figures/fig4.png", caption="../report/fig4.rst", category="Figures",
-                   labels={"figure": "4", "content": "interception and tracking"}),
+        png=report(
+            "results/figures/fig4.png",
+            caption="../report/fig4.rst",
+            category="Figures",
+            labels={"figure": "4", "content": "interception and tracking"},
+        ),
     log:
         f"{LOGS}/figures/fig4.log",
+    conda:
+        CONDA_ENV
     params:
         variant=GFIG_VARIANT,
         stats_at=FIG4_AT,
         version=VERSION,
-    conda:
-        CONDA_ENV
+        code=code("figure4.py"),
     script:
         "../scripts/figure4.py"

@@ -4,6 +4,9 @@ from pathlib import Path
 from turbnav.progress import tee_output
 
 with tee_output(snakemake.log[0]):
+    from turbnav.store import clean_stale_outputs
+
+    clean_stale_outputs(snakemake.output)
     from turbnav.figures import figure2
 
     figure2(Path(snakemake.output.pdf).with_suffix(""))

@@ -5,6 +5,9 @@ from pathlib import Path
 from turbnav.progress import tee_output
 
 with tee_output(snakemake.log[0]):
+    from turbnav.store import clean_stale_outputs
+
+    clean_stale_outputs(snakemake.output)
     from turbnav.analysis import guided_time_series
     from turbnav.figures import figure4
     from turbnav.store import open_dataset
