@@ -51,3 +51,9 @@ def local_runs_at(vs):
         + [f"{LOCAL_DIR}/vs{vs}/cga-{t}.zarr" for t in THETAS]
         + [f"{LOCAL_DIR}/vs{vs}/surf-{t}.zarr" for t in TAUS]
     )
+
+
+def speeds_present(speeds, simulated):
+    """File-name texts of ``speeds``: (those in ``simulated``, those missing)."""
+    want = [fmt_value(v) for v in speeds]
+    return [v for v in want if v in simulated], [v for v in want if v not in simulated]

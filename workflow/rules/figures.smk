@@ -37,14 +37,11 @@ GFIG = GUIDED.get("figures", {})
 GFIG_VARIANT = GFIG.get("variant") or (GUIDED_VARIANTS[0] if GUIDED_VARIANTS else "")
 
 
-def _present(speeds):
-    want = [fmt_value(v) for v in speeds]
-    return [v for v in want if v in GUIDED_V_S], [v for v in want if v not in GUIDED_V_S]
-
-
-FIG3_VZ, FIG3_VZ_MISSING = _present(GFIG.get("vz_at", []))
-FIG3_P, FIG3_P_MISSING = _present([GFIG["p_chi_at"]] if "p_chi_at" in GFIG else [])
-FIG4_AT, FIG4_MISSING = _present([GFIG["stats_at"]] if "stats_at" in GFIG else [])
+FIG3_VZ, FIG3_VZ_MISSING = speeds_present(GFIG.get("vz_at", []), GUIDED_V_S)
+FIG3_P, FIG3_P_MISSING = speeds_present(
+    [GFIG["p_chi_at"]] if "p_chi_at" in GFIG else [], GUIDED_V_S
+)
+FIG4_AT, FIG4_MISSING = speeds_present([GFIG["stats_at"]] if "stats_at" in GFIG else [], GUIDED_V_S)
 FIG3_SPEEDS = sorted(set(FIG3_VZ + FIG3_P), key=float)
 if GUIDED_STRATEGIES:
     FIGURES += [f"results/figures/fig{k}.{ext}" for k in (2, 3) for ext in ("pdf", "png")]
