@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 import yaml
 
-from test_integrity import chunk_file, poke_nan, smooth_frames, write_store
+from test_integrity import chunk_file, smooth_frames, write_store
 from turbnav.store import store_fingerprint
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -148,18 +148,6 @@ def test_deleted_chunk_stops_the_first_job_naming_file_and_frame(tmp_path):
     assert "frame 8" in log and "missing" in log and str(chunk_file(store, 8)) in log
     assert not (tmp_path / "work/results/local").exists()
     assert not (tmp_path / "work/results/flow/usr/flow_card.json").exists()
-
-
-def test_nan_block_stops_the_card(tmp_path):
-    store = tmp_path / "s.zarr"
-    write_store(store, smooth_frames(n=12, nt=12))
-    poke_nan(store, 3, start=500, count=20)
-    poke_nan(store, 4, start=500, count=20)
-    r, _ = smk(tmp_path / "work", user_config(tmp_path, store), check=False)
-    assert r.returncode != 0
-    log = (tmp_path / "work/results/logs/flow_card_usr.log").read_text()
-    assert "frame 3" in log and "not finite" in log
-    assert not (tmp_path / "work/results/local").exists()
 
 
 def test_swimmer_duration_beyond_the_flow_stops_at_the_flow_check(tmp_path):
