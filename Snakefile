@@ -6,7 +6,9 @@ from pathlib import Path
 import turbnav
 from turbnav.config import load_schema, validate_config
 
+
 configfile: str(Path(workflow.basedir) / "config/config.yaml")
+
 
 # Validated at start-up so a bad value stops the workflow before any job runs.
 validate_config(config, load_schema(Path(workflow.basedir) / "workflow/schemas/config.schema.yaml"))
@@ -35,6 +37,7 @@ include: "workflow/rules/swarm.smk"
 
 
 rule all:
+    default_target: True
     input:
         FLOW_CARD,
         FIGURES,
@@ -43,4 +46,3 @@ rule all:
         f"{GUIDED_DIR}/summary.csv",
         [f"{SWARM_DIR}/summary.csv"] if ALL_SWARM_RUNS else [],
         [f"results/headline/{FLOW}/headline.csv"] if GUIDED_STRATEGIES else [],
-    default_target: True

@@ -139,7 +139,7 @@ def _brute_first_tau(Rp, w, v_s):
 def test_intercept_against_brute_force():
     rng = np.random.default_rng(3)
     n_fast = n_slow = n_unreach = 0
-    for trial in range(200):
+    for _trial in range(200):
         R = rng.normal(size=3) * rng.uniform(0.5, 3.0)
         w = rng.normal(size=3) * rng.uniform(0.1, 1.5)
         v_s = rng.uniform(0.2, 1.5)
@@ -319,7 +319,6 @@ def _zero_flow():
 
 def _rising_targets(T, dt, starts, speed):
     times = np.arange(int(round(T / dt)) + 1) * dt
-    M = starts.shape[1]
     pos = np.repeat(starts[None], times.size, axis=0).astype(float)
     pos[:, 2, :] += speed * times[:, None]
     vel = np.zeros_like(pos)

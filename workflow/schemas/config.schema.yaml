@@ -14,6 +14,7 @@ properties:
       source: {enum: [dns, store, jhtdb], description: "where the flow comes from"}
       dns:
         type: object
+        required: [n, nu, power, k_force, cfl, seed, dt_store_tau_eta, duration_T_L]
         additionalProperties: false
         properties:
           n: {type: integer, minimum: 8, maximum: 1024, multipleOf: 2, description: "grid points per side (even)"}
@@ -86,6 +87,18 @@ properties:
               stride: {type: integer, minimum: 1}
               t_stride: {type: integer, minimum: 1}
               max_points_per_request: {type: integer, minimum: 1}
+      checks:
+        type: object
+        additionalProperties: false
+        description: "checks of the flow before any swimmer runs (first job after the flow)"
+        properties:
+          min_duration_T_L: {type: number, exclusiveMinimum: 0, description: "shortest accepted flow, in T_L (measured on the flow card)"}
+          min_k_max_eta: {type: number, minimum: 0, description: "smallest accepted k_max eta"}
+          override:
+            type: array
+            uniqueItems: true
+            description: "checks to waive; recorded in the flow card and shown in figure titles"
+            items: {enum: [short_flow, under_resolved, spinup_not_converged]}
   swimmers:
     type: object
     required: [n_swimmers, seed, dt_ctrl_tau_eta, substeps, sampling]
