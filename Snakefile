@@ -27,6 +27,8 @@ include: "workflow/rules/common.smk"
 include: "workflow/rules/flow.smk"
 include: "workflow/rules/local.smk"
 include: "workflow/rules/guided.smk"
+
+
 if config["flow"]["source"] == "jhtdb":
 
     include: "workflow/rules/jhtdb.smk"

@@ -417,3 +417,18 @@ def test_guided_deterministic_across_threads(strategy):
     if strategy == G.PRED:
         modes = set(np.unique(runs[0]["mode"]))
         assert G.MODE_INTERCEPT in modes  # the test exercises interception
+
+
+def test_guided_run_stops_on_a_non_finite_flow_sample():
+    from turbnav.fields import GridFlow
+    from turbnav.integrate import NonFiniteFlowError
+
+    n, m = 8, 4
+    frames = np.zeros((m, 3, n, n, n), np.float32)
+    frames[2, 2, 3, 3, 3] = np.nan  # one node of one frame
+    flow = GridFlow(frames, np.arange(m) * 0.1, 0.1, L)
+    tg = _rising_targets(0.3, 0.05, np.array([[1.0], [1.0], [1.0]]), 0.5)
+    pos0 = np.array([[3 * L / n], [3 * L / n], [3 * L / n - 0.05]])  # drifts into the NaN
+    with pytest.raises(NonFiniteFlowError, match="swimmer 0"):
+        G.simulate_guided(flow, pos0, 1.0, 0.3, 0.05, tg, _params(), G.PRED, T_E=1.0,
+                          baseline_code=S.UP, baseline_param=0.0, substeps=2, t_start=0.0)

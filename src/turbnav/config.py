@@ -143,7 +143,8 @@ def _nonfinite(node, path) -> list[str]:
 
 #: config lists whose values name files through :func:`fmt_value`
 FILE_NAMED_LISTS = (("local", "v_s"), ("local", "theta_c_deg"), ("local", "tau_surf_tau_eta"),
-                    ("local", "distributions_at"), ("guided", "v_s"))
+                    ("local", "distributions_at"), ("guided", "v_s"), ("swarm", "v_s"),
+                    ("swarm", "p_target"), ("swarm", "T_p_T_E"))
 
 #: flow checks and the override names that waive them (``flow.checks.override``)
 FLOW_CHECKS = {

@@ -656,12 +656,15 @@ def prepare_run(flow, pos0, v_s, T, dt_ctrl, sampling, baseline_code, baseline_p
                     t_end=t_end, t_lo=lo, t_hi=hi, sampling_code=SAMPLING_MODES[sampling])
 
 
-def drive_windows(flow, rf: RunFrame, step, threads=None, progress=None) -> None:
+def drive_windows(flow, rf: RunFrame, step, rec, threads=None, progress=None) -> None:
     """Call ``step(fb, k, m, move)`` over the run in flow windows: ``m`` control intervals
     from control index ``k`` per call (``move`` True), then once for the final control time
-    ``k = n_ctrl`` with ``m = 1`` and ``move`` False (record without stepping)."""
+    ``k = n_ctrl`` with ``m = 1`` and ``move`` False (record without stepping). After each
+    call the positions ``rf.pos`` and the recorded rows of ``rec`` (positions, velocities)
+    must be finite, else :class:`turbnav.integrate.NonFiniteFlowError` names the time, the
+    swimmer and its position."""
     from . import _numba
-    from .integrate import _chunk_controls, _make_progress
+    from .integrate import _check_finite, _chunk_controls, _make_progress
 
     chunk = _chunk_controls(flow, rf.dt_ctrl, rf.n_ctrl)
     report, finish = _make_progress(progress, rf.n_ctrl * rf.dt_ctrl)
@@ -669,6 +672,7 @@ def drive_windows(flow, rf: RunFrame, step, threads=None, progress=None) -> None
     if threads is not None:
         _numba.set_threads(threads)
     lo, hi = rf.t_lo, rf.t_hi
+    times = rf.t_start + rf.dt_ctrl * np.arange(rf.n_ctrl + 1)
     try:
         k = 0
         while k <= rf.n_ctrl:
@@ -677,7 +681,10 @@ def drive_windows(flow, rf: RunFrame, step, threads=None, progress=None) -> None
             m = max(m, 1)
             w_a = rf.t_start + k * rf.dt_ctrl
             w_b = min(rf.t_start + (k + (m if move else 0)) * rf.dt_ctrl, hi)
+            pos_before = rf.pos.copy()
             step(flow.kernel_args(max(min(w_a, hi), lo), max(w_b, lo)), k, m, move)
+            _check_finite(flow, times, k, m, pos_before, rf.pos, rec[0][k:k + m],
+                          rec[1][k:k + m], True)
             k += m if move else 1
             if report is not None:
                 report(min(k, rf.n_ctrl) * rf.dt_ctrl)
@@ -729,7 +736,7 @@ def simulate_guided(flow, pos0, v_s, T, dt_ctrl, targets: TargetPaths, params: G
                        rf.sampling_code, ctrl, hd, aim, ubar, tgt, gp, sidx, sd2,
                        tuple(r[k:k + m] for r in rec), move)
 
-    drive_windows(flow, rf, step, threads=threads, progress=progress)
+    drive_windows(flow, rf, step, rec, threads=threads, progress=progress)
     return _result(rec, rf, substeps, sampling)
 
 

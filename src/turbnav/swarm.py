@@ -203,7 +203,7 @@ def simulate_swarm(flow, pos0, v_s, T, dt_ctrl, params: GuidedParams, p_target: 
                       rf.sampling_code, ctrl, hd, aim, ubar, vbar, role, n_target, gp, sidx,
                       sd2, tuple(r[k:k + m] for r in rec), rec_role[k:k + m], move)
 
-    drive_windows(flow, rf, step, threads=threads, progress=progress)
+    drive_windows(flow, rf, step, rec, threads=threads, progress=progress)
     out = _result(rec, rf, substeps, sampling)
     out.update(role=rec_role, n_target=n_target)
     return out

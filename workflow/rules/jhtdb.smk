@@ -19,7 +19,9 @@ JHTDB_CHECK = f"{JHTDB_DIR}/preflight.json"
 JHTDB_CFG = {"flow": {"source": "jhtdb", "jhtdb": JHTDB}}
 JHTDB_RUN_CFG = {**JHTDB_CFG, "swimmers": config["swimmers"]}
 
-localrules: jhtdb_check
+
+localrules:
+    jhtdb_check,
 
 
 # temp: re-checked whenever a job that needs the service is about to run again
@@ -28,19 +30,20 @@ rule jhtdb_check:
         temp(JHTDB_CHECK),
     log:
         f"{LOGS}/jhtdb/{FLOW}/check.log",
+    conda:
+        CONDA_ENV
     resources:
         jhtdb=1,
     params:
         config=JHTDB_CFG,
-    conda:
-        CONDA_ENV
     script:
         "../scripts/jhtdb_check.py"
 
 
 if JHTDB["mode"] == "cutout":
 
-    localrules: jhtdb_cutout
+    localrules:
+        jhtdb_cutout,
 
     rule jhtdb_cutout:
         input:
@@ -49,19 +52,22 @@ if JHTDB["mode"] == "cutout":
             store=directory(FLOW_STORE),
         log:
             f"{LOGS}/jhtdb/{FLOW}/cutout.log",
+        conda:
+            CONDA_ENV
         resources:
             jhtdb=1,
         params:
             config=JHTDB_CFG,
             parts=f"{JHTDB_DIR}/cutout-parts",
-        conda:
-            CONDA_ENV
         script:
             "../scripts/jhtdb_cutout.py"
 
 else:
 
-    localrules: jhtdb_card, jhtdb_speed
+    localrules:
+        jhtdb_card,
+        jhtdb_speed,
+
     ruleorder: jhtdb_card > flow_card
     ruleorder: jhtdb_speed > local_run
 
@@ -70,14 +76,15 @@ else:
             card=FLOW_CARD,
         log:
             f"{LOGS}/jhtdb/{FLOW}/card.log",
-        params:
-            config=JHTDB_CFG,
         conda:
             CONDA_ENV
+        params:
+            config=JHTDB_CFG,
         script:
             "../scripts/jhtdb_card.py"
 
     if JHTDB["lockstep"] == "all":
+
         # one job for every run of every speed: one request per quantity and control time
         # carries all swimmers (up to max_points)
         rule jhtdb_speed:
@@ -88,18 +95,19 @@ else:
                 [directory(p) for p in ALL_LOCAL_RUNS],
             log:
                 f"{LOGS}/jhtdb/{FLOW}/all.log",
+            conda:
+                CONDA_ENV
+            threads: 1
             resources:
                 jhtdb=1,
             params:
                 config=JHTDB_RUN_CFG,
                 cache=f"{JHTDB_DIR}/answers-all.sqlite",
-            threads: 1
-            conda:
-                CONDA_ENV
             script:
                 "../scripts/jhtdb_speed.py"
 
     else:
+
         # one job per speed carries all runs of that speed
         rule jhtdb_speed:
             input:
@@ -107,17 +115,17 @@ else:
                 card=FLOW_CARD,
             output:
                 [directory(p) for p in local_runs_at("{vs}")],
-            wildcard_constraints:
-                vs=r"[0-9.e+-]+",
             log:
                 f"{LOGS}/jhtdb/{FLOW}/vs{{vs}}.log",
+            wildcard_constraints:
+                vs=r"[0-9.e+-]+",
+            conda:
+                CONDA_ENV
+            threads: 1
             resources:
                 jhtdb=1,
             params:
                 config=JHTDB_RUN_CFG,
                 cache=lambda wc: f"{JHTDB_DIR}/answers-vs{wc.vs}.sqlite",
-            threads: 1
-            conda:
-                CONDA_ENV
             script:
                 "../scripts/jhtdb_speed.py"

@@ -28,12 +28,15 @@ rule swarm_run:
         optimum=f"{LOCAL_DIR}/optimum.csv",
     output:
         directory(f"{SWARM_DIR}/vs{{vs}}/p{{p}}-Tp{{tp}}.zarr"),
+    log:
+        f"{LOGS}/swarm/{FLOW}/{SWARM_LABEL}/vs{{vs}}/p{{p}}-Tp{{tp}}.log",
     wildcard_constraints:
         vs=r"[0-9.e+-]+",
         p=r"[0-9.e+-]+",
         tp=r"[0-9.e+-]+",
-    log:
-        f"{LOGS}/swarm/{FLOW}/{SWARM_LABEL}/vs{{vs}}/p{{p}}-Tp{{tp}}.log",
+    conda:
+        CONDA_ENV
+    threads: THREADS_SWIM
     params:
         swimmers=config["swimmers"],
         variant_name=SWARM.get("variant", "paper"),
@@ -41,9 +44,7 @@ rule swarm_run:
         j_stay=SWARM.get("j_stay", "horizon"),
         n_swimmers=SWARM.get("n_swimmers"),
         version=VERSION,
-    threads: THREADS_SWIM
-    conda:
-        CONDA_ENV
+        code=code("swarm_run.py"),
     script:
         "../scripts/swarm_run.py"
 
@@ -53,14 +54,14 @@ rule swarm_summary:
         runs=ALL_SWARM_RUNS,
         optimum=f"{LOCAL_DIR}/optimum.csv",
     output:
-        report(f"{SWARM_DIR}/summary.csv", caption="../report/swarm_summary.rst",
-               category="Tables"),
+        report(f"{SWARM_DIR}/summary.csv", caption="../report/swarm_summary.rst", category="Tables"),
     log:
         f"{LOGS}/swarm/{FLOW}/{SWARM_LABEL}/summary.log",
-    params:
-        version=VERSION,
     conda:
         CONDA_ENV
+    params:
+        version=VERSION,
+        code=code("swarm_summary.py"),
     script:
         "../scripts/swarm_summary.py"
 
@@ -74,16 +75,21 @@ rule figure5:
         local=local_runs_at(fmt_value(FIG5B["v_s"])) if FIG5B else [],
     output:
         pdf="results/figures/fig5.pdf",
-        png=report("results/figures/fig5.png", caption="../report/fig5.rst", category="Figures",
-                   labels={"figure": "5", "content": "swarm navigation"}),
+        png=report(
+            "results/figures/fig5.png",
+            caption="../report/fig5.rst",
+            category="Figures",
+            labels={"figure": "5", "content": "swarm navigation"},
+        ),
     log:
         f"{LOGS}/figures/fig5.log",
+    conda:
+        CONDA_ENV
     params:
         variant=SWARM.get("variant", "paper"),
         fig5b=FIG5B,
         version=VERSION,
-    conda:
-        CONDA_ENV
+        code=code("figure5.py"),
     script:
         "../scripts/figure5.py"
 
@@ -95,16 +101,20 @@ rule headline:
         swarm=f"{SWARM_DIR}/summary.csv" if ALL_SWARM_RUNS else [],
         card=FLOW_CARD,
     output:
-        csv=report(f"results/headline/{FLOW}/headline.csv", caption="../report/headline.rst",
-                   category="Tables"),
+        csv=report(
+            f"results/headline/{FLOW}/headline.csv",
+            caption="../report/headline.rst",
+            category="Tables",
+        ),
         md=f"results/headline/{FLOW}/headline.md",
     log:
         f"{LOGS}/headline/{FLOW}.log",
+    conda:
+        CONDA_ENV
     params:
         variant=GFIG_VARIANT,
         swarm_label=SWARM_LABEL,
         version=VERSION,
-    conda:
-        CONDA_ENV
+        code=code("headline.py"),
     script:
         "../scripts/headline.py"

@@ -104,8 +104,9 @@ class FakeGiverny:
             raise requests.exceptions.HTTPError(f"{code} Server Error: for url: https://{_HOST}{url}")
         except requests.exceptions.HTTPError:
             if code == 401:
-                raise Exception(f"HTTP Error {code}:\nauthorization token {token} is not valid")
-            raise Exception(f"HTTP Error {code}.")
+                # the real client raises bare, chained exceptions: mimic it (no "from")
+                raise Exception(f"HTTP Error {code}:\nauthorization token {token} is not valid")  # noqa: B904
+            raise Exception(f"HTTP Error {code}.")  # noqa: B904
 
     def _before_call(self, cube, url, record):
         self.calls.append(record)
