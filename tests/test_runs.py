@@ -133,6 +133,18 @@ def test_guided_run_dataset(flow_and_card, tmp_path):
     # the recorded heading is a unit vector; the swimmer velocity is u + v_s n
     nn = np.sqrt(g.n_x.values ** 2 + g.n_y.values ** 2 + g.n_z.values ** 2)
     np.testing.assert_allclose(nn, 1.0, atol=1e-6)
+    # every stored greedy heading is recomputable from the stored swimmer and target
+    # positions: the unit vector to the nearest target's minimum image
+    gx = np.stack([g.x.values, g.y.values, g.z.values])  # (3, N, n_t)
+    tx = np.stack([tg.x.values, tg.y.values, tg.z.values])  # (3, M, n_t)
+    for k in range(0, g.sizes["time"], 3):
+        d = tx[:, None, :, k] - gx[:, :, None, k]
+        d -= L * np.round(d / L)
+        m = np.argmin((d ** 2).sum(0), axis=1)
+        r = d[:, np.arange(d.shape[1]), m]
+        n_rec = np.stack([g.n_x.values[:, k], g.n_y.values[:, k], g.n_z.values[:, k]])
+        np.testing.assert_allclose(n_rec, r / np.linalg.norm(r, axis=0), atol=1e-6)
+        assert np.array_equal(g["target"].values[:, k], m)
     table = guided_summary([g, p], optimum)
     assert list(table.strategy) == ["greedy", "pred"]
     assert np.allclose(table["mean"], [g.chi_z.mean(), p.chi_z.mean()])

@@ -70,25 +70,39 @@ def test_smoke_workflow_end_to_end(tmp_path):
     counts = job_counts(dry.stdout + dry.stderr)
     n_runs = 2 * (1 + 2 + 2)
     assert counts.get("local_run") == n_runs and counts.get("flow_dns") == 1, counts
+    # guided: 2 speeds x 2 strategies x 2 variants; swarm: 1 speed x 2 p_target x 1 T_p
+    assert counts.get("guided_run") == 8 and counts.get("swarm_run") == 2, counts
 
     snakemake(tmp_path)
-    for f in ("results/figures/fig1.pdf", "results/figures/fig1.png",
-              "results/flow/smoke24/flow_card.json", "results/local/smoke24/optimum.csv"):
+    figures = [f"results/figures/fig{k}.{ext}" for k in range(1, 6) for ext in ("pdf", "png")]
+    tables = ["results/local/smoke24/optimum.csv", "results/guided/smoke24/summary.csv",
+              "results/swarm/smoke24/paper-horizon/summary.csv",
+              "results/headline/smoke24/headline.csv", "results/headline/smoke24/headline.md"]
+    for f in figures + tables + ["results/flow/smoke24/flow_card.json"]:
         assert (tmp_path / f).stat().st_size > 0, f
+    headline = (tmp_path / "results/headline/smoke24/headline.md").read_text()
+    assert "best guided" in headline and "Re_lambda" in headline
 
     again = snakemake(tmp_path, "-n")
     assert "Nothing to be done" in again.stdout + again.stderr
 
-    # the HTML report gathers the figures, tables and flow card with their captions
+    # the HTML report gathers every figure and table with its caption, and the flow card
     snakemake(tmp_path, "--report", str(tmp_path / "report.html"))
     html = (tmp_path / "report.html").read_text(errors="replace")
-    assert "local strategies" in html and "flow card" in html.lower()
+    assert "flow card" in html.lower()
+    for label in ("local strategies", "predictive modes (schematic)", "guided strategies",
+                  "interception and tracking", "swarm navigation"):
+        assert label in html, label
+    for caption in ("Guided navigation (paper Sec. III)", "Swarm navigation (paper Sec. IV)",
+                    "headline numbers"):
+        assert caption in html, caption
 
-    # one more speed: only its runs, its targets and the aggregates that read them
+    # one more speed: only its runs, its targets, its guided runs and the aggregates
     extra = tmp_path / "extra.yaml"
     extra.write_text(yaml.safe_dump({"local": {"v_s": [0.5, 1.0, 2.0]}}))
     dry = snakemake(tmp_path, "-n", extra_config=[extra])
     counts = job_counts(dry.stdout + dry.stderr)
     assert counts.get("local_run") == 5, counts
     assert counts.get("targets") == 1 and counts.get("local_summary") == 1, counts
-    assert "flow_dns" not in counts, counts
+    assert counts.get("speed_optimum") == 1 and counts.get("guided_run") == 4, counts
+    assert "flow_dns" not in counts and "swarm_run" not in counts, counts

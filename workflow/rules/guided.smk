@@ -21,7 +21,7 @@ rule guided_run:
         store=FLOW_STORE,
         card=FLOW_CARD,
         targets=f"{TARGET_DIR}/vs{{vs}}.zarr",
-        optimum=f"{LOCAL_DIR}/optimum.csv",
+        optimum=f"{LOCAL_DIR}/vs{{vs}}/optimum.csv",
     output:
         directory(f"{GUIDED_DIR}/{{variant}}/vs{{vs}}/{{strategy}}.zarr"),
     log:

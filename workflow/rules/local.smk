@@ -48,6 +48,26 @@ rule local_summary:
         "../scripts/local_summary.py"
 
 
+# The optimum of one speed from that speed's runs alone: guided and swarm runs read their
+# baseline here, so adding a speed (which rewrites optimum.csv) reruns none of them.
+rule speed_optimum:
+    input:
+        runs=lambda wc: local_runs_at(wc.vs),
+    output:
+        f"{LOCAL_DIR}/vs{{vs}}/optimum.csv",
+    log:
+        f"{LOGS}/local/{FLOW}/vs{{vs}}/optimum.log",
+    wildcard_constraints:
+        vs=r"[0-9.e+-]+",
+    conda:
+        CONDA_ENV
+    params:
+        version=VERSION,
+        code=code("speed_optimum.py"),
+    script:
+        "../scripts/speed_optimum.py"
+
+
 rule targets:
     input:
         runs=lambda wc: local_runs_at(wc.vs),

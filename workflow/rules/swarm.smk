@@ -25,7 +25,7 @@ rule swarm_run:
     input:
         store=FLOW_STORE,
         card=FLOW_CARD,
-        optimum=f"{LOCAL_DIR}/optimum.csv",
+        optimum=f"{LOCAL_DIR}/vs{{vs}}/optimum.csv",
     output:
         directory(f"{SWARM_DIR}/vs{{vs}}/p{{p}}-Tp{{tp}}.zarr"),
     log:
