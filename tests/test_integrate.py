@@ -354,3 +354,32 @@ def test_kernel_split_calls_bit_identical(tflow):
             k0 += m
         out.append(pos)
     assert np.array_equal(out[0], out[1])
+
+
+@pytest.mark.parametrize("substeps", [1, 4, 10])
+def test_paper_mode_integrates_the_frozen_model_exactly(substeps):
+    # one control interval of the frozen linear model x' = u_k + A_k (x - x_k) + v_s n
+    # against a tight solve_ivp of the same model, whatever the number of substeps
+    from turbnav.fields import ModeFlow
+
+    rng = np.random.default_rng(7)
+    n, dt, v_s = 6, 0.3, 0.8
+    fb = ModeFlow(np.zeros((0, 10)), L).kernel_args(0.0, dt)
+    pos = rng.uniform(0, L, (3, n))
+    ctrl = np.zeros((n, SCRATCH_COLS))
+    ctrl[:, 0:3] = rng.normal(size=(n, 3))
+    ctrl[:, 3:12] = rng.normal(size=(n, 9)) * 2.0
+    hd = rng.normal(size=(3, n))
+    hd /= np.linalg.norm(hd, axis=0)
+    hist = np.zeros((2, 3, n))
+    nh = np.zeros(n, np.int64)
+    start = pos.copy()
+    empty = (np.empty((0, 3, n)), np.empty((0, 3, n), np.float32), np.empty((0, n), np.float32))
+    advance_interval(fb, pos, hist, nh, 0.0, dt, substeps, v_s, hd, NO_AIM, 1, ctrl, False,
+                     *empty, 0)
+    for i in range(n):
+        A = ctrl[i, 3:12].reshape(3, 3)
+        b = ctrl[i, 0:3] + v_s * hd[:, i]
+        sol = solve_ivp(lambda t, y: A @ y + b, (0, dt), np.zeros(3), rtol=1e-12, atol=1e-14,
+                        method="DOP853")
+        assert np.allclose(pos[:, i] - start[:, i], sol.y[:, -1], rtol=1e-10, atol=1e-12)

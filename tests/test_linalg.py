@@ -112,3 +112,23 @@ def test_non_finite_gives_nan():
     assert np.all(np.isnan(_ours(M)))
     M[1, 2] = np.inf
     assert np.all(np.isnan(_ours(M)))
+
+
+@pytest.mark.parametrize("scale", [0.0, 1e-8, 1e-3, 0.3, 2.0, 30.0])
+def test_expm_phi3_against_scipy(scale):
+    # phi(M) = int_0^1 exp(M s) ds is the top-right block of exp([[M, I], [0, 0]])
+    import scipy.linalg as sl
+
+    from turbnav.linalg import expm_phi3
+
+    rng = np.random.default_rng(int(scale * 1000) + 3)
+    for _ in range(20):
+        M = rng.normal(size=(3, 3)) * scale
+        e, f = expm_phi3(*M.ravel())
+        big = np.zeros((6, 6))
+        big[:3, :3] = M
+        big[:3, 3:] = np.eye(3)
+        ref = sl.expm(big)
+        tol = 1e-14 * max(1.0, np.linalg.norm(M, 1)) * 10
+        assert np.allclose(np.reshape(e, (3, 3)), ref[:3, :3], rtol=tol, atol=tol * np.abs(ref[:3, :3]).max())
+        assert np.allclose(np.reshape(f, (3, 3)), ref[:3, 3:], rtol=tol, atol=tol * np.abs(ref[:3, 3:]).max())

@@ -32,13 +32,16 @@ Flow sampling modes (``sampling``)
   Eq. 1 with piecewise-constant heading (order 3 in h for ``up``).
 * ``"paper"`` (``SAMPLING_PAPER = 1``): u and A are sampled at the swimmer only at control
   times; between samples the flow is the local linear expansion
-  ``u(x, t) ~ u_k + A_k (x - x_k)`` (frozen in time over the interval), integrated with the
-  same AB3 scheme (its history spans the jumps of the expansion at control times). This is
-  our reading of the paper's "sample the flow velocity and gradients at intervals dt,
-  linearly interpolating the flow between samples". It neglects ``du/dt`` over the interval,
-  so it differs from ``every_step`` by ``O(dt_ctrl)`` (first order; second order in a steady
-  flow), tested in ``tests/test_integrate.py``. It costs one flow evaluation per control
-  interval instead of ``substeps``.
+  ``u(x, t) ~ u_k + A_k (x - x_k)`` (frozen in time over the interval). This frozen model is
+  linear, so it is integrated exactly, ``x - x_k = s phi(A_k s) (u_k + v_s n)`` with
+  ``phi(M) = (e^M - I) M^-1`` (:func:`turbnav.linalg.expm_phi3`), one exact step per
+  integration step (the result does not depend on ``substeps`` for a held heading; an
+  Adams-Bashforth history across the jumps of the expansion at control times made it only
+  first order in the substep). This is our reading of the paper's "sample the flow velocity
+  and gradients at intervals dt, linearly interpolating the flow between samples". It
+  neglects ``du/dt`` over the interval, so it differs from ``every_step`` by ``O(dt_ctrl)``
+  (first order; second order in a steady flow), tested in ``tests/test_integrate.py``. It
+  costs one flow evaluation per control interval instead of ``substeps``.
 
 Kernels
 -------
@@ -82,6 +85,7 @@ from numba import njit, prange
 
 from . import strategies as _strat
 from .fields import eval_point
+from .linalg import expm_phi3
 
 SAMPLING_EVERY_STEP = 0
 SAMPLING_PAPER = 1
@@ -178,6 +182,9 @@ def swimmer_interval(fb, pos, hist, n_hist, i, t_k, t_k1, substeps, v_s, hd, aim
     c1 = v_s * hd[1, i]
     c2 = v_s * hd[2, i]
     reaim = aim.shape[0] > 0 and aim[i, 0] > 0.0
+    if sampling == SAMPLING_PAPER:
+        _paper_interval(pos, i, h, substeps, row, c0, c1, c2, v_s, reaim, aim, t_k)
+        return
     for j in range(substeps):
         t = t_k + j * h
         t_next = t_k1 if j == substeps - 1 else t_k + (j + 1) * h
@@ -229,6 +236,46 @@ def swimmer_interval(fb, pos, hist, n_hist, i, t_k, t_k1, substeps, v_s, hd, aim
     pos[0, i] = x
     pos[1, i] = y
     pos[2, i] = z
+
+
+@njit(cache=True)
+def _paper_interval(pos, i, h, substeps, row, c0, c1, c2, v_s, reaim, aim, t_k):
+    """Paper sampling: the frozen linear model ``x' = u_k + A_k (x - x_k) + c`` integrated
+    exactly, ``y(t + h) = exp(A h) y + h phi(A h) (u_k + c)`` with ``y = x - x_k``, one
+    exact step per integration step (``c`` changes only where re-aimed; with a held
+    heading the result does not depend on ``substeps``)."""
+    a = row[3:12]
+    e, f = expm_phi3(a[0] * h, a[1] * h, a[2] * h, a[3] * h, a[4] * h, a[5] * h, a[6] * h,
+                     a[7] * h, a[8] * h)
+    xk = pos[0, i]
+    yk = pos[1, i]
+    zk = pos[2, i]
+    y0 = 0.0
+    y1 = 0.0
+    y2 = 0.0
+    for j in range(substeps):
+        if reaim and j > 0:
+            s_t = j * h
+            px = aim[i, 1] + aim[i, 4] * s_t - (xk + y0)
+            py = aim[i, 2] + aim[i, 5] * s_t - (yk + y1)
+            pz = aim[i, 3] + aim[i, 6] * s_t - (zk + y2)
+            pn = math.sqrt(px * px + py * py + pz * pz)
+            if pn > 0.0:
+                c0 = v_s * px / pn
+                c1 = v_s * py / pn
+                c2 = v_s * pz / pn
+        b0 = h * (row[0] + c0)
+        b1 = h * (row[1] + c1)
+        b2 = h * (row[2] + c2)
+        n0 = e[0] * y0 + e[1] * y1 + e[2] * y2 + f[0] * b0 + f[1] * b1 + f[2] * b2
+        n1 = e[3] * y0 + e[4] * y1 + e[5] * y2 + f[3] * b0 + f[4] * b1 + f[5] * b2
+        n2 = e[6] * y0 + e[7] * y1 + e[8] * y2 + f[6] * b0 + f[7] * b1 + f[8] * b2
+        y0 = n0
+        y1 = n1
+        y2 = n2
+    pos[0, i] = xk + y0
+    pos[1, i] = yk + y1
+    pos[2, i] = zk + y2
 
 
 @njit(parallel=True, cache=True)

@@ -31,7 +31,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["expm3", "expm3_tuple", "expm3_col", "expm_AT_tau_z"]
+__all__ = ["expm3", "expm3_tuple", "expm3_col", "expm_AT_tau_z", "expm_phi3"]
 
 # 1 / k! for k = 0..19 (exact to double rounding).
 _INV_FACT = np.array([1.0 / math.factorial(k) for k in range(20)])
@@ -157,3 +157,46 @@ def expm_AT_tau_z(A, tau):
     return expm3_col(A[0] * tau, A[3] * tau, A[6] * tau,
                      A[1] * tau, A[4] * tau, A[7] * tau,
                      A[2] * tau, A[5] * tau, A[8] * tau, 2)
+
+
+@njit(cache=True)
+def expm_phi3(m00, m01, m02, m10, m11, m12, m20, m21, m22):
+    """``(exp(M), phi(M))`` of a 3x3 matrix (row-major entries), each a 9-tuple, with
+    ``phi(M) = sum_k M^k / (k+1)! = M^-1 (exp(M) - I)`` (defined for singular M too).
+
+    The exact solution of ``y' = A y + b`` (constant A, b) over a step h is
+    ``y(h) = exp(A h) y(0) + h phi(A h) b``. Same scaling as :func:`expm3_tuple`; the Taylor
+    series of phi has terms no larger than those of exp, so the same degree bounds it; the
+    squaring steps use ``phi(2X) = (exp(X) + I) phi(X) / 2`` and ``exp(2X) = exp(X)^2``.
+    """
+    nan = np.nan
+    c0 = abs(m00) + abs(m10) + abs(m20)
+    c1 = abs(m01) + abs(m11) + abs(m21)
+    c2 = abs(m02) + abs(m12) + abs(m22)
+    nrm = max(c0, max(c1, c2))
+    if not math.isfinite(nrm):
+        t = (nan, nan, nan, nan, nan, nan, nan, nan, nan)
+        return t, t
+    s = 0
+    if nrm > _THETA:
+        s = int(math.ceil(math.log2(nrm / _THETA)))
+        while math.ldexp(nrm, -s) > _THETA:
+            s += 1
+    sc = math.ldexp(1.0, -s)
+    x = (m00 * sc, m01 * sc, m02 * sc, m10 * sc, m11 * sc, m12 * sc, m20 * sc, m21 * sc, m22 * sc)
+    m = _degree(nrm * sc) + 1
+    cm = _INV_FACT[m + 1]
+    f = (cm, 0.0, 0.0, 0.0, cm, 0.0, 0.0, 0.0, cm)
+    for k in range(m - 1, -1, -1):
+        q = _mm(x, f)
+        ck = _INV_FACT[k + 1]
+        f = (q[0] + ck, q[1], q[2], q[3], q[4] + ck, q[5], q[6], q[7], q[8] + ck)
+    q = _mm(x, f)
+    e = (q[0] + 1.0, q[1], q[2], q[3], q[4] + 1.0, q[5], q[6], q[7], q[8] + 1.0)
+    for _ in range(s):
+        ep = (e[0] + 1.0, e[1], e[2], e[3], e[4] + 1.0, e[5], e[6], e[7], e[8] + 1.0)
+        g = _mm(ep, f)
+        f = (0.5 * g[0], 0.5 * g[1], 0.5 * g[2], 0.5 * g[3], 0.5 * g[4], 0.5 * g[5],
+             0.5 * g[6], 0.5 * g[7], 0.5 * g[8])
+        e = _mm(e, e)
+    return e, f
