@@ -69,6 +69,10 @@ targets:
 guided:
   strategies: []
 
+# Swarms (Fig. 5) likewise: not yet on the point-query source.
+swarm:
+  v_s: []
+
 threads:
   flow: 1
   swimmers: 1

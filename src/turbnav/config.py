@@ -314,7 +314,7 @@ def _guided_checks(cfg: dict) -> list[str]:
                 out.append(f"config key swarm.v_s: {v} is not in local.v_s (the baseline of "
                            f"a speed comes from there; allowed: {local})")
         f5 = sw.get("fig5b")
-        if f5:
+        if f5 and sw["v_s"]:
             for key, lst in (("v_s", "v_s"), ("p_target", "p_target"), ("T_p_T_E", "T_p_T_E")):
                 if not any(math.isclose(f5[key], w, rel_tol=1e-9) for w in sw[lst]):
                     out.append(f"config key swarm.fig5b.{key}: {f5[key]} is not in swarm.{lst} "

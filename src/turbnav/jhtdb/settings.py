@@ -116,6 +116,11 @@ def check_startup(config: dict, environ=None) -> None:
                         "inside numba kernels, a JHTDBFlow answers only evaluate()); set "
                         "guided.strategies: [] (config/paper.yaml does) or use "
                         "flow.jhtdb.mode: cutout")
+    if block["mode"] == "points" and (config.get("swarm") or {}).get("v_s"):
+        problems.append("config key swarm.v_s: swarms are not available on the JHTDB "
+                        "point-query source yet (they sample the flow inside numba kernels); "
+                        "set swarm.v_s: [] (config/paper.yaml does) or use "
+                        "flow.jhtdb.mode: cutout")
     if block["mode"] == "cutout":
         problems.extend(_cutout_problems(block))
     if not block["fake_client"] and importlib.util.find_spec("givernylocal") is None:
