@@ -281,8 +281,8 @@ PAPER_HEADLINES = [
     ("best guided <chi_z> (max over v_s and strategy)", "~0.4"),
     ("predictive / best baseline (max over v_s)", "up to ~5"),
     ("greedy break-even speed v_s/u_rms (greedy >= baseline above it)", "~0.3"),
-    ("swarm at v_s = 4: best over p_target / precalculated guidance", "~75 %"),
-    ("swarm at v_s = 2: best over p_target minus baseline", "slightly below 0"),
+    ("swarm at v_s = 4 (T_p = T_E): best over p_target < 1 / precalculated guidance", "~75 %"),
+    ("swarm at v_s = 2 (T_p = T_E): best over p_target < 1 minus baseline", "slightly below 0"),
 ]
 
 
@@ -336,7 +336,8 @@ def headline_table(optimum: pd.DataFrame, guided: pd.DataFrame, swarm: pd.DataFr
                     f"interpolated between v_s = {v[j - 1]:g} and {v[j]:g}")
     if swarm is not None and len(swarm):
         s = swarm if swarm_label is None else swarm[(swarm["variant"] + "-" + swarm["j_stay"]) == swarm_label]
-        s = s[np.isclose(s["T_p_T_E"], 1.0)]
+        # T_p = T_E, and p_target < 1 (p_target = 1 is the baseline by construction)
+        s = s[np.isclose(s["T_p_T_E"], 1.0) & (s["p_target"] < 1.0)]
         for i, v_s in ((4, 4.0), (5, 2.0)):
             sv = s[np.isclose(s["v_s"], v_s)]
             if not len(sv):
