@@ -42,10 +42,14 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from llvmlite import ir
+from numba import njit, types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 __all__ = [
     "grid_eval_point",
+    "grid_eval_point_reference",
     "grid_eval",
     "grid_eval_numpy",
     "locality_order",
@@ -115,30 +119,6 @@ def _dweights(f, inv_dx):
 
 
 @njit(cache=True, inline="always")
-def _row_grad(frames, j0, j1, b0, a, c, iz, iy, ix0, ix1, ix2, ix3, wx, dwx):
-    """One stencil row: blend the 2 frames in time, then contract with x weights and their
-    derivatives. Returns (sum w v, sum dw v)."""
-    v0 = b0 * frames[j0, c, iz, iy, ix0] + a * frames[j1, c, iz, iy, ix0]
-    v1 = b0 * frames[j0, c, iz, iy, ix1] + a * frames[j1, c, iz, iy, ix1]
-    v2 = b0 * frames[j0, c, iz, iy, ix2] + a * frames[j1, c, iz, iy, ix2]
-    v3 = b0 * frames[j0, c, iz, iy, ix3] + a * frames[j1, c, iz, iy, ix3]
-    return (
-        wx[0] * v0 + wx[1] * v1 + wx[2] * v2 + wx[3] * v3,
-        dwx[0] * v0 + dwx[1] * v1 + dwx[2] * v2 + dwx[3] * v3,
-    )
-
-
-@njit(cache=True, inline="always")
-def _row_u(frames, j0, j1, b0, a, c, iz, iy, ix0, ix1, ix2, ix3, wx):
-    """One stencil row, u only: time blend and x contraction."""
-    v0 = b0 * frames[j0, c, iz, iy, ix0] + a * frames[j1, c, iz, iy, ix0]
-    v1 = b0 * frames[j0, c, iz, iy, ix1] + a * frames[j1, c, iz, iy, ix1]
-    v2 = b0 * frames[j0, c, iz, iy, ix2] + a * frames[j1, c, iz, iy, ix2]
-    v3 = b0 * frames[j0, c, iz, iy, ix3] + a * frames[j1, c, iz, iy, ix3]
-    return wx[0] * v0 + wx[1] * v1 + wx[2] * v2 + wx[3] * v3
-
-
-@njit(cache=True, inline="always")
 def _pick(w, dw, k):
     """(w[k], dw[k]) for k in 0..3 by selects (a variable tuple index is a jump table)."""
     if k == 0:
@@ -148,6 +128,179 @@ def _pick(w, dw, k):
     if k == 2:
         return w[2], dw[2]
     return w[3], dw[3]
+
+
+# --- 4-lane helpers --------------------------------------------------------------------
+# A stencil row is 4 neighbouring float32 values in x. The helpers below keep the 4 x
+# offsets of a row as the 4 lanes of one LLVM <4 x double> vector: numba runs LLVM's loop
+# vectoriser but not its SLP (straight-line) vectoriser, so 4-lane tuple arithmetic written
+# in plain numba stays scalar (checked with inspect_asm). At numba level a lane vector is a
+# UniTuple(float64, 4); each helper is emitted inline, and LLVM folds the tuple<->vector
+# moves between consecutive helpers, leaving packed loads, converts and FMAs.
+# The FMAs are explicit llvm.fma calls (always fused, never left to the "contract" flag),
+# so the bits do not depend on how LLVM schedules or inlines the kernel into a caller.
+
+_T4 = types.UniTuple(types.float64, 4)
+_V4 = ir.VectorType(ir.DoubleType(), 4)
+_I32 = ir.IntType(32)
+
+
+def _to_vec(builder, tup):
+    v = ir.Constant(_V4, ir.Undefined)
+    for q in range(4):
+        v = builder.insert_element(v, builder.extract_value(tup, q), _I32(q))
+    return v
+
+
+def _splat(builder, w):
+    v = builder.insert_element(ir.Constant(_V4, ir.Undefined), w, _I32(0))
+    return builder.shuffle_vector(v, v, ir.Constant(ir.VectorType(_I32, 4), [0, 0, 0, 0]))
+
+
+def _to_tuple(context, builder, v):
+    tup = ir.Constant(context.get_value_type(_T4), ir.Undefined)
+    for q in range(4):
+        tup = builder.insert_value(tup, builder.extract_element(v, _I32(q)), q)
+    return tup
+
+
+@intrinsic
+def _fma4(typingctx, acc, w, r):
+    """acc + w * r lane by lane, fused (one rounding): (T4, float64, T4) -> T4."""
+    sig = _T4(_T4, types.float64, _T4)
+
+    def codegen(context, builder, signature, args):
+        acc_, w_, r_ = args
+        fma = cgutils.get_or_insert_function(builder.module, ir.FunctionType(_V4, [_V4] * 3),
+                                             "llvm.fma.v4f64")
+        v = builder.call(fma, [_splat(builder, w_), _to_vec(builder, r_), _to_vec(builder, acc_)])
+        return _to_tuple(context, builder, v)
+
+    return sig, codegen
+
+
+@intrinsic
+def _mul4(typingctx, w, r):
+    """w * r lane by lane: (float64, T4) -> T4."""
+    sig = _T4(types.float64, _T4)
+
+    def codegen(context, builder, signature, args):
+        w_, r_ = args
+        return _to_tuple(context, builder, builder.fmul(_splat(builder, w_), _to_vec(builder, r_)))
+
+    return sig, codegen
+
+
+def _byte_ptr(context, builder, aryty, ary_val, off, off_ty):
+    ary = context.make_array(aryty)(context, builder, ary_val)
+    off = context.cast(builder, off, off_ty, types.intp)
+    data = builder.bitcast(ary.data, ir.IntType(8).as_pointer())
+    return builder.gep(data, [off], inbounds=True)
+
+
+@intrinsic
+def _load4(typingctx, frames, off):
+    """The 4 float32 at byte offset ``off`` of the frames' data, as float64 lanes (one
+    128-bit load and one convert). No checks: the caller guarantees 4 consecutive values
+    in range (unit x stride, ``ix + 3 < nx``)."""
+    sig = _T4(frames, off)
+
+    def codegen(context, builder, signature, args):
+        ptr = _byte_ptr(context, builder, signature.args[0], args[0], args[1], signature.args[1])
+        v = builder.load(builder.bitcast(ptr, ir.VectorType(ir.FloatType(), 4).as_pointer()),
+                         align=4)
+        return _to_tuple(context, builder, builder.fpext(v, _V4))
+
+    return sig, codegen
+
+
+@intrinsic
+def _load1(typingctx, frames, off):
+    """The float32 at byte offset ``off`` of the frames' data, as float64 (no checks)."""
+    sig = types.float64(frames, off)
+
+    def codegen(context, builder, signature, args):
+        ptr = _byte_ptr(context, builder, signature.args[0], args[0], args[1], signature.args[1])
+        v = builder.load(builder.bitcast(ptr, ir.FloatType().as_pointer()), align=4)
+        return builder.fpext(v, ir.DoubleType())
+
+    return sig, codegen
+
+
+@njit(cache=True, inline="always")
+def _row(frames, o0, o1, b0, a, xo, contig):
+    """One stencil row (lanes: 4 x offsets) blended in time, ``b0 * frame j0 + a * frame j1``.
+
+    ``o0``, ``o1``: byte offsets of the row (its x index excluded) in frames j0 and j1;
+    ``xo``: byte offsets of the 4 x nodes. ``contig``: they are consecutive (the stencil does
+    not straddle the periodic seam in x), so the row is one vector load; else 4 scalar
+    loads, then the same vector arithmetic.
+    """
+    if contig:
+        p = _load4(frames, o0 + xo[0])
+        q = _load4(frames, o1 + xo[0])
+    else:
+        p = (_load1(frames, o0 + xo[0]), _load1(frames, o0 + xo[1]),
+             _load1(frames, o0 + xo[2]), _load1(frames, o0 + xo[3]))
+        q = (_load1(frames, o1 + xo[0]), _load1(frames, o1 + xo[1]),
+             _load1(frames, o1 + xo[2]), _load1(frames, o1 + xo[3]))
+    return _fma4(_mul4(b0, p), a, q)
+
+
+@njit(cache=True, inline="always")
+def _plane(frames, o0, o1, b0, a, yo, xo, wy, dwy, want_grad, contig):
+    """The 4 rows of one z plane contracted over y: (sum_y wy row, sum_y dwy row)."""
+    r0 = _row(frames, o0 + yo[0], o1 + yo[0], b0, a, xo, contig)
+    r1 = _row(frames, o0 + yo[1], o1 + yo[1], b0, a, xo, contig)
+    r2 = _row(frames, o0 + yo[2], o1 + yo[2], b0, a, xo, contig)
+    r3 = _row(frames, o0 + yo[3], o1 + yo[3], b0, a, xo, contig)
+    pu = _fma4(_fma4(_fma4(_mul4(wy[0], r0), wy[1], r1), wy[2], r2), wy[3], r3)
+    if want_grad:
+        py = _fma4(_fma4(_fma4(_mul4(dwy[0], r0), dwy[1], r1), dwy[2], r2), dwy[3], r3)
+    else:
+        py = pu
+    return pu, py
+
+
+@njit(cache=True, inline="always")
+def _dot4(w, v):
+    return w[0] * v[0] + w[1] * v[1] + w[2] * v[2] + w[3] * v[3]
+
+
+@njit(cache=True, inline="always")
+def _stencil(frames, oj0, oj1, b0, a, zo, yo, xo, wx, wy, wz, dwx, dwy, dwz, want_grad, contig,
+             out):
+    """Contract the 4x4x4 stencil of the 3 components (order: see grid_eval_point).
+
+    ``oj0``, ``oj1``, ``zo``, ``yo``, ``xo``: byte offsets of the 2 frames, the 4 z planes,
+    4 y rows and 4 x nodes. ``want_grad`` and ``contig`` are constants at each of the 4
+    call sites, so every inlined copy has a branch-free body.
+    """
+    sc = frames.strides[1]
+    for c in range(3):
+        o0 = oj0 + c * sc
+        o1 = oj1 + c * sc
+        pu, py = _plane(frames, o0 + zo[0], o1 + zo[0], b0, a, yo, xo, wy, dwy, want_grad, contig)
+        vu = _mul4(wz[0], pu)  # sum_z wz sum_y wy row (lanes: x offsets)
+        vy = _mul4(wz[0], py)  # sum_z wz sum_y dwy row
+        vz = _mul4(dwz[0], pu)  # sum_z dwz sum_y wy row
+        pu, py = _plane(frames, o0 + zo[1], o1 + zo[1], b0, a, yo, xo, wy, dwy, want_grad, contig)
+        vu = _fma4(vu, wz[1], pu)
+        vy = _fma4(vy, wz[1], py)
+        vz = _fma4(vz, dwz[1], pu)
+        pu, py = _plane(frames, o0 + zo[2], o1 + zo[2], b0, a, yo, xo, wy, dwy, want_grad, contig)
+        vu = _fma4(vu, wz[2], pu)
+        vy = _fma4(vy, wz[2], py)
+        vz = _fma4(vz, dwz[2], pu)
+        pu, py = _plane(frames, o0 + zo[3], o1 + zo[3], b0, a, yo, xo, wy, dwy, want_grad, contig)
+        vu = _fma4(vu, wz[3], pu)
+        vy = _fma4(vy, wz[3], py)
+        vz = _fma4(vz, dwz[3], pu)
+        out[c] = _dot4(wx, vu)
+        if want_grad:
+            out[3 + 3 * c] = _dot4(dwx, vu)
+            out[4 + 3 * c] = _dot4(wx, vy)
+            out[5 + 3 * c] = _dot4(wx, vz)
 
 
 @njit(cache=True, nogil=True, fastmath=_FASTMATH, error_model="numpy")
@@ -176,7 +329,118 @@ def grid_eval_point(frames, t_first, dt_frame, inv_dx, t, x, y, z, want_grad, ou
         ``out[0:3] = u`` (velocity units); if ``want_grad``, ``out[3 + 3*i + j] = du_i/dx_j``
         (per time unit); with ``want_grad`` False ``out[3:12]`` is left untouched.
         Non-finite or absurdly large (> 2^50 cells) positions or times give NaN (no access).
+
+    Same scheme as :func:`grid_eval_point_reference` (the previous, scalar kernel, kept as
+    the test reference); only the order of the sums differs, so results agree to round-off.
     """
+    m = frames.shape[0]
+    nz = frames.shape[2]
+    ny = frames.shape[3]
+    nx = frames.shape[4]
+    tau = (t - t_first) / dt_frame
+    sx = x * inv_dx
+    sy = y * inv_dx
+    sz = z * inv_dx
+    # "not (a < b)" is also true for NaN: one test rejects NaN, inf and overflow-prone values
+    if not (abs(sx) < _BIG and abs(sy) < _BIG and abs(sz) < _BIG and abs(tau) < _BIG and m > 0):
+        nout = 12 if want_grad else 3
+        for i in range(nout):
+            out[i] = np.nan
+        return
+
+    # --- time: frame pair (j0, j1) and weight a of frame j1 --------------------------------
+    jf = math.floor(tau)
+    a = tau - jf
+    if a < TIME_SNAP:  # at (or a rounding error past) frame jf
+        a = 0.0
+    elif a > 1.0 - TIME_SNAP:  # a rounding error before frame jf + 1
+        a = 0.0
+        jf += 1.0
+    j0 = int(jf)
+    if j0 < 0:
+        j0 = 0
+        a = 0.0
+    elif j0 >= m - 1:  # at the last frame (or clamped beyond it)
+        j0 = m - 1
+        a = 0.0
+    # with a == 0 the "second" frame is the first one again: 1*v + 0*v == v exactly, never
+    # an index past the window, and no branch in the stencil loop
+    j1 = j0 + 1 if a != 0.0 else j0
+    b0 = 1.0 - a
+
+    # --- space: cell, fractions, wrapped stencil indices, weights ---------------------------
+    fx, ix0, ix1, ix2, ix3 = _axis(sx, nx)
+    fy, iy0, iy1, iy2, iy3 = _axis(sy, ny)
+    fz, iz0, iz1, iz2, iz3 = _axis(sz, nz)
+    # weights once per axis, shared by the 3 components (the derivative weights cost ~10
+    # flops per axis; computing them without want_grad is cheaper than a branch)
+    wx = _weights(fx)
+    wy = _weights(fy)
+    wz = _weights(fz)
+    dwx = _dweights(fx, inv_dx)
+    dwy = _dweights(fy, inv_dx)
+    dwz = _dweights(fz, inv_dx)
+
+    # Order of the sums: per stencil row the two frames are blended in time (u is linear in
+    # the frame values); the rows are contracted over y, then the planes over z, keeping
+    # the 4 x offsets apart as 4 lanes; x is contracted last (one 4-term dot product per
+    # output). Each lane update is the same operation on 4 neighbouring floats, which LLVM
+    # packs into 256-bit loads, converts and FMAs (one vcvtps2pd per row and frame instead
+    # of 4 scalar conversions). The x-contiguous rows need the 4 x indices to be
+    # consecutive: true unless the stencil straddles the periodic seam in x (3 cells in n),
+    # where a second copy of the same loop reads the 4 wrapped indices one by one.
+    st = frames.strides
+    oj0 = j0 * st[0]
+    oj1 = j1 * st[0]
+    zo = (iz0 * st[2], iz1 * st[2], iz2 * st[2], iz3 * st[2])
+    yo = (iy0 * st[3], iy1 * st[3], iy2 * st[3], iy3 * st[3])
+    xo = (ix0 * st[4], ix1 * st[4], ix2 * st[4], ix3 * st[4])
+    contig = ix0 + 3 < nx and st[4] == 4
+    if want_grad:
+        if contig:
+            _stencil(frames, oj0, oj1, b0, a, zo, yo, xo, wx, wy, wz, dwx, dwy, dwz, True, True, out)
+        else:
+            _stencil(frames, oj0, oj1, b0, a, zo, yo, xo, wx, wy, wz, dwx, dwy, dwz, True, False, out)
+    else:
+        if contig:
+            _stencil(frames, oj0, oj1, b0, a, zo, yo, xo, wx, wy, wz, dwx, dwy, dwz, False, True, out)
+        else:
+            _stencil(frames, oj0, oj1, b0, a, zo, yo, xo, wx, wy, wz, dwx, dwy, dwz, False, False, out)
+
+
+# ------------------------------------------------------------------------------------------
+# Reference kernel: the previous scalar implementation (x contracted first, row by row).
+# Kept unchanged as the test and benchmark reference for grid_eval_point.
+# ------------------------------------------------------------------------------------------
+
+@njit(cache=True, inline="always")
+def _ref_row_grad(frames, j0, j1, b0, a, c, iz, iy, ix0, ix1, ix2, ix3, wx, dwx):
+    """One stencil row: blend the 2 frames in time, then contract with x weights and their
+    derivatives. Returns (sum w v, sum dw v)."""
+    v0 = b0 * frames[j0, c, iz, iy, ix0] + a * frames[j1, c, iz, iy, ix0]
+    v1 = b0 * frames[j0, c, iz, iy, ix1] + a * frames[j1, c, iz, iy, ix1]
+    v2 = b0 * frames[j0, c, iz, iy, ix2] + a * frames[j1, c, iz, iy, ix2]
+    v3 = b0 * frames[j0, c, iz, iy, ix3] + a * frames[j1, c, iz, iy, ix3]
+    return (
+        wx[0] * v0 + wx[1] * v1 + wx[2] * v2 + wx[3] * v3,
+        dwx[0] * v0 + dwx[1] * v1 + dwx[2] * v2 + dwx[3] * v3,
+    )
+
+
+@njit(cache=True, inline="always")
+def _ref_row_u(frames, j0, j1, b0, a, c, iz, iy, ix0, ix1, ix2, ix3, wx):
+    """One stencil row, u only: time blend and x contraction."""
+    v0 = b0 * frames[j0, c, iz, iy, ix0] + a * frames[j1, c, iz, iy, ix0]
+    v1 = b0 * frames[j0, c, iz, iy, ix1] + a * frames[j1, c, iz, iy, ix1]
+    v2 = b0 * frames[j0, c, iz, iy, ix2] + a * frames[j1, c, iz, iy, ix2]
+    v3 = b0 * frames[j0, c, iz, iy, ix3] + a * frames[j1, c, iz, iy, ix3]
+    return wx[0] * v0 + wx[1] * v1 + wx[2] * v2 + wx[3] * v3
+
+
+@njit(cache=True, nogil=True, fastmath=_FASTMATH, error_model="numpy")
+def grid_eval_point_reference(frames, t_first, dt_frame, inv_dx, t, x, y, z, want_grad, out):
+    """The previous scalar Lagrange-4 kernel: same contract and scheme as
+    :func:`grid_eval_point`, sums in the order x, y, z per row. Test and benchmark reference."""
     m = frames.shape[0]
     nz = frames.shape[2]
     ny = frames.shape[3]
@@ -238,10 +502,10 @@ def grid_eval_point(frames, t_first, dt_frame, inv_dx, t, x, y, z, want_grad, ou
             adz = 0.0
             iz = iz0
             for kz in range(4):
-                r0, d0 = _row_grad(frames, j0, j1, b0, a, c, iz, iy0, ix0, ix1, ix2, ix3, wx, dwx)
-                r1, d1 = _row_grad(frames, j0, j1, b0, a, c, iz, iy1, ix0, ix1, ix2, ix3, wx, dwx)
-                r2, d2 = _row_grad(frames, j0, j1, b0, a, c, iz, iy2, ix0, ix1, ix2, ix3, wx, dwx)
-                r3, d3 = _row_grad(frames, j0, j1, b0, a, c, iz, iy3, ix0, ix1, ix2, ix3, wx, dwx)
+                r0, d0 = _ref_row_grad(frames, j0, j1, b0, a, c, iz, iy0, ix0, ix1, ix2, ix3, wx, dwx)
+                r1, d1 = _ref_row_grad(frames, j0, j1, b0, a, c, iz, iy1, ix0, ix1, ix2, ix3, wx, dwx)
+                r2, d2 = _ref_row_grad(frames, j0, j1, b0, a, c, iz, iy2, ix0, ix1, ix2, ix3, wx, dwx)
+                r3, d3 = _ref_row_grad(frames, j0, j1, b0, a, c, iz, iy3, ix0, ix1, ix2, ix3, wx, dwx)
                 pu = wy[0] * r0 + wy[1] * r1 + wy[2] * r2 + wy[3] * r3
                 pdx = wy[0] * d0 + wy[1] * d1 + wy[2] * d2 + wy[3] * d3
                 pdy = dwy[0] * r0 + dwy[1] * r1 + dwy[2] * r2 + dwy[3] * r3
@@ -262,16 +526,17 @@ def grid_eval_point(frames, t_first, dt_frame, inv_dx, t, x, y, z, want_grad, ou
             au = 0.0
             iz = iz0
             for kz in range(4):
-                r0 = _row_u(frames, j0, j1, b0, a, c, iz, iy0, ix0, ix1, ix2, ix3, wx)
-                r1 = _row_u(frames, j0, j1, b0, a, c, iz, iy1, ix0, ix1, ix2, ix3, wx)
-                r2 = _row_u(frames, j0, j1, b0, a, c, iz, iy2, ix0, ix1, ix2, ix3, wx)
-                r3 = _row_u(frames, j0, j1, b0, a, c, iz, iy3, ix0, ix1, ix2, ix3, wx)
+                r0 = _ref_row_u(frames, j0, j1, b0, a, c, iz, iy0, ix0, ix1, ix2, ix3, wx)
+                r1 = _ref_row_u(frames, j0, j1, b0, a, c, iz, iy1, ix0, ix1, ix2, ix3, wx)
+                r2 = _ref_row_u(frames, j0, j1, b0, a, c, iz, iy2, ix0, ix1, ix2, ix3, wx)
+                r3 = _ref_row_u(frames, j0, j1, b0, a, c, iz, iy3, ix0, ix1, ix2, ix3, wx)
                 wzk, dwzk = _pick(wz, wz, kz)
                 au += wzk * (wy[0] * r0 + wy[1] * r1 + wy[2] * r2 + wy[3] * r3)
                 iz += 1
                 if iz >= nz:
                     iz -= nz
             out[c] = au
+
 
 
 #: below this many points sorting by cell does not pay
