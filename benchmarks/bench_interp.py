@@ -1,15 +1,22 @@
-"""Benchmark of turbnav.interp.grid_eval (Lagrange-4 u and A, linear in time).
+"""Benchmark of the Lagrange-4 kernel: vectorised ``grid_eval_point`` against the previous
+scalar kernel ``grid_eval_point_reference`` (before/after), and the Python-level ``grid_eval``.
 
-Run: ``python benchmarks/bench_interp.py [--quick]``
+Run: ``python benchmarks/bench_interp.py [--quick] [--threads 1 2]``
 
 A 64^3 random solenoidal field (40 modes, |k| <= 4) in a window of 2 frames; random points
-uniform in the box and random times between the frames. For N = 1e3, 1e4, 1e5 points and
-1 and 2 numba threads it prints the cost in ns per point per core (wall time x threads / N,
-best of 5 after a warm-up) for u only and u+A, with the default locality sort and without it,
-next to the NumPy-vectorised reference of the same scheme (N = 1e4, 1 process) measured in
-the same run, and the ratio NumPy / numba (1 thread).
+uniform in the box and random times between the frames. For N = 1e3, 1e4, 1e5 points it
+prints ns per point per core for u only and u+A, from the process CPU time (``time.process_time``,
+summed over threads; OpenMP workers wait passively) divided by N: on a shared machine the
+CPU time excludes the time other jobs hold the cores, which wall time would count:
 
-Timings on a shared 2-core machine are noisy: the best of 5 is the least disturbed sample.
+- ``ref`` / ``new``: the kernel alone, called point by point from a parallel loop (the loop of
+  ``fields.eval_points``) on the random (unsorted) points: what a swimmer integrator sees;
+- ``ref sorted`` / ``new sorted``: the same on points in ``locality_order`` (cache-friendly);
+- ``grid_eval``: the public function (validation, locality sort, gather, scatter);
+
+with the speed-up ref/new, and the NumPy-vectorised reference (N = 1e4) measured in the same
+run. Timings are the best of ``repeat`` interleaved rounds (ref and new alternate, so load
+drifts on a shared machine hit both); the numbers are noisy, the ratios less so.
 """
 from __future__ import annotations
 
@@ -18,26 +25,43 @@ import time
 
 import numba
 import numpy as np
+from numba import njit, prange
 
 from turbnav import analytic, interp
 from turbnav._numba import set_threads
 
+CHUNK = 256
 
-def best_of(fn, repeats=5):
-    fn()  # warm-up (compilation, caches, page faults)
-    best = np.inf
-    for _ in range(repeats):
-        t0 = time.perf_counter()
+
+@njit(parallel=True)  # not cached: its on-disk cache would not see edits of interp.py
+def _eval_with(kernel, frames, t_first, dt_frame, inv_dx, t, x, y, z, want_grad, out):
+    """The many-point loop of fields.eval_points, for a given point kernel."""
+    n = x.shape[0]
+    nchunk = (n + CHUNK - 1) // CHUNK
+    for ic in prange(nchunk):
+        for p in range(ic * CHUNK, min(n, (ic + 1) * CHUNK)):
+            kernel(frames, t_first, dt_frame, inv_dx, t[p], x[p], y[p], z[p], want_grad, out[p])
+
+
+def interleaved_best(fns: dict, repeat: int) -> dict:
+    for fn in fns.values():  # warm-up: compilation, caches, page faults
         fn()
-        best = min(best, time.perf_counter() - t0)
+    best = {k: np.inf for k in fns}
+    for _ in range(repeat):
+        for k, fn in fns.items():
+            t0 = time.process_time()
+            fn()
+            best[k] = min(best[k], time.process_time() - t0)
     return best
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="N up to 1e4 only, 3 repeats")
+    ap.add_argument("--quick", action="store_true", help="N up to 1e4 only, 3 rounds")
+    ap.add_argument("--threads", type=int, nargs="+", default=[1])
+    ap.add_argument("--repeat", type=int, default=7)
     args = ap.parse_args(argv)
-    repeats = 3 if args.quick else 5
+    repeat = 3 if args.quick else args.repeat
     sizes = [1_000, 10_000] if args.quick else [1_000, 10_000, 100_000]
 
     L = 2 * np.pi
@@ -45,39 +69,59 @@ def main(argv=None):
     modes = analytic.random_modes(40, 4, seed=7, time_dependent=True)
     dt = 0.1
     frames = analytic.sample_on_grid(modes, n, [0.0, dt], L)
+    inv_dx = n / L
     rng = np.random.default_rng(1)
     max_threads = numba.config.NUMBA_NUM_THREADS
-    thread_counts = [c for c in (1, 2) if c <= max_threads]
+    thread_counts = [c for c in args.threads if c <= max_threads]
 
-    print(f"grid {n}^3, 2 frames ({frames.nbytes / 2**20:.1f} MiB float32), numba {numba.__version__}, "
-          f"up to {max_threads} threads; ns/point/core = wall * threads / N, best of {repeats}")
+    print(f"grid {n}^3, 2 frames ({frames.nbytes / 2**20:.1f} MiB float32), numba "
+          f"{numba.__version__}, ns/point/core = CPU time / N, best of {repeat} "
+          "interleaved rounds")
 
-    # NumPy reference at N = 1e4 (u only and u+A)
     nref = 10_000
     xr, yr, zr = rng.uniform(0, L, (3, nref))
     tr = rng.uniform(0, dt, nref)
-    ref = {}
+    ref_np = {}
     for grad in (False, True):
-        sec = best_of(lambda: interp.grid_eval_numpy(frames, 0.0, dt, L, tr, xr, yr, zr, want_grad=grad), repeats)
-        ref[grad] = sec / nref * 1e9
-    print(f"numpy reference (N={nref}): u only {ref[False]:.0f} ns/point, u+A {ref[True]:.0f} ns/point")
+        b = interleaved_best({0: lambda: interp.grid_eval_numpy(frames, 0.0, dt, L, tr, xr, yr, zr,
+                                                                 want_grad=grad)}, 2)
+        ref_np[grad] = b[0] / nref * 1e9
+    print(f"numpy reference (N={nref}): u only {ref_np[False]:.0f} ns/point, "
+          f"u+A {ref_np[True]:.0f} ns/point")
 
-    header = f"{'N':>7} {'threads':>7} {'u only':>9} {'u+A':>9} {'u+A unsorted':>13} {'numpy/numba u':>14} {'numpy/numba u+A':>16}"
-    print(header)
-    for N in sizes:
-        x, y, z = rng.uniform(0, L, (3, N))
-        t = rng.uniform(0, dt, N)
-        for nt in thread_counts:
-            set_threads(nt)
-            res = {}
-            for grad in (False, True):
-                sec = best_of(lambda: interp.grid_eval(frames, 0.0, dt, L, t, x, y, z, want_grad=grad), repeats)
-                res[grad] = sec * nt / N * 1e9
-            sec = best_of(lambda: interp.grid_eval(frames, 0.0, dt, L, t, x, y, z, want_grad=True, sort=False), repeats)
-            uns = sec * nt / N * 1e9
-            print(f"{N:>7} {nt:>7} {res[False]:>9.0f} {res[True]:>9.0f} {uns:>13.0f} "
-                  f"{ref[False] / res[False]:>14.0f} {ref[True] / res[True]:>16.0f}")
-    set_threads(max_threads)
+    cols = ["ref", "new", "ref sorted", "new sorted", "grid_eval"]
+    print(f"{'N':>7} {'thr':>3} {'what':>4} | " + " ".join(f"{c:>10}" for c in cols)
+          + f" | {'ref/new':>7} {'sorted':>7} | {'numpy/new':>9}")
+    old = numba.get_num_threads()
+    try:
+        for N in sizes:
+            x, y, z = rng.uniform(0, L, (3, N))
+            t = rng.uniform(0, dt, N)
+            o = interp.locality_order(x, y, z, L, n)
+            xs, ys, zs, ts = x[o].copy(), y[o].copy(), z[o].copy(), t[o].copy()
+            out = np.empty((N, 12))
+            for nt in thread_counts:
+                set_threads(nt)
+                for grad in (False, True):
+                    def k(kern, pts):
+                        return lambda: _eval_with(kern, frames, 0.0, dt, inv_dx, *pts, grad, out)
+                    rnd = (t, x, y, z)
+                    srt = (ts, xs, ys, zs)
+                    fns = {"ref": k(interp.grid_eval_point_reference, rnd),
+                           "new": k(interp.grid_eval_point, rnd),
+                           "ref sorted": k(interp.grid_eval_point_reference, srt),
+                           "new sorted": k(interp.grid_eval_point, srt),
+                           "grid_eval": lambda: interp.grid_eval(frames, 0.0, dt, L, t, x, y, z,
+                                                                 want_grad=grad)}
+                    b = interleaved_best(fns, repeat)
+                    ns = {c: b[c] / N * 1e9 for c in cols}
+                    print(f"{N:>7} {nt:>3} {'u+A' if grad else 'u':>4} | "
+                          + " ".join(f"{ns[c]:>10.0f}" for c in cols)
+                          + f" | {ns['ref'] / ns['new']:>7.2f} "
+                          f"{ns['ref sorted'] / ns['new sorted']:>7.2f} | "
+                          f"{ref_np[grad] / ns['new']:>9.0f}", flush=True)
+    finally:
+        numba.set_num_threads(old)
 
 
 if __name__ == "__main__":

@@ -191,69 +191,103 @@ def _mul4(typingctx, w, r):
     return sig, codegen
 
 
-def _byte_ptr(context, builder, aryty, ary_val, off, off_ty):
-    ary = context.make_array(aryty)(context, builder, ary_val)
-    off = context.cast(builder, off, off_ty, types.intp)
-    data = builder.bitcast(ary.data, ir.IntType(8).as_pointer())
-    return builder.gep(data, [off], inbounds=True)
-
-
 @intrinsic
-def _load4(typingctx, frames, off):
-    """The 4 float32 at byte offset ``off`` of the frames' data, as float64 lanes (one
-    128-bit load and one convert). No checks: the caller guarantees 4 consecutive values
-    in range (unit x stride, ``ix + 3 < nx``)."""
-    sig = _T4(frames, off)
+def _dot4(typingctx, w, v):
+    """sum_q w[q] v[q] as a chain of fused multiply-adds (q = 0 first): (T4, T4) -> float64."""
+    sig = types.float64(_T4, _T4)
 
     def codegen(context, builder, signature, args):
-        ptr = _byte_ptr(context, builder, signature.args[0], args[0], args[1], signature.args[1])
-        v = builder.load(builder.bitcast(ptr, ir.VectorType(ir.FloatType(), 4).as_pointer()),
-                         align=4)
-        return _to_tuple(context, builder, builder.fpext(v, _V4))
+        fma = cgutils.get_or_insert_function(
+            builder.module, ir.FunctionType(ir.DoubleType(), [ir.DoubleType()] * 3), "llvm.fma.f64")
+        w_, v_ = args
+        acc = builder.fmul(builder.extract_value(w_, 0), builder.extract_value(v_, 0))
+        for q in range(1, 4):
+            acc = builder.call(fma, [builder.extract_value(w_, q), builder.extract_value(v_, q), acc])
+        return acc
 
     return sig, codegen
 
 
 @intrinsic
-def _load1(typingctx, frames, off):
-    """The float32 at byte offset ``off`` of the frames' data, as float64 (no checks)."""
-    sig = types.float64(frames, off)
+def _data_address(typingctx, arr):
+    """Address of an array's first element (intp).
+
+    Why: numba keeps a reference count on an array that a loop or a call inside a kernel
+    uses: two atomic read-modify-writes per array per kernel call, on a cache line that all
+    threads share. The stencil reads the frames (and writes ``out``) through addresses
+    instead; the caller keeps both arrays alive for the duration of the call.
+    """
+    sig = types.intp(arr)
 
     def codegen(context, builder, signature, args):
-        ptr = _byte_ptr(context, builder, signature.args[0], args[0], args[1], signature.args[1])
-        v = builder.load(builder.bitcast(ptr, ir.FloatType().as_pointer()), align=4)
+        ary = context.make_array(signature.args[0])(context, builder, args[0])
+        return builder.ptrtoint(ary.data, context.get_value_type(types.intp))
+
+    return sig, codegen
+
+
+@intrinsic
+def _load4(typingctx, addr):
+    """The 4 consecutive float32 at byte address ``addr``, as float64 lanes (one 128-bit
+    load and one convert). No checks: the caller guarantees the address is in range."""
+    sig = _T4(types.intp)
+
+    def codegen(context, builder, signature, args):
+        ptr = builder.inttoptr(args[0], ir.VectorType(ir.FloatType(), 4).as_pointer())
+        return _to_tuple(context, builder, builder.fpext(builder.load(ptr, align=4), _V4))
+
+    return sig, codegen
+
+
+@intrinsic
+def _load1(typingctx, addr):
+    """The float32 at byte address ``addr``, as float64 (no checks)."""
+    sig = types.float64(types.intp)
+
+    def codegen(context, builder, signature, args):
+        v = builder.load(builder.inttoptr(args[0], ir.FloatType().as_pointer()), align=4)
         return builder.fpext(v, ir.DoubleType())
 
     return sig, codegen
 
 
-@njit(cache=True, inline="always")
-def _row(frames, o0, o1, b0, a, xo, contig):
+@intrinsic
+def _store(typingctx, addr, value):
+    """Store float64 ``value`` at byte address ``addr`` (no checks)."""
+    sig = types.void(types.intp, types.float64)
+
+    def codegen(context, builder, signature, args):
+        builder.store(args[1], builder.inttoptr(args[0], ir.DoubleType().as_pointer()), align=8)
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _row(r0, r1, b0, a, xo, contig):
     """One stencil row (lanes: 4 x offsets) blended in time, ``b0 * frame j0 + a * frame j1``.
 
-    ``o0``, ``o1``: byte offsets of the row (its x index excluded) in frames j0 and j1;
-    ``xo``: byte offsets of the 4 x nodes. ``contig``: they are consecutive (the stencil does
-    not straddle the periodic seam in x), so the row is one vector load; else 4 scalar
-    loads, then the same vector arithmetic.
+    ``r0``, ``r1``: addresses of the row (its x index excluded) in frames j0 and j1; ``xo``:
+    byte offsets of the 4 x nodes. ``contig``: they are consecutive (the stencil does not
+    straddle the periodic seam in x, and x has unit stride), so the row is one vector load;
+    else 4 scalar loads, then the same vector arithmetic.
     """
     if contig:
-        p = _load4(frames, o0 + xo[0])
-        q = _load4(frames, o1 + xo[0])
+        p = _load4(r0 + xo[0])
+        q = _load4(r1 + xo[0])
     else:
-        p = (_load1(frames, o0 + xo[0]), _load1(frames, o0 + xo[1]),
-             _load1(frames, o0 + xo[2]), _load1(frames, o0 + xo[3]))
-        q = (_load1(frames, o1 + xo[0]), _load1(frames, o1 + xo[1]),
-             _load1(frames, o1 + xo[2]), _load1(frames, o1 + xo[3]))
+        p = (_load1(r0 + xo[0]), _load1(r0 + xo[1]), _load1(r0 + xo[2]), _load1(r0 + xo[3]))
+        q = (_load1(r1 + xo[0]), _load1(r1 + xo[1]), _load1(r1 + xo[2]), _load1(r1 + xo[3]))
     return _fma4(_mul4(b0, p), a, q)
 
 
-@njit(cache=True, inline="always")
-def _plane(frames, o0, o1, b0, a, yo, xo, wy, dwy, want_grad, contig):
+@njit(cache=True, nogil=True, inline="always")
+def _plane(p0, p1, b0, a, yo, xo, wy, dwy, want_grad, contig):
     """The 4 rows of one z plane contracted over y: (sum_y wy row, sum_y dwy row)."""
-    r0 = _row(frames, o0 + yo[0], o1 + yo[0], b0, a, xo, contig)
-    r1 = _row(frames, o0 + yo[1], o1 + yo[1], b0, a, xo, contig)
-    r2 = _row(frames, o0 + yo[2], o1 + yo[2], b0, a, xo, contig)
-    r3 = _row(frames, o0 + yo[3], o1 + yo[3], b0, a, xo, contig)
+    r0 = _row(p0 + yo[0], p1 + yo[0], b0, a, xo, contig)
+    r1 = _row(p0 + yo[1], p1 + yo[1], b0, a, xo, contig)
+    r2 = _row(p0 + yo[2], p1 + yo[2], b0, a, xo, contig)
+    r3 = _row(p0 + yo[3], p1 + yo[3], b0, a, xo, contig)
     pu = _fma4(_fma4(_fma4(_mul4(wy[0], r0), wy[1], r1), wy[2], r2), wy[3], r3)
     if want_grad:
         py = _fma4(_fma4(_fma4(_mul4(dwy[0], r0), dwy[1], r1), dwy[2], r2), dwy[3], r3)
@@ -262,45 +296,29 @@ def _plane(frames, o0, o1, b0, a, yo, xo, wy, dwy, want_grad, contig):
     return pu, py
 
 
-@njit(cache=True, inline="always")
-def _dot4(w, v):
-    return w[0] * v[0] + w[1] * v[1] + w[2] * v[2] + w[3] * v[3]
+@njit(cache=True, nogil=True)
+def _component(c0, c1, b0, a, zo, yo, xo, wx, wy, wz, dwx, dwy, dwz, want_grad, contig):
+    """One velocity component from its 4x4x4 stencil: (u, du/dx, du/dy, du/dz).
 
-
-@njit(cache=True, inline="always")
-def _stencil(frames, oj0, oj1, b0, a, zo, yo, xo, wx, wy, wz, dwx, dwy, dwz, want_grad, contig,
-             out):
-    """Contract the 4x4x4 stencil of the 3 components (order: see grid_eval_point).
-
-    ``oj0``, ``oj1``, ``zo``, ``yo``, ``xo``: byte offsets of the 2 frames, the 4 z planes,
-    4 y rows and 4 x nodes. ``want_grad`` and ``contig`` are constants at each of the 4
-    call sites, so every inlined copy has a branch-free body.
+    ``c0``, ``c1``: addresses of the component in frames j0 and j1; ``zo``, ``yo``, ``xo``:
+    byte offsets of the 4 z planes, 4 y rows and 4 x nodes. Called with constant
+    ``want_grad`` and ``contig``: numba compiles one branch-free specialisation of each
+    (a plain call, not numba-IR inlining, which took 4x longer to compile).
     """
-    sc = frames.strides[1]
-    for c in range(3):
-        o0 = oj0 + c * sc
-        o1 = oj1 + c * sc
-        pu, py = _plane(frames, o0 + zo[0], o1 + zo[0], b0, a, yo, xo, wy, dwy, want_grad, contig)
-        vu = _mul4(wz[0], pu)  # sum_z wz sum_y wy row (lanes: x offsets)
-        vy = _mul4(wz[0], py)  # sum_z wz sum_y dwy row
-        vz = _mul4(dwz[0], pu)  # sum_z dwz sum_y wy row
-        pu, py = _plane(frames, o0 + zo[1], o1 + zo[1], b0, a, yo, xo, wy, dwy, want_grad, contig)
-        vu = _fma4(vu, wz[1], pu)
-        vy = _fma4(vy, wz[1], py)
-        vz = _fma4(vz, dwz[1], pu)
-        pu, py = _plane(frames, o0 + zo[2], o1 + zo[2], b0, a, yo, xo, wy, dwy, want_grad, contig)
-        vu = _fma4(vu, wz[2], pu)
-        vy = _fma4(vy, wz[2], py)
-        vz = _fma4(vz, dwz[2], pu)
-        pu, py = _plane(frames, o0 + zo[3], o1 + zo[3], b0, a, yo, xo, wy, dwy, want_grad, contig)
-        vu = _fma4(vu, wz[3], pu)
-        vy = _fma4(vy, wz[3], py)
-        vz = _fma4(vz, dwz[3], pu)
-        out[c] = _dot4(wx, vu)
+    pu, py = _plane(c0 + zo[0], c1 + zo[0], b0, a, yo, xo, wy, dwy, want_grad, contig)
+    vu = _mul4(wz[0], pu)  # sum_z wz sum_y wy row (lanes: x offsets)
+    vy = _mul4(wz[0], py)  # sum_z wz sum_y dwy row
+    vz = _mul4(dwz[0], pu)  # sum_z dwz sum_y wy row
+    for k in range(1, 4):
+        wzk, dwzk = _pick(wz, dwz, k)
+        pu, py = _plane(c0 + zo[k], c1 + zo[k], b0, a, yo, xo, wy, dwy, want_grad, contig)
+        vu = _fma4(vu, wzk, pu)
         if want_grad:
-            out[3 + 3 * c] = _dot4(dwx, vu)
-            out[4 + 3 * c] = _dot4(wx, vy)
-            out[5 + 3 * c] = _dot4(wx, vz)
+            vy = _fma4(vy, wzk, py)
+            vz = _fma4(vz, dwzk, pu)
+    if want_grad:
+        return _dot4(wx, vu), _dot4(dwx, vu), _dot4(wx, vy), _dot4(wx, vz)
+    return _dot4(wx, vu), 0.0, 0.0, 0.0
 
 
 @njit(cache=True, nogil=True, fastmath=_FASTMATH, error_model="numpy")
@@ -382,30 +400,39 @@ def grid_eval_point(frames, t_first, dt_frame, inv_dx, t, x, y, z, want_grad, ou
     dwz = _dweights(fz, inv_dx)
 
     # Order of the sums: per stencil row the two frames are blended in time (u is linear in
-    # the frame values); the rows are contracted over y, then the planes over z, keeping
-    # the 4 x offsets apart as 4 lanes; x is contracted last (one 4-term dot product per
-    # output). Each lane update is the same operation on 4 neighbouring floats, which LLVM
-    # packs into 256-bit loads, converts and FMAs (one vcvtps2pd per row and frame instead
-    # of 4 scalar conversions). The x-contiguous rows need the 4 x indices to be
-    # consecutive: true unless the stencil straddles the periodic seam in x (3 cells in n),
-    # where a second copy of the same loop reads the 4 wrapped indices one by one.
+    # the frame values); the rows are contracted over y, then the planes over z, keeping the
+    # 4 x offsets apart as 4 vector lanes; x is contracted last (one 4-term dot product per
+    # output). A row is then one packed load + convert of 4 floats and every update one
+    # packed FMA, against 4 scalar loads, converts and FMAs before. The packed row load
+    # needs the 4 x indices consecutive: true unless the stencil straddles the periodic seam
+    # in x (3 cells in n), where the same arithmetic runs on 4 gathered loads.
     st = frames.strides
-    oj0 = j0 * st[0]
-    oj1 = j1 * st[0]
+    base = _data_address(frames)
+    a0 = base + j0 * st[0]
+    a1 = base + j1 * st[0]
     zo = (iz0 * st[2], iz1 * st[2], iz2 * st[2], iz3 * st[2])
     yo = (iy0 * st[3], iy1 * st[3], iy2 * st[3], iy3 * st[3])
     xo = (ix0 * st[4], ix1 * st[4], ix2 * st[4], ix3 * st[4])
     contig = ix0 + 3 < nx and st[4] == 4
-    if want_grad:
-        if contig:
-            _stencil(frames, oj0, oj1, b0, a, zo, yo, xo, wx, wy, wz, dwx, dwy, dwz, True, True, out)
+    oa = _data_address(out)  # out[k] at oa + k * so
+    so = out.strides[0]
+    for c in range(3):
+        c0 = a0 + c * st[1]
+        c1 = a1 + c * st[1]
+        if want_grad:
+            if contig:
+                r = _component(c0, c1, b0, a, zo, yo, xo, wx, wy, wz, dwx, dwy, dwz, True, True)
+            else:
+                r = _component(c0, c1, b0, a, zo, yo, xo, wx, wy, wz, dwx, dwy, dwz, True, False)
+            _store(oa + (3 + 3 * c) * so, r[1])
+            _store(oa + (4 + 3 * c) * so, r[2])
+            _store(oa + (5 + 3 * c) * so, r[3])
         else:
-            _stencil(frames, oj0, oj1, b0, a, zo, yo, xo, wx, wy, wz, dwx, dwy, dwz, True, False, out)
-    else:
-        if contig:
-            _stencil(frames, oj0, oj1, b0, a, zo, yo, xo, wx, wy, wz, dwx, dwy, dwz, False, True, out)
-        else:
-            _stencil(frames, oj0, oj1, b0, a, zo, yo, xo, wx, wy, wz, dwx, dwy, dwz, False, False, out)
+            if contig:
+                r = _component(c0, c1, b0, a, zo, yo, xo, wx, wy, wz, dwx, dwy, dwz, False, True)
+            else:
+                r = _component(c0, c1, b0, a, zo, yo, xo, wx, wy, wz, dwx, dwy, dwz, False, False)
+        _store(oa + c * so, r[0])
 
 
 # ------------------------------------------------------------------------------------------
