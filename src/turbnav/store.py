@@ -277,8 +277,9 @@ class StoreFlow(Flow):
     """A flow read from a store, streaming frames (a small window in memory).
 
     A :class:`turbnav.fields.Flow` (``evaluate``, ``kernel_args``, ``t_range``,
-    ``box_size``). Memory holds only the frames of the current window plus a small LRU
-    cache (``max_cached_frames``), so it does not grow with the flow duration.
+    ``box_size``). Memory holds one read block of consecutive frames (``block_bytes``, at
+    least one window; windows are views into it) plus a small LRU cache of single frames
+    (``max_cached_frames``), so it does not grow with the flow duration.
     """
 
     _range_name = "the stored flow time range (simulation units)"
@@ -311,25 +312,124 @@ class StoreFlow(Flow):
     def card(self) -> dict:
         return read_flow_card(self.ds)
 
+    #: frames per read block: as many as fit in this many bytes (at least one window)
+    block_bytes = 32 * 2**20
+
     def frame(self, j: int) -> np.ndarray:
-        """Frame ``j`` as a float32 (3, n, n, n) array (cached)."""
+        """Frame ``j`` as a float32 (3, n, n, n) array (a view into the current read block,
+        or read and kept in a small LRU cache)."""
+        j = int(j)
+        blk = getattr(self, "_block", None)
+        if blk is not None and self._block_j0 <= j < self._block_j0 + blk.shape[0]:
+            return blk[j - self._block_j0]
         if j in self._cache:
             self._cache.move_to_end(j)
             return self._cache[j]
-        arr = np.ascontiguousarray(self._vel[j].values, dtype=np.float32)
-        self.frames_read += 1
+        arr = np.empty((3, self.n, self.n, self.n), dtype=np.float32)
+        self._read_frames(j, arr[None])
         self._cache[j] = arr
         while len(self._cache) > self._max_cached:
             self._cache.popitem(last=False)
         return arr
 
+    def _read_frames(self, j0: int, out: np.ndarray) -> None:
+        """Read frames ``j0 .. j0 + len(out) - 1`` into ``out`` (float32 (k, 3, n, n, n)).
+
+        Raw chunk reads when the store holds plain little-endian float32 chunks of one frame
+        each (the layout FlowStoreWriter writes): one ``readinto`` per frame, no decoding and
+        no intermediate copy (zarr's read path measured 2.75x slower on the same chunks).
+        Any other layout goes through zarr.
+        """
+        raw = self._raw_chunk_dir()
+        for k in range(out.shape[0]):
+            j = j0 + k
+            if raw is None:
+                out[k] = np.asarray(self._vel[j].values, dtype=np.float32)
+            else:
+                f = raw / str(j) / "0" / "0" / "0" / "0"
+                try:
+                    with open(f, "rb", buffering=0) as fh:
+                        got = fh.readinto(memoryview(out[k]).cast("B"))
+                        extra = fh.read(1)
+                except FileNotFoundError:
+                    raise FlowStoreError(f"flow store: frame {j} has no chunk file {f} (never "
+                                         "written)") from None
+                if got != out[k].nbytes or extra:
+                    raise FlowStoreError(f"flow store: chunk file {f} of frame {j} has the "
+                                         f"wrong size (expected {out[k].nbytes} bytes)")
+            self.frames_read += 1
+
+    def _raw_chunk_dir(self):
+        """``<store>/velocity/c`` if its chunks can be read as raw bytes, else None."""
+        if hasattr(self, "_raw_dir"):
+            return self._raw_dir
+        self._raw_dir = None
+        enc = getattr(self._vel, "encoding", {}) or {}
+        src = enc.get("source") or getattr(self.ds, "encoding", {}).get("source")
+        if src and np.little_endian:
+            meta_f = Path(src) / "velocity" / "zarr.json"
+            try:
+                meta = json.loads(meta_f.read_text())
+            except (OSError, ValueError):
+                meta = None
+            n = self.n
+            if meta is not None and (
+                meta.get("zarr_format") == 3 and meta.get("data_type") == "float32"
+                and meta.get("chunk_grid", {}).get("configuration", {}).get("chunk_shape")
+                == [1, 3, n, n, n]
+                and meta.get("chunk_key_encoding") == {"name": "default",
+                                                      "configuration": {"separator": "/"}}
+                and meta.get("codecs") == [{"name": "bytes",
+                                            "configuration": {"endian": "little"}}]
+                and meta.get("shape", [None])[0] == self.times.size
+            ):
+                self._raw_dir = Path(src) / "velocity" / "c"
+        return self._raw_dir
+
     def kernel_args(self, t_start: float, t_end: float):
-        """(kind, frames, t_first, dt_frame, inv_dx, modes) for times in [t_start, t_end]."""
+        """(kind, frames, t_first, dt_frame, inv_dx, modes) for times in [t_start, t_end].
+
+        The window is a view (no copy) into a read block of consecutive frames: an integrator
+        moving forward in time gets its next windows from the same block, and a new block is
+        read when a window leaves it (the frames it shares with the old block are copied
+        from memory, the rest read from disk, so each frame is read once on a forward pass).
+        A new block is a new array: windows handed out earlier stay valid and unchanged.
+        """
         self.check_times(float(t_start), float(t_end))
         j0, j1 = frame_window(t_start, t_end, self.t_first, self.dt_frame, self.times.size)
-        window = np.stack([self.frame(j) for j in range(j0, j1 + 1)])
+        blk = getattr(self, "_block", None)
+        if blk is None or not (self._block_j0 <= j0 and j1 < self._block_j0 + blk.shape[0]):
+            self._load_block(j0, j1)
+            blk = self._block
+        b = self._block_j0
+        window = blk[j0 - b : j1 - b + 1]
         return (KIND_GRID, window, self.t_first + j0 * self.dt_frame, self.dt_frame,
                 self.inv_dx, DUMMY_MODES)
+
+    def _load_block(self, j0: int, j1: int) -> None:
+        frame_bytes = 3 * self.n**3 * 4
+        want = max(j1 - j0 + 1, self.block_bytes // frame_bytes)
+        size = min(want, self.times.size - j0)
+        new = np.empty((size, 3, self.n, self.n, self.n), dtype=np.float32)
+        old = getattr(self, "_block", None)
+        k = 0
+        while k < size:
+            j = j0 + k
+            if old is not None and self._block_j0 <= j < self._block_j0 + old.shape[0]:
+                new[k] = old[j - self._block_j0]
+                k += 1
+            elif j in self._cache:
+                new[k] = self._cache[j]
+                k += 1
+            else:  # read the run of frames up to the next one available in memory
+                e = k + 1
+                while e < size and j0 + e not in self._cache and not (
+                        old is not None and self._block_j0 <= j0 + e < self._block_j0 + old.shape[0]):
+                    e += 1
+                self._read_frames(j, new[k:e])
+                k = e
+        self._block = new
+        self._block_j0 = j0
 
     def evaluate(self, t: float, x, y, z, want_grad: bool = True):
         """u (3, N) and A (3, 3, N) at time ``t`` and points (x, y, z), simulation units."""
