@@ -14,20 +14,35 @@ Scheme (see docs/architecture.md, "Flow evaluation kernel contract"):
   ``dx = L/n``. Positions may be any finite real: unwrapped, negative, many boxes away.
 
 Kernel level: :func:`grid_eval_point` (numba, no allocation, usable inside ``prange`` loops of
-other kernels). Python level: :func:`grid_eval` (validated, parallel over points) and
-:func:`grid_eval_numpy` (vectorised NumPy reference of the same scheme, for tests and
-benchmarks only). :func:`locality_order` sorts points by grid cell so that consecutive
-evaluations share cache lines (u+A on 1e5 random points of a 64^3 two-frame window, 1 thread,
-measured: kernel on random order ~410 ns/point, on sorted data ~300, in-cache floor ~240;
-:func:`grid_eval` with its sort, gather and scatter ~325).
+other kernels); :func:`grid_eval_point_reference` is the previous scalar kernel, same contract,
+kept as the test and benchmark reference. Python level: :func:`grid_eval` (validated, parallel
+over points) and :func:`grid_eval_numpy` (vectorised NumPy reference of the same scheme, for
+tests and benchmarks only). :func:`locality_order` sorts points by grid cell so that
+consecutive evaluations share cache lines. Speeds: ``benchmarks/bench_interp.py`` and
+docs/results.md ("Speed").
+
+Kernel structure
+----------------
+Weights are computed once per axis and shared by the 3 components. Each stencil row (4
+neighbouring x nodes) is one packed 128-bit float32 load and one convert to 4 float64 lanes
+per frame; the rows are blended in time, contracted over y, then over z with the 4 x offsets
+kept as the 4 lanes of a 256-bit vector, and x is contracted last. Numba does not run LLVM's
+SLP vectoriser, so the lane arithmetic is written with small LLVM intrinsics (``_fma4``,
+``_mul4``, ``_load4``, ``_dot4``) rather than left to auto-vectorisation. The frames and
+``out`` are accessed through their data addresses, which also avoids numba's per-call
+reference counting of the arrays (atomic operations on a cache line all threads share).
 
 Numerical choices
 -----------------
-- ``fastmath={'contract'}`` only: lets LLVM fuse multiply-adds (measured 15-25 % faster),
-  keeps IEEE NaN/inf semantics (no ``nnan``/``ninf``), and keeps every sum in the written
-  order (no ``reassoc``), so a given build gives the same bits whatever the thread count and
-  whether the kernel is called from :func:`grid_eval` or inlined into another kernel.
-  ``reassoc``/``arcp`` gave no measurable gain here.
+- Every multiply-add of the stencil is an explicit fused ``llvm.fma`` (one rounding), so its
+  bits do not depend on LLVM's contraction decisions in a given caller. The prologue (time
+  weights, Lagrange weights) keeps ``fastmath={'contract'}`` only: IEEE NaN/inf semantics
+  (no ``nnan``/``ninf``) and sums in the written order (no ``reassoc``), so a given build
+  gives the same bits whatever the thread count and whether the kernel is called from
+  :func:`grid_eval` or from another kernel (tests check both).
+- The new kernel sums in another order than the reference (y, z, then x instead of x, y, z);
+  the two agree to a few units of float64 round-off of ``sum |w||v|`` (test tolerance:
+  ``24 eps64 1.25^3 max|v|`` for u, ``24 eps64 1.25^2 (2/dx) max|v|`` for A).
 - ``error_model='numpy'``: no ZeroDivisionError branch for ``dt_frame`` (a kernel inside
   ``prange`` cannot raise usefully); callers validate ``dt_frame > 0``.
 - Arithmetic in float64 on float32 data.
