@@ -311,6 +311,24 @@ def _plane(p0, p1, b0, a, yo, xo, wy, dwy, want_grad, contig):
     return pu, py
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _load_row(r, xo, contig):
+    """The 4 x nodes of one row at address ``r`` (see ``_row``) as float64 lanes."""
+    if contig:
+        return _load4(r + xo[0])
+    return _load1(r + xo[0]), _load1(r + xo[1]), _load1(r + xo[2]), _load1(r + xo[3])
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _plane_u(p, yo, xo, wy, contig):
+    """u only, one frame: the 4 rows of a z plane contracted over y."""
+    r0 = _load_row(p + yo[0], xo, contig)
+    r1 = _load_row(p + yo[1], xo, contig)
+    r2 = _load_row(p + yo[2], xo, contig)
+    r3 = _load_row(p + yo[3], xo, contig)
+    return _fma4(_fma4(_fma4(_mul4(wy[0], r0), wy[1], r1), wy[2], r2), wy[3], r3)
+
+
 @njit(cache=True, nogil=True)
 def _component(c0, c1, b0, a, zo, yo, xo, wx, wy, wz, dwx, dwy, dwz, want_grad, contig):
     """One velocity component from its 4x4x4 stencil: (u, du/dx, du/dy, du/dz).
@@ -320,6 +338,16 @@ def _component(c0, c1, b0, a, zo, yo, xo, wx, wy, wz, dwx, dwy, dwz, want_grad, 
     ``want_grad`` and ``contig``: numba compiles one branch-free specialisation of each
     (a plain call, not numba-IR inlining, which took 4x longer to compile).
     """
+    if not want_grad:
+        # u only: contract each frame separately and blend the two lane vectors at the end
+        # (2 FMAs per row instead of a blend and an FMA: u is linear in the frame values)
+        vu0 = _mul4(wz[0], _plane_u(c0 + zo[0], yo, xo, wy, contig))
+        vu1 = _mul4(wz[0], _plane_u(c1 + zo[0], yo, xo, wy, contig))
+        for k in range(1, 4):
+            wzk, dwzk = _pick(wz, dwz, k)
+            vu0 = _fma4(vu0, wzk, _plane_u(c0 + zo[k], yo, xo, wy, contig))
+            vu1 = _fma4(vu1, wzk, _plane_u(c1 + zo[k], yo, xo, wy, contig))
+        return _dot4(wx, _fma4(_mul4(b0, vu0), a, vu1)), 0.0, 0.0, 0.0
     pu, py = _plane(c0 + zo[0], c1 + zo[0], b0, a, yo, xo, wy, dwy, want_grad, contig)
     vu = _mul4(wz[0], pu)  # sum_z wz sum_y wy row (lanes: x offsets)
     vy = _mul4(wz[0], py)  # sum_z wz sum_y dwy row
@@ -328,12 +356,9 @@ def _component(c0, c1, b0, a, zo, yo, xo, wx, wy, wz, dwx, dwy, dwz, want_grad, 
         wzk, dwzk = _pick(wz, dwz, k)
         pu, py = _plane(c0 + zo[k], c1 + zo[k], b0, a, yo, xo, wy, dwy, want_grad, contig)
         vu = _fma4(vu, wzk, pu)
-        if want_grad:
-            vy = _fma4(vy, wzk, py)
-            vz = _fma4(vz, dwzk, pu)
-    if want_grad:
-        return _dot4(wx, vu), _dot4(dwx, vu), _dot4(wx, vy), _dot4(wx, vz)
-    return _dot4(wx, vu), 0.0, 0.0, 0.0
+        vy = _fma4(vy, wzk, py)
+        vz = _fma4(vz, dwzk, pu)
+    return _dot4(wx, vu), _dot4(dwx, vu), _dot4(wx, vy), _dot4(wx, vz)
 
 
 @njit(cache=True, nogil=True, fastmath=_FASTMATH, error_model="numpy")
