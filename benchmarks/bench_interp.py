@@ -27,7 +27,7 @@ import numba
 import numpy as np
 from numba import njit, prange
 
-from turbnav import analytic, interp
+from turbnav import analytic, fields, interp
 from turbnav._numba import set_threads
 
 CHUNK = 256
@@ -111,7 +111,7 @@ def main(argv=None):
                            "new": k(interp.grid_eval_point, rnd),
                            "ref sorted": k(interp.grid_eval_point_reference, srt),
                            "new sorted": k(interp.grid_eval_point, srt),
-                           "grid_eval": lambda: interp.grid_eval(frames, 0.0, dt, L, t, x, y, z,
+                           "grid_eval": lambda: fields.grid_eval(frames, 0.0, dt, L, t, x, y, z,
                                                                  want_grad=grad)}
                     b = interleaved_best(fns, repeat)
                     ns = {c: b[c] / N * 1e9 for c in cols}

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 from numba import njit
 
-from turbnav import interp
+from turbnav import fields, interp
 from turbnav._numba import set_threads
 
 L = 2 * np.pi
@@ -132,7 +132,7 @@ def test_grid_eval_bit_identical_across_threads():
         for thr in (1, 2, 1):
             set_threads(thr)
             for sort in (True, False):
-                res.append(interp.grid_eval(frames, 0.0, 0.5, L, t, *pts, sort=sort))
+                res.append(fields.grid_eval(frames, 0.0, 0.5, L, t, *pts, sort=sort))
     finally:
         numba.set_num_threads(old)
     for u, A in res[1:]:

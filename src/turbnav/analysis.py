@@ -123,3 +123,95 @@ def build_target_population(datasets, n_target: int):
            "source_runs": [d.attrs["run_key"] for d in datasets]},
     )
     return ds
+
+
+def guided_summary(datasets, optimum: pd.DataFrame) -> pd.DataFrame:
+    """One row per guided run: chi_z statistics beside the baseline of that speed.
+
+    Columns: ``variant, heading, v_s, strategy, mean, std, se, n``; the baseline's
+    ``baseline_strategy, baseline_mean, baseline_se``; ``ratio`` = mean / baseline mean
+    and ``diff_se`` (the combined SE of the difference, independent ensembles);
+    tracking diagnostics: ``f_track_t0`` (fraction already tracking at t = 0),
+    ``f_track_end``, ``f_baseline_end``, ``track_nz`` (mean heading n_z of tracking
+    swimmers, over all control times) and ``track_R_eta`` (their mean |R| in eta).
+    """
+    from .guidance import MODE_BASELINE, MODE_TRACK
+
+    rows = []
+    for ds in datasets:
+        st = chi_stats(ds["chi_z"].values)
+        v_s = float(ds.attrs["v_s_u_rms"])
+        b = optimum[(optimum["baseline"]) & np.isclose(optimum["v_s"], v_s, rtol=1e-9)]
+        bm = float(b["mean"].iloc[0]) if len(b) else float("nan")
+        bse = float(b["se"].iloc[0]) if len(b) else float("nan")
+        mode = ds["mode"].values
+        track = mode == MODE_TRACK
+        nz = ds["n_z"].values
+        R = ds["R"].values
+        rows.append({
+            "variant": ds.attrs["variant"], "heading": ds.attrs.get("heading", ""),
+            "v_s": v_s, "strategy": ds.attrs["strategy"], **st,
+            "baseline_strategy": ds.attrs["baseline_strategy"],
+            "baseline_param": float(ds.attrs["baseline_param"]),
+            "baseline_mean": bm, "baseline_se": bse,
+            "ratio": st["mean"] / bm if bm else float("nan"),
+            "diff_se": float(np.hypot(st["se"], bse)),
+            "f_track_t0": float(track[:, 0].mean()),
+            "f_track_end": float(track[:, -1].mean()),
+            "f_baseline_end": float((mode[:, -1] == MODE_BASELINE).mean()),
+            "track_nz": float(nz[track].mean()) if track.any() else float("nan"),
+            "track_R_eta": float(R[track].mean() / ds.attrs["eta"]) if track.any() else float("nan"),
+            "run_key": ds.attrs["run_key"],
+        })
+    df = pd.DataFrame(rows)
+    return df.sort_values(["variant", "v_s", "strategy"], ignore_index=True)
+
+
+def running_mean(y, window: int):
+    """Centred running mean over ``window`` samples that skips NaN (NaN where a window has
+    no finite value); edges use the samples available."""
+    y = np.asarray(y, dtype=np.float64)
+    w = max(1, int(window))
+    ok = np.isfinite(y)
+    c = np.concatenate([[0.0], np.cumsum(np.where(ok, y, 0.0))])
+    n = np.concatenate([[0], np.cumsum(ok)])
+    i = np.arange(y.size)
+    lo = np.clip(i - w // 2, 0, y.size)
+    hi = np.clip(i - w // 2 + w, 0, y.size)
+    cnt = n[hi] - n[lo]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(cnt > 0, (c[hi] - c[lo]) / np.maximum(cnt, 1), np.nan)
+
+
+def guided_time_series(ds) -> dict:
+    """Per control time of a guided run (paper Fig. 4): fractions in tracking, baseline and
+    interception mode, and over swimmers in interception mode the mean |R| (in eta), mean
+    heading n_z and mean R_z/|R| (NaN where nobody intercepts). Times in tau_eta."""
+    from .guidance import MODE_BASELINE, MODE_INTERCEPT, MODE_TRACK
+
+    mode = ds["mode"].values
+    inter = mode == MODE_INTERCEPT
+    cnt = inter.sum(axis=0)
+
+    def mean_int(v):
+        v = np.where(inter, v, 0.0)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.where(cnt > 0, v.sum(axis=0) / np.maximum(cnt, 1), np.nan)
+
+    t = (ds["time"].values - ds["time"].values[0]) / ds.attrs["tau_eta"]
+    return {
+        "t_tau_eta": t,
+        "f_track": (mode == MODE_TRACK).mean(axis=0),
+        "f_baseline": (mode == MODE_BASELINE).mean(axis=0),
+        "f_intercept": inter.mean(axis=0),
+        "R_int_eta": mean_int(ds["R"].values.astype(np.float64)) / ds.attrs["eta"],
+        "nz_int": mean_int(ds["n_z"].values.astype(np.float64)),
+        "Rz_over_R_int": mean_int(ds["Rz_over_R"].values.astype(np.float64)),
+    }
+
+
+def mean_vz_series(ds) -> tuple[np.ndarray, np.ndarray]:
+    """``(t / tau_eta, <v_z>(t) / u_rms)`` of a run or a target population."""
+    t = (ds["time"].values - ds["time"].values[0]) / ds.attrs["tau_eta"]
+    vz = ds["v_z"].values.astype(np.float64).mean(axis=0)
+    return t, vz / ds.attrs["u_rms"]

@@ -27,8 +27,8 @@ from typing import Iterator
 
 import numpy as np
 
-from .fields import DUMMY_MODES, KIND_GRID, Flow, frame_window
-from .interp import TIME_SNAP, grid_eval
+from .fields import Flow, frame_window, grid_bundle, grid_eval
+from .interp import TIME_SNAP
 
 import warnings
 
@@ -387,7 +387,7 @@ class StoreFlow(Flow):
         return self._raw_dir
 
     def kernel_args(self, t_start: float, t_end: float):
-        """(kind, frames, t_first, dt_frame, inv_dx, modes) for times in [t_start, t_end].
+        """Flow bundle (``fields.grid_bundle``) for times in [t_start, t_end].
 
         The window is a view (no copy) into a read block of consecutive frames: an integrator
         moving forward in time gets its next windows from the same block, and a new block is
@@ -403,8 +403,7 @@ class StoreFlow(Flow):
             blk = self._block
         b = self._block_j0
         window = blk[j0 - b : j1 - b + 1]
-        return (KIND_GRID, window, self.t_first + j0 * self.dt_frame, self.dt_frame,
-                self.inv_dx, DUMMY_MODES)
+        return grid_bundle(window, self.t_first + j0 * self.dt_frame, self.dt_frame, self.inv_dx)
 
     def _load_block(self, j0: int, j1: int) -> None:
         frame_bytes = 3 * self.n**3 * 4
