@@ -2,7 +2,7 @@
 
 Prints swimmer-steps per second per core (one step = one integration substep) for the local
 strategies up, CGA and surf at N = 1e3 and 1e4 swimmers, with 1 and 2 numba threads, next to
-the bare Lagrange-4 evaluation rate (``turbnav.interp.grid_eval``, u + A, and u only) at the
+the bare Lagrange-4 evaluation rate (``turbnav.fields.grid_eval``, u + A, and u only) at the
 same N measured in the same run, and the ratio (swimmer step cost / bare u+A cost;
 target <= 1.5).
 
