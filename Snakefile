@@ -6,7 +6,9 @@ from pathlib import Path
 import turbnav
 from turbnav.config import load_schema, validate_config
 
+
 configfile: str(Path(workflow.basedir) / "config/config.yaml")
+
 
 # Validated at start-up so a bad value stops the workflow before any job runs.
 validate_config(config, load_schema(Path(workflow.basedir) / "workflow/schemas/config.schema.yaml"))
@@ -25,14 +27,22 @@ include: "workflow/rules/common.smk"
 include: "workflow/rules/flow.smk"
 include: "workflow/rules/local.smk"
 include: "workflow/rules/guided.smk"
+if config["flow"]["source"] == "jhtdb":
+
+    include: "workflow/rules/jhtdb.smk"
+
+
 include: "workflow/rules/figures.smk"
+include: "workflow/rules/swarm.smk"
 
 
 rule all:
+    default_target: True
     input:
         FLOW_CARD,
         FIGURES,
         TARGETS,
         f"{LOCAL_DIR}/optimum.csv",
         f"{GUIDED_DIR}/summary.csv",
-    default_target: True
+        [f"{SWARM_DIR}/summary.csv"] if ALL_SWARM_RUNS else [],
+        [f"results/headline/{FLOW}/headline.csv"] if GUIDED_STRATEGIES else [],

@@ -20,6 +20,11 @@ flow:
     duration_T_L: 5.0        # recorded duration in large-eddy times T_L = L/u'
   store:
     path: null            # for source: store, a turbnav flow store made elsewhere
+  checks:                 # checked on the flow card before any swimmer runs
+    min_duration_T_L: 1.0    # shortest accepted flow (large-eddy times, measured)
+    min_k_max_eta: 1.0       # smallest accepted resolution k_max eta
+    override: []             # waive: short_flow, under_resolved, spinup_not_converged
+                             # (a waiver is recorded in the card and shown in figure titles)
 
 swimmers:
   n_swimmers: 1000        # per (v_s, strategy, parameter) run; paper: 1000
@@ -71,3 +76,12 @@ guided:
     vz_at: [0.89, 2.0]      # Fig. 3c, d
     p_chi_at: 2.0           # Fig. 3b
     stats_at: 0.89          # Fig. 4
+
+swarm:
+  v_s: [2.0, 4.0]                          # u_rms (paper: 2 and 4)
+  p_target: [0.1, 0.25, 0.5, 0.75, 0.9, 1.0]   # fraction of targets; 1.0 = all baseline
+  T_p_T_E: [1.0, 0.5]                      # prediction horizon in T_E
+  variant: paper                           # guided parameters of the pursuers
+  j_stay: horizon                          # horizon | remaining (docs/readings.md)
+  n_swimmers: null                         # null: swimmers.n_swimmers (paper: 1000)
+  fig5b: {v_s: 4.0, p_target: 0.5, T_p_T_E: 1.0}

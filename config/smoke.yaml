@@ -12,6 +12,10 @@ flow:
     seed: 3
     dt_store_tau_eta: 0.3
     duration_T_L: 1.0
+  checks:
+    # the measured duration of this tiny flow is ~0.98 T_L (its T_L is measured on the
+    # recording, the DNS aims at the spin-up's T_L)
+    min_duration_T_L: 0.5
 
 swimmers:
   n_swimmers: 64
@@ -41,3 +45,12 @@ guided:
     paper: {r_track_eta: 10, image_dz_eta: 100, aim_margin_eta: 10, smoothing_tau_eta: 3.5, n_candidates: 50, heading: reaim}
     rescaled: {r_track_L: 0.0205, image_dz_L_box: 0.0446, aim_margin_L: 0.0205, smoothing_T_L: 0.075, n_candidates: 10, heading: held}
   figures: {variant: paper, vz_at: [0.5, 2.0], p_chi_at: 2.0, stats_at: 0.5}
+
+swarm:
+  v_s: [2.0]
+  p_target: [0.5, 1.0]
+  T_p_T_E: [1.0]
+  variant: paper
+  j_stay: horizon
+  n_swimmers: null
+  fig5b: {v_s: 2.0, p_target: 0.5, T_p_T_E: 1.0}

@@ -13,15 +13,20 @@ rule figure1:
         targets=[f"{TARGET_DIR}/vs{vs}.zarr" for vs in DIST_AT],
     output:
         pdf="results/figures/fig1.pdf",
-        png=report("results/figures/fig1.png", caption="../report/fig1.rst", category="Figures",
-                   labels={"figure": "1", "content": "local strategies"}),
+        png=report(
+            "results/figures/fig1.png",
+            caption="../report/fig1.rst",
+            category="Figures",
+            labels={"figure": "1", "content": "local strategies"},
+        ),
     log:
         f"{LOGS}/figures/fig1.log",
+    conda:
+        CONDA_ENV
     params:
         dist_at=DIST_AT,
         version=VERSION,
-    conda:
-        CONDA_ENV
+        code=code("figure1.py"),
     script:
         "../scripts/figure1.py"
 
@@ -32,14 +37,11 @@ GFIG = GUIDED.get("figures", {})
 GFIG_VARIANT = GFIG.get("variant") or (GUIDED_VARIANTS[0] if GUIDED_VARIANTS else "")
 
 
-def _present(speeds):
-    want = [fmt_value(v) for v in speeds]
-    return [v for v in want if v in GUIDED_V_S], [v for v in want if v not in GUIDED_V_S]
-
-
-FIG3_VZ, FIG3_VZ_MISSING = _present(GFIG.get("vz_at", []))
-FIG3_P, FIG3_P_MISSING = _present([GFIG["p_chi_at"]] if "p_chi_at" in GFIG else [])
-FIG4_AT, FIG4_MISSING = _present([GFIG["stats_at"]] if "stats_at" in GFIG else [])
+FIG3_VZ, FIG3_VZ_MISSING = speeds_present(GFIG.get("vz_at", []), GUIDED_V_S)
+FIG3_P, FIG3_P_MISSING = speeds_present(
+    [GFIG["p_chi_at"]] if "p_chi_at" in GFIG else [], GUIDED_V_S
+)
+FIG4_AT, FIG4_MISSING = speeds_present([GFIG["stats_at"]] if "stats_at" in GFIG else [], GUIDED_V_S)
 FIG3_SPEEDS = sorted(set(FIG3_VZ + FIG3_P), key=float)
 if GUIDED_STRATEGIES:
     FIGURES += [f"results/figures/fig{k}.{ext}" for k in (2, 3) for ext in ("pdf", "png")]
@@ -50,14 +52,19 @@ if set(GUIDED_STRATEGIES) == {"greedy", "pred"} and FIG4_AT:
 rule figure2:
     output:
         pdf="results/figures/fig2.pdf",
-        png=report("results/figures/fig2.png", caption="../report/fig2.rst", category="Figures",
-                   labels={"figure": "2", "content": "predictive modes (schematic)"}),
+        png=report(
+            "results/figures/fig2.png",
+            caption="../report/fig2.rst",
+            category="Figures",
+            labels={"figure": "2", "content": "predictive modes (schematic)"},
+        ),
     log:
         f"{LOGS}/figures/fig2.log",
-    params:
-        version=VERSION,
     conda:
         CONDA_ENV
+    params:
+        version=VERSION,
+        code=code("figure2.py"),
     script:
         "../scripts/figure2.py"
 
@@ -67,24 +74,32 @@ rule figure3:
         summary=f"{GUIDED_DIR}/summary.csv",
         optimum=f"{LOCAL_DIR}/optimum.csv",
         card=FLOW_CARD,
-        guided=[f"{GUIDED_DIR}/{GFIG_VARIANT}/vs{vs}/{s}.zarr" for vs in FIG3_SPEEDS
-                for s in GUIDED_STRATEGIES],
+        guided=[
+            f"{GUIDED_DIR}/{GFIG_VARIANT}/vs{vs}/{s}.zarr"
+            for vs in FIG3_SPEEDS
+            for s in GUIDED_STRATEGIES
+        ],
         local=[r for vs in FIG3_SPEEDS for r in local_runs_at(vs)],
         targets=[f"{TARGET_DIR}/vs{vs}.zarr" for vs in FIG3_VZ],
     output:
         pdf="results/figures/fig3.pdf",
-        png=report("results/figures/fig3.png", caption="../report/fig3.rst", category="Figures",
-                   labels={"figure": "3", "content": "guided strategies"}),
+        png=report(
+            "results/figures/fig3.png",
+            caption="../report/fig3.rst",
+            category="Figures",
+            labels={"figure": "3", "content": "guided strategies"},
+        ),
     log:
         f"{LOGS}/figures/fig3.log",
+    conda:
+        CONDA_ENV
     params:
         variant=GFIG_VARIANT,
         vz_at=FIG3_VZ,
         p_chi_at=FIG3_P,
         missing=FIG3_VZ_MISSING + FIG3_P_MISSING,
         version=VERSION,
-    conda:
-        CONDA_ENV
+        code=code("figure3.py"),
     script:
         "../scripts/figure3.py"
 
@@ -92,19 +107,27 @@ rule figure3:
 rule figure4:
     input:
         card=FLOW_CARD,
-        guided=[f"{GUIDED_DIR}/{GFIG_VARIANT}/vs{vs}/{s}.zarr" for vs in FIG4_AT
-                for s in ("greedy", "pred")],
+        guided=[
+            f"{GUIDED_DIR}/{GFIG_VARIANT}/vs{vs}/{s}.zarr"
+            for vs in FIG4_AT
+            for s in ("greedy", "pred")
+        ],
     output:
         pdf="results/figures/fig4.pdf",
-        png=report("results/figures/fig4.png", caption="../report/fig4.rst", category="Figures",
-                   labels={"figure": "4", "content": "interception and tracking"}),
+        png=report(
+            "results/figures/fig4.png",
+            caption="../report/fig4.rst",
+            category="Figures",
+            labels={"figure": "4", "content": "interception and tracking"},
+        ),
     log:
         f"{LOGS}/figures/fig4.log",
+    conda:
+        CONDA_ENV
     params:
         variant=GFIG_VARIANT,
         stats_at=FIG4_AT,
         version=VERSION,
-    conda:
-        CONDA_ENV
+        code=code("figure4.py"),
     script:
         "../scripts/figure4.py"

@@ -24,19 +24,20 @@ rule guided_run:
         optimum=f"{LOCAL_DIR}/optimum.csv",
     output:
         directory(f"{GUIDED_DIR}/{{variant}}/vs{{vs}}/{{strategy}}.zarr"),
+    log:
+        f"{LOGS}/guided/{FLOW}/{{variant}}/vs{{vs}}/{{strategy}}.log",
     wildcard_constraints:
         strategy="greedy|pred",
         vs=r"[0-9.e+-]+",
         variant=r"[A-Za-z0-9_-]+",
-    log:
-        f"{LOGS}/guided/{FLOW}/{{variant}}/vs{{vs}}/{{strategy}}.log",
+    conda:
+        CONDA_ENV
+    threads: THREADS_SWIM
     params:
         swimmers=config["swimmers"],
         variant=lambda wc: GUIDED["variants"][wc.variant],
         version=VERSION,
-    threads: THREADS_SWIM
-    conda:
-        CONDA_ENV
+        code=code("guided_run.py"),
     script:
         "../scripts/guided_run.py"
 
@@ -46,13 +47,15 @@ rule guided_summary:
         runs=ALL_GUIDED_RUNS,
         optimum=f"{LOCAL_DIR}/optimum.csv",
     output:
-        report(f"{GUIDED_DIR}/summary.csv", caption="../report/guided_summary.rst",
-               category="Tables"),
+        report(
+            f"{GUIDED_DIR}/summary.csv", caption="../report/guided_summary.rst", category="Tables"
+        ),
     log:
         f"{LOGS}/guided/{FLOW}/summary.log",
-    params:
-        version=VERSION,
     conda:
         CONDA_ENV
+    params:
+        version=VERSION,
+        code=code("guided_summary.py"),
     script:
         "../scripts/guided_summary.py"

@@ -11,9 +11,10 @@ properties:
     additionalProperties: false
     properties:
       name: {type: string, pattern: "^[A-Za-z0-9_.-]+$", description: "folder name under results/flow"}
-      source: {enum: [dns, store], description: "where the flow comes from"}
+      source: {enum: [dns, store, jhtdb], description: "where the flow comes from"}
       dns:
         type: object
+        required: [n, nu, power, k_force, cfl, seed, dt_store_tau_eta, duration_T_L]
         additionalProperties: false
         properties:
           n: {type: integer, minimum: 8, maximum: 1024, multipleOf: 2, description: "grid points per side (even)"}
@@ -29,6 +30,75 @@ properties:
         additionalProperties: false
         properties:
           path: {type: ["string", "null"]}
+      jhtdb:
+        type: object
+        additionalProperties: false
+        description: "JHTDB flow source (turbnav.jhtdb); token from the environment variable token_env"
+        properties:
+          dataset: {type: string, description: "JHTDB dataset title, e.g. isotropic1024coarse"}
+          mode: {enum: [points, cutout], description: "point queries (JHTDBFlow) or a cutout into the flow store"}
+          token_env: {type: string, pattern: "^[A-Za-z_][A-Za-z0-9_]*$", description: "name of the environment variable holding the token (never the token itself)"}
+          velocity_method: {enum: [none, lag4, lag6, lag8, m1q4, m2q8]}
+          gradient_method: {enum: [m1q4, m2q8, fd4noint, fd6noint, fd8noint, fd4lag4]}
+          time_method: {enum: [pchip, linear], description: "pchip on the server, or two 'none' queries combined linearly"}
+          max_points: {type: integer, minimum: 1, maximum: 2000000, description: "points per request (4096 with the public testing token)"}
+          cache_dir: {type: ["string", "null"]}
+          rates_points_per_s: {type: array, minItems: 1, items: {type: number, exclusiveMinimum: 0}}
+          lockstep: {enum: [speed, all], description: "runs advanced together in one job: all runs of one speed, or all runs"}
+          fake_client: {type: boolean, description: "tests only: answers from an analytic flow, never from JHTDB"}
+          retry:
+            type: object
+            additionalProperties: false
+            properties:
+              max_attempts: {type: integer, minimum: 1}
+              base_delay_s: {type: number, minimum: 0}
+              max_delay_s: {type: number, minimum: 0}
+              jitter: {type: number, minimum: 0, maximum: 1}
+              min_split_points: {type: integer, minimum: 1}
+          constants:
+            type: object
+            additionalProperties: false
+            properties:
+              nu: {type: number, exclusiveMinimum: 0}
+              u_prime: {type: number, exclusiveMinimum: 0, description: "rms of one velocity component"}
+              epsilon: {type: number, exclusiveMinimum: 0}
+              eta: {type: number, exclusiveMinimum: 0}
+              tau_eta: {type: number, exclusiveMinimum: 0}
+              taylor_lambda: {type: number, exclusiveMinimum: 0}
+              Re_lambda: {type: number, exclusiveMinimum: 0}
+              integral_length: {type: number, exclusiveMinimum: 0}
+              T_L: {type: number, exclusiveMinimum: 0}
+              T_E: {type: ["number", "null"], exclusiveMinimum: 0}
+              grid_n: {type: integer, minimum: 4}
+              box_size: {type: number, exclusiveMinimum: 0}
+              dt_frame: {type: number, exclusiveMinimum: 0}
+              t_start: {type: number}
+              t_end: {type: number}
+              time_steps: {type: integer, minimum: 2}
+              k_max: {type: number, exclusiveMinimum: 0}
+          cutout:
+            type: ["object", "null"]
+            additionalProperties: false
+            properties:
+              x: {type: array, minItems: 2, maxItems: 2, items: {type: integer, minimum: 1}, description: "[first, last] grid index, 1-based inclusive"}
+              y: {type: array, minItems: 2, maxItems: 2, items: {type: integer, minimum: 1}}
+              z: {type: array, minItems: 2, maxItems: 2, items: {type: integer, minimum: 1}}
+              t: {type: array, minItems: 2, maxItems: 2, items: {type: integer, minimum: 1}, description: "[first, last] time index, 1-based inclusive"}
+              stride: {type: integer, minimum: 1}
+              t_stride: {type: integer, minimum: 1}
+              max_points_per_request: {type: integer, minimum: 1}
+      checks:
+        type: object
+        additionalProperties: false
+        description: "checks of the flow before any swimmer runs (first job after the flow)"
+        properties:
+          min_duration_T_L: {type: number, exclusiveMinimum: 0, description: "shortest accepted flow, in T_L (measured on the flow card)"}
+          min_k_max_eta: {type: number, minimum: 0, description: "smallest accepted k_max eta"}
+          override:
+            type: array
+            uniqueItems: true
+            description: "checks to waive; recorded in the flow card and shown in figure titles"
+            items: {enum: [short_flow, under_resolved, spinup_not_converged]}
   swimmers:
     type: object
     required: [n_swimmers, seed, dt_ctrl_tau_eta, substeps, sampling]
@@ -99,3 +169,23 @@ properties:
           vz_at: {type: array, items: {type: number, exclusiveMinimum: 0}, description: "Fig. 3c, d speeds"}
           p_chi_at: {type: number, exclusiveMinimum: 0, description: "Fig. 3b speed"}
           stats_at: {type: number, exclusiveMinimum: 0, description: "Fig. 4 speed"}
+  swarm:
+    type: object
+    description: "swarm navigation (paper Sec. IV)"
+    required: [v_s, p_target, T_p_T_E]
+    additionalProperties: false
+    properties:
+      v_s: {type: array, uniqueItems: true, items: {type: number, exclusiveMinimum: 0}, description: "speeds in u_rms (each must be in local.v_s: the baseline comes from there)"}
+      p_target: {type: array, minItems: 1, uniqueItems: true, items: {type: number, exclusiveMinimum: 0, maximum: 1}, description: "fractions of targets"}
+      T_p_T_E: {type: array, minItems: 1, uniqueItems: true, items: {type: number, exclusiveMinimum: 0}, description: "horizons in units of T_E"}
+      variant: {type: string, description: "the guided variant whose parameters (radii, smoothing, candidates, heading) the pursuers use"}
+      j_stay: {enum: [horizon, remaining], description: "J_stay over the horizon T_p, or over the remaining time T - t (Eq. 9 as written)"}
+      n_swimmers: {type: ["integer", "null"], minimum: 2, description: "swarm size (null: swimmers.n_swimmers)"}
+      fig5b:
+        type: object
+        required: [v_s, p_target, T_p_T_E]
+        additionalProperties: false
+        properties:
+          v_s: {type: number, exclusiveMinimum: 0}
+          p_target: {type: number, exclusiveMinimum: 0, maximum: 1}
+          T_p_T_E: {type: number, exclusiveMinimum: 0}
