@@ -622,8 +622,8 @@ class StoreFlow(Flow):
                         got = fh.readinto(memoryview(out[k]).cast("B"))
                         extra = fh.read(1)
                 except FileNotFoundError:
-                    raise FlowStoreError(f"flow store: frame {j} has no chunk file {f} (never "
-                                         "written)") from None
+                    raise FlowStoreError(f"flow store: frame {j}: chunk file {f} is missing "
+                                         "(never written or deleted)") from None
                 if got != out[k].nbytes or extra:
                     raise FlowStoreError(f"flow store: chunk file {f} of frame {j} has the "
                                          f"wrong size (expected {out[k].nbytes} bytes)")
