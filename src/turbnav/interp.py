@@ -14,20 +14,35 @@ Scheme (see docs/architecture.md, "Flow evaluation kernel contract"):
   ``dx = L/n``. Positions may be any finite real: unwrapped, negative, many boxes away.
 
 Kernel level: :func:`grid_eval_point` (numba, no allocation, usable inside ``prange`` loops of
-other kernels). Python level: :func:`turbnav.fields.grid_eval` (validated, parallel over points) and
-:func:`grid_eval_numpy` (vectorised NumPy reference of the same scheme, for tests and
-benchmarks only). :func:`locality_order` sorts points by grid cell so that consecutive
-evaluations share cache lines (u+A on 1e5 random points of a 64^3 two-frame window, 1 thread,
-measured: kernel on random order ~410 ns/point, on sorted data ~300, in-cache floor ~240;
-:func:`turbnav.fields.grid_eval` with its sort, gather and scatter ~325).
+other kernels); :func:`grid_eval_point_reference` is the previous scalar kernel, same contract,
+kept as the test and benchmark reference. Python level: :func:`turbnav.fields.grid_eval` (validated, parallel
+over points) and :func:`grid_eval_numpy` (vectorised NumPy reference of the same scheme, for
+tests and benchmarks only). :func:`locality_order` sorts points by grid cell so that
+consecutive evaluations share cache lines. Speeds: ``benchmarks/bench_interp.py`` and
+docs/results.md ("Speed").
+
+Kernel structure
+----------------
+Weights are computed once per axis and shared by the 3 components. Each stencil row (4
+neighbouring x nodes) is one packed 128-bit float32 load and one convert to 4 float64 lanes
+per frame; the rows are blended in time, contracted over y, then over z with the 4 x offsets
+kept as the 4 lanes of a 256-bit vector, and x is contracted last. Numba does not run LLVM's
+SLP vectoriser, so the lane arithmetic is written with small LLVM intrinsics (``_fma4``,
+``_mul4``, ``_load4``, ``_dot4``) rather than left to auto-vectorisation. The frames and
+``out`` are accessed through their data addresses, which also avoids numba's per-call
+reference counting of the arrays (atomic operations on a cache line all threads share).
 
 Numerical choices
 -----------------
-- ``fastmath={'contract'}`` only: lets LLVM fuse multiply-adds (measured 15-25 % faster),
-  keeps IEEE NaN/inf semantics (no ``nnan``/``ninf``), and keeps every sum in the written
-  order (no ``reassoc``), so a given build gives the same bits whatever the thread count and
-  whether the kernel is called from :func:`turbnav.fields.grid_eval` or inlined into another kernel.
-  ``reassoc``/``arcp`` gave no measurable gain here.
+- Every multiply-add of the stencil is an explicit fused ``llvm.fma`` (one rounding), so its
+  bits do not depend on LLVM's contraction decisions in a given caller. The prologue (time
+  weights, Lagrange weights) keeps ``fastmath={'contract'}`` only: IEEE NaN/inf semantics
+  (no ``nnan``/``ninf``) and sums in the written order (no ``reassoc``), so a given build
+  gives the same bits whatever the thread count and whether the kernel is called from
+  :func:`turbnav.fields.grid_eval` or from another kernel (tests check both).
+- The new kernel sums in another order than the reference (y, z, then x instead of x, y, z);
+  the two agree to a few units of float64 round-off of ``sum |w||v|`` (test tolerance:
+  ``24 eps64 1.25^3 max|v|`` for u, ``24 eps64 1.25^2 (2/dx) max|v|`` for A).
 - ``error_model='numpy'``: no ZeroDivisionError branch for ``dt_frame`` (a kernel inside
   ``prange`` cannot raise usefully); callers validate ``dt_frame > 0``.
 - Arithmetic in float64 on float32 data.
@@ -42,12 +57,16 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from llvmlite import ir
+from numba import njit, types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 from ._points import as_points as _as_points
 
 __all__ = [
     "grid_eval_point",
+    "grid_eval_point_reference",
     "grid_eval_numpy",
     "locality_order",
     "check_frames",
@@ -116,30 +135,6 @@ def _dweights(f, inv_dx):
 
 
 @njit(cache=True, inline="always")
-def _row_grad(frames, j0, j1, b0, a, c, iz, iy, ix0, ix1, ix2, ix3, wx, dwx):
-    """One stencil row: blend the 2 frames in time, then contract with x weights and their
-    derivatives. Returns (sum w v, sum dw v)."""
-    v0 = b0 * frames[j0, c, iz, iy, ix0] + a * frames[j1, c, iz, iy, ix0]
-    v1 = b0 * frames[j0, c, iz, iy, ix1] + a * frames[j1, c, iz, iy, ix1]
-    v2 = b0 * frames[j0, c, iz, iy, ix2] + a * frames[j1, c, iz, iy, ix2]
-    v3 = b0 * frames[j0, c, iz, iy, ix3] + a * frames[j1, c, iz, iy, ix3]
-    return (
-        wx[0] * v0 + wx[1] * v1 + wx[2] * v2 + wx[3] * v3,
-        dwx[0] * v0 + dwx[1] * v1 + dwx[2] * v2 + dwx[3] * v3,
-    )
-
-
-@njit(cache=True, inline="always")
-def _row_u(frames, j0, j1, b0, a, c, iz, iy, ix0, ix1, ix2, ix3, wx):
-    """One stencil row, u only: time blend and x contraction."""
-    v0 = b0 * frames[j0, c, iz, iy, ix0] + a * frames[j1, c, iz, iy, ix0]
-    v1 = b0 * frames[j0, c, iz, iy, ix1] + a * frames[j1, c, iz, iy, ix1]
-    v2 = b0 * frames[j0, c, iz, iy, ix2] + a * frames[j1, c, iz, iy, ix2]
-    v3 = b0 * frames[j0, c, iz, iy, ix3] + a * frames[j1, c, iz, iy, ix3]
-    return wx[0] * v0 + wx[1] * v1 + wx[2] * v2 + wx[3] * v3
-
-
-@njit(cache=True, inline="always")
 def _pick(w, dw, k):
     """(w[k], dw[k]) for k in 0..3 by selects (a variable tuple index is a jump table)."""
     if k == 0:
@@ -149,6 +144,222 @@ def _pick(w, dw, k):
     if k == 2:
         return w[2], dw[2]
     return w[3], dw[3]
+
+
+# --- 4-lane helpers --------------------------------------------------------------------
+# A stencil row is 4 neighbouring float32 values in x. The helpers below keep the 4 x
+# offsets of a row as the 4 lanes of one LLVM <4 x double> vector: numba runs LLVM's loop
+# vectoriser but not its SLP (straight-line) vectoriser, so 4-lane tuple arithmetic written
+# in plain numba stays scalar (checked with inspect_asm). At numba level a lane vector is a
+# UniTuple(float64, 4); each helper is emitted inline, and LLVM folds the tuple<->vector
+# moves between consecutive helpers, leaving packed loads, converts and FMAs.
+# The FMAs are explicit llvm.fma calls (always fused, never left to the "contract" flag),
+# so the bits do not depend on how LLVM schedules or inlines the kernel into a caller.
+
+_T4 = types.UniTuple(types.float64, 4)
+_V4 = ir.VectorType(ir.DoubleType(), 4)
+_I32 = ir.IntType(32)
+
+
+def _to_vec(builder, tup):
+    v = ir.Constant(_V4, ir.Undefined)
+    for q in range(4):
+        v = builder.insert_element(v, builder.extract_value(tup, q), _I32(q))
+    return v
+
+
+def _splat(builder, w):
+    v = builder.insert_element(ir.Constant(_V4, ir.Undefined), w, _I32(0))
+    return builder.shuffle_vector(v, v, ir.Constant(ir.VectorType(_I32, 4), [0, 0, 0, 0]))
+
+
+def _to_tuple(context, builder, v):
+    tup = ir.Constant(context.get_value_type(_T4), ir.Undefined)
+    for q in range(4):
+        tup = builder.insert_value(tup, builder.extract_element(v, _I32(q)), q)
+    return tup
+
+
+@intrinsic
+def _fma4(typingctx, acc, w, r):
+    """acc + w * r lane by lane, fused (one rounding): (T4, float64, T4) -> T4."""
+    sig = _T4(_T4, types.float64, _T4)
+
+    def codegen(context, builder, signature, args):
+        acc_, w_, r_ = args
+        fma = cgutils.get_or_insert_function(builder.module, ir.FunctionType(_V4, [_V4] * 3),
+                                             "llvm.fma.v4f64")
+        v = builder.call(fma, [_splat(builder, w_), _to_vec(builder, r_), _to_vec(builder, acc_)])
+        return _to_tuple(context, builder, v)
+
+    return sig, codegen
+
+
+@intrinsic
+def _mul4(typingctx, w, r):
+    """w * r lane by lane: (float64, T4) -> T4."""
+    sig = _T4(types.float64, _T4)
+
+    def codegen(context, builder, signature, args):
+        w_, r_ = args
+        return _to_tuple(context, builder, builder.fmul(_splat(builder, w_), _to_vec(builder, r_)))
+
+    return sig, codegen
+
+
+@intrinsic
+def _dot4(typingctx, w, v):
+    """sum_q w[q] v[q] as a chain of fused multiply-adds (q = 0 first): (T4, T4) -> float64."""
+    sig = types.float64(_T4, _T4)
+
+    def codegen(context, builder, signature, args):
+        fma = cgutils.get_or_insert_function(
+            builder.module, ir.FunctionType(ir.DoubleType(), [ir.DoubleType()] * 3), "llvm.fma.f64")
+        w_, v_ = args
+        acc = builder.fmul(builder.extract_value(w_, 0), builder.extract_value(v_, 0))
+        for q in range(1, 4):
+            acc = builder.call(fma, [builder.extract_value(w_, q), builder.extract_value(v_, q), acc])
+        return acc
+
+    return sig, codegen
+
+
+@intrinsic
+def _data_address(typingctx, arr):
+    """Address of an array's first element (intp).
+
+    Why: numba keeps a reference count on an array that a loop or a call inside a kernel
+    uses: two atomic read-modify-writes per array per kernel call, on a cache line that all
+    threads share. The stencil reads the frames (and writes ``out``) through addresses
+    instead; the caller keeps both arrays alive for the duration of the call.
+    """
+    sig = types.intp(arr)
+
+    def codegen(context, builder, signature, args):
+        ary = context.make_array(signature.args[0])(context, builder, args[0])
+        return builder.ptrtoint(ary.data, context.get_value_type(types.intp))
+
+    return sig, codegen
+
+
+@intrinsic
+def _load4(typingctx, addr):
+    """The 4 consecutive float32 at byte address ``addr``, as float64 lanes (one 128-bit
+    load and one convert). No checks: the caller guarantees the address is in range."""
+    sig = _T4(types.intp)
+
+    def codegen(context, builder, signature, args):
+        ptr = builder.inttoptr(args[0], ir.VectorType(ir.FloatType(), 4).as_pointer())
+        return _to_tuple(context, builder, builder.fpext(builder.load(ptr, align=4), _V4))
+
+    return sig, codegen
+
+
+@intrinsic
+def _load1(typingctx, addr):
+    """The float32 at byte address ``addr``, as float64 (no checks)."""
+    sig = types.float64(types.intp)
+
+    def codegen(context, builder, signature, args):
+        v = builder.load(builder.inttoptr(args[0], ir.FloatType().as_pointer()), align=4)
+        return builder.fpext(v, ir.DoubleType())
+
+    return sig, codegen
+
+
+@intrinsic
+def _store(typingctx, addr, value):
+    """Store float64 ``value`` at byte address ``addr`` (no checks)."""
+    sig = types.void(types.intp, types.float64)
+
+    def codegen(context, builder, signature, args):
+        builder.store(args[1], builder.inttoptr(args[0], ir.DoubleType().as_pointer()), align=8)
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _row(r0, r1, b0, a, xo, contig):
+    """One stencil row (lanes: 4 x offsets) blended in time, ``b0 * frame j0 + a * frame j1``.
+
+    ``r0``, ``r1``: addresses of the row (its x index excluded) in frames j0 and j1; ``xo``:
+    byte offsets of the 4 x nodes. ``contig``: they are consecutive (the stencil does not
+    straddle the periodic seam in x, and x has unit stride), so the row is one vector load;
+    else 4 scalar loads, then the same vector arithmetic.
+    """
+    if contig:
+        p = _load4(r0 + xo[0])
+        q = _load4(r1 + xo[0])
+    else:
+        p = (_load1(r0 + xo[0]), _load1(r0 + xo[1]), _load1(r0 + xo[2]), _load1(r0 + xo[3]))
+        q = (_load1(r1 + xo[0]), _load1(r1 + xo[1]), _load1(r1 + xo[2]), _load1(r1 + xo[3]))
+    return _fma4(_mul4(b0, p), a, q)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _plane(p0, p1, b0, a, yo, xo, wy, dwy, want_grad, contig):
+    """The 4 rows of one z plane contracted over y: (sum_y wy row, sum_y dwy row)."""
+    r0 = _row(p0 + yo[0], p1 + yo[0], b0, a, xo, contig)
+    r1 = _row(p0 + yo[1], p1 + yo[1], b0, a, xo, contig)
+    r2 = _row(p0 + yo[2], p1 + yo[2], b0, a, xo, contig)
+    r3 = _row(p0 + yo[3], p1 + yo[3], b0, a, xo, contig)
+    pu = _fma4(_fma4(_fma4(_mul4(wy[0], r0), wy[1], r1), wy[2], r2), wy[3], r3)
+    if want_grad:
+        py = _fma4(_fma4(_fma4(_mul4(dwy[0], r0), dwy[1], r1), dwy[2], r2), dwy[3], r3)
+    else:
+        py = pu
+    return pu, py
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _load_row(r, xo, contig):
+    """The 4 x nodes of one row at address ``r`` (see ``_row``) as float64 lanes."""
+    if contig:
+        return _load4(r + xo[0])
+    return _load1(r + xo[0]), _load1(r + xo[1]), _load1(r + xo[2]), _load1(r + xo[3])
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _plane_u(p, yo, xo, wy, contig):
+    """u only, one frame: the 4 rows of a z plane contracted over y."""
+    r0 = _load_row(p + yo[0], xo, contig)
+    r1 = _load_row(p + yo[1], xo, contig)
+    r2 = _load_row(p + yo[2], xo, contig)
+    r3 = _load_row(p + yo[3], xo, contig)
+    return _fma4(_fma4(_fma4(_mul4(wy[0], r0), wy[1], r1), wy[2], r2), wy[3], r3)
+
+
+@njit(cache=True, nogil=True)
+def _component(c0, c1, b0, a, zo, yo, xo, wx, wy, wz, dwx, dwy, dwz, want_grad, contig):
+    """One velocity component from its 4x4x4 stencil: (u, du/dx, du/dy, du/dz).
+
+    ``c0``, ``c1``: addresses of the component in frames j0 and j1; ``zo``, ``yo``, ``xo``:
+    byte offsets of the 4 z planes, 4 y rows and 4 x nodes. Called with constant
+    ``want_grad`` and ``contig``: numba compiles one branch-free specialisation of each
+    (a plain call, not numba-IR inlining, which took 4x longer to compile).
+    """
+    if not want_grad:
+        # u only: contract each frame separately and blend the two lane vectors at the end
+        # (2 FMAs per row instead of a blend and an FMA: u is linear in the frame values)
+        vu0 = _mul4(wz[0], _plane_u(c0 + zo[0], yo, xo, wy, contig))
+        vu1 = _mul4(wz[0], _plane_u(c1 + zo[0], yo, xo, wy, contig))
+        for k in range(1, 4):
+            wzk, dwzk = _pick(wz, dwz, k)
+            vu0 = _fma4(vu0, wzk, _plane_u(c0 + zo[k], yo, xo, wy, contig))
+            vu1 = _fma4(vu1, wzk, _plane_u(c1 + zo[k], yo, xo, wy, contig))
+        return _dot4(wx, _fma4(_mul4(b0, vu0), a, vu1)), 0.0, 0.0, 0.0
+    pu, py = _plane(c0 + zo[0], c1 + zo[0], b0, a, yo, xo, wy, dwy, want_grad, contig)
+    vu = _mul4(wz[0], pu)  # sum_z wz sum_y wy row (lanes: x offsets)
+    vy = _mul4(wz[0], py)  # sum_z wz sum_y dwy row
+    vz = _mul4(dwz[0], pu)  # sum_z dwz sum_y wy row
+    for k in range(1, 4):
+        wzk, dwzk = _pick(wz, dwz, k)
+        pu, py = _plane(c0 + zo[k], c1 + zo[k], b0, a, yo, xo, wy, dwy, want_grad, contig)
+        vu = _fma4(vu, wzk, pu)
+        vy = _fma4(vy, wzk, py)
+        vz = _fma4(vz, dwzk, pu)
+    return _dot4(wx, vu), _dot4(dwx, vu), _dot4(wx, vy), _dot4(wx, vz)
 
 
 @njit(cache=True, nogil=True, fastmath=_FASTMATH, error_model="numpy")
@@ -177,7 +388,127 @@ def grid_eval_point(frames, t_first, dt_frame, inv_dx, t, x, y, z, want_grad, ou
         ``out[0:3] = u`` (velocity units); if ``want_grad``, ``out[3 + 3*i + j] = du_i/dx_j``
         (per time unit); with ``want_grad`` False ``out[3:12]`` is left untouched.
         Non-finite or absurdly large (> 2^50 cells) positions or times give NaN (no access).
+
+    Same scheme as :func:`grid_eval_point_reference` (the previous, scalar kernel, kept as
+    the test reference); only the order of the sums differs, so results agree to round-off.
     """
+    m = frames.shape[0]
+    nz = frames.shape[2]
+    ny = frames.shape[3]
+    nx = frames.shape[4]
+    tau = (t - t_first) / dt_frame
+    sx = x * inv_dx
+    sy = y * inv_dx
+    sz = z * inv_dx
+    # "not (a < b)" is also true for NaN: one test rejects NaN, inf and overflow-prone values
+    if not (abs(sx) < _BIG and abs(sy) < _BIG and abs(sz) < _BIG and abs(tau) < _BIG and m > 0):
+        nout = 12 if want_grad else 3
+        for i in range(nout):
+            out[i] = np.nan
+        return
+
+    # --- time: frame pair (j0, j1) and weight a of frame j1 --------------------------------
+    jf = math.floor(tau)
+    a = tau - jf
+    if a < TIME_SNAP:  # at (or a rounding error past) frame jf
+        a = 0.0
+    elif a > 1.0 - TIME_SNAP:  # a rounding error before frame jf + 1
+        a = 0.0
+        jf += 1.0
+    j0 = int(jf)
+    if j0 < 0:
+        j0 = 0
+        a = 0.0
+    elif j0 >= m - 1:  # at the last frame (or clamped beyond it)
+        j0 = m - 1
+        a = 0.0
+    # with a == 0 the "second" frame is the first one again: 1*v + 0*v == v exactly, never
+    # an index past the window, and no branch in the stencil loop
+    j1 = j0 + 1 if a != 0.0 else j0
+    b0 = 1.0 - a
+
+    # --- space: cell, fractions, wrapped stencil indices, weights ---------------------------
+    fx, ix0, ix1, ix2, ix3 = _axis(sx, nx)
+    fy, iy0, iy1, iy2, iy3 = _axis(sy, ny)
+    fz, iz0, iz1, iz2, iz3 = _axis(sz, nz)
+    # weights once per axis, shared by the 3 components (the derivative weights cost ~10
+    # flops per axis; computing them without want_grad is cheaper than a branch)
+    wx = _weights(fx)
+    wy = _weights(fy)
+    wz = _weights(fz)
+    dwx = _dweights(fx, inv_dx)
+    dwy = _dweights(fy, inv_dx)
+    dwz = _dweights(fz, inv_dx)
+
+    # Order of the sums: per stencil row the two frames are blended in time (u is linear in
+    # the frame values); the rows are contracted over y, then the planes over z, keeping the
+    # 4 x offsets apart as 4 vector lanes; x is contracted last (one 4-term dot product per
+    # output). A row is then one packed load + convert of 4 floats and every update one
+    # packed FMA, against 4 scalar loads, converts and FMAs before. The packed row load
+    # needs the 4 x indices consecutive: true unless the stencil straddles the periodic seam
+    # in x (3 cells in n), where the same arithmetic runs on 4 gathered loads.
+    st = frames.strides
+    base = _data_address(frames)
+    a0 = base + j0 * st[0]
+    a1 = base + j1 * st[0]
+    zo = (iz0 * st[2], iz1 * st[2], iz2 * st[2], iz3 * st[2])
+    yo = (iy0 * st[3], iy1 * st[3], iy2 * st[3], iy3 * st[3])
+    xo = (ix0 * st[4], ix1 * st[4], ix2 * st[4], ix3 * st[4])
+    contig = ix0 + 3 < nx and st[4] == 4
+    oa = _data_address(out)  # out[k] at oa + k * so
+    so = out.strides[0]
+    for c in range(3):
+        c0 = a0 + c * st[1]
+        c1 = a1 + c * st[1]
+        if want_grad:
+            if contig:
+                r = _component(c0, c1, b0, a, zo, yo, xo, wx, wy, wz, dwx, dwy, dwz, True, True)
+            else:
+                r = _component(c0, c1, b0, a, zo, yo, xo, wx, wy, wz, dwx, dwy, dwz, True, False)
+            _store(oa + (3 + 3 * c) * so, r[1])
+            _store(oa + (4 + 3 * c) * so, r[2])
+            _store(oa + (5 + 3 * c) * so, r[3])
+        else:
+            if contig:
+                r = _component(c0, c1, b0, a, zo, yo, xo, wx, wy, wz, dwx, dwy, dwz, False, True)
+            else:
+                r = _component(c0, c1, b0, a, zo, yo, xo, wx, wy, wz, dwx, dwy, dwz, False, False)
+        _store(oa + c * so, r[0])
+
+
+# ------------------------------------------------------------------------------------------
+# Reference kernel: the previous scalar implementation (x contracted first, row by row).
+# Kept unchanged as the test and benchmark reference for grid_eval_point.
+# ------------------------------------------------------------------------------------------
+
+@njit(cache=True, inline="always")
+def _ref_row_grad(frames, j0, j1, b0, a, c, iz, iy, ix0, ix1, ix2, ix3, wx, dwx):
+    """One stencil row: blend the 2 frames in time, then contract with x weights and their
+    derivatives. Returns (sum w v, sum dw v)."""
+    v0 = b0 * frames[j0, c, iz, iy, ix0] + a * frames[j1, c, iz, iy, ix0]
+    v1 = b0 * frames[j0, c, iz, iy, ix1] + a * frames[j1, c, iz, iy, ix1]
+    v2 = b0 * frames[j0, c, iz, iy, ix2] + a * frames[j1, c, iz, iy, ix2]
+    v3 = b0 * frames[j0, c, iz, iy, ix3] + a * frames[j1, c, iz, iy, ix3]
+    return (
+        wx[0] * v0 + wx[1] * v1 + wx[2] * v2 + wx[3] * v3,
+        dwx[0] * v0 + dwx[1] * v1 + dwx[2] * v2 + dwx[3] * v3,
+    )
+
+
+@njit(cache=True, inline="always")
+def _ref_row_u(frames, j0, j1, b0, a, c, iz, iy, ix0, ix1, ix2, ix3, wx):
+    """One stencil row, u only: time blend and x contraction."""
+    v0 = b0 * frames[j0, c, iz, iy, ix0] + a * frames[j1, c, iz, iy, ix0]
+    v1 = b0 * frames[j0, c, iz, iy, ix1] + a * frames[j1, c, iz, iy, ix1]
+    v2 = b0 * frames[j0, c, iz, iy, ix2] + a * frames[j1, c, iz, iy, ix2]
+    v3 = b0 * frames[j0, c, iz, iy, ix3] + a * frames[j1, c, iz, iy, ix3]
+    return wx[0] * v0 + wx[1] * v1 + wx[2] * v2 + wx[3] * v3
+
+
+@njit(cache=True, nogil=True, fastmath=_FASTMATH, error_model="numpy")
+def grid_eval_point_reference(frames, t_first, dt_frame, inv_dx, t, x, y, z, want_grad, out):
+    """The previous scalar Lagrange-4 kernel: same contract and scheme as
+    :func:`grid_eval_point`, sums in the order x, y, z per row. Test and benchmark reference."""
     m = frames.shape[0]
     nz = frames.shape[2]
     ny = frames.shape[3]
@@ -239,10 +570,10 @@ def grid_eval_point(frames, t_first, dt_frame, inv_dx, t, x, y, z, want_grad, ou
             adz = 0.0
             iz = iz0
             for kz in range(4):
-                r0, d0 = _row_grad(frames, j0, j1, b0, a, c, iz, iy0, ix0, ix1, ix2, ix3, wx, dwx)
-                r1, d1 = _row_grad(frames, j0, j1, b0, a, c, iz, iy1, ix0, ix1, ix2, ix3, wx, dwx)
-                r2, d2 = _row_grad(frames, j0, j1, b0, a, c, iz, iy2, ix0, ix1, ix2, ix3, wx, dwx)
-                r3, d3 = _row_grad(frames, j0, j1, b0, a, c, iz, iy3, ix0, ix1, ix2, ix3, wx, dwx)
+                r0, d0 = _ref_row_grad(frames, j0, j1, b0, a, c, iz, iy0, ix0, ix1, ix2, ix3, wx, dwx)
+                r1, d1 = _ref_row_grad(frames, j0, j1, b0, a, c, iz, iy1, ix0, ix1, ix2, ix3, wx, dwx)
+                r2, d2 = _ref_row_grad(frames, j0, j1, b0, a, c, iz, iy2, ix0, ix1, ix2, ix3, wx, dwx)
+                r3, d3 = _ref_row_grad(frames, j0, j1, b0, a, c, iz, iy3, ix0, ix1, ix2, ix3, wx, dwx)
                 pu = wy[0] * r0 + wy[1] * r1 + wy[2] * r2 + wy[3] * r3
                 pdx = wy[0] * d0 + wy[1] * d1 + wy[2] * d2 + wy[3] * d3
                 pdy = dwy[0] * r0 + dwy[1] * r1 + dwy[2] * r2 + dwy[3] * r3
@@ -263,16 +594,17 @@ def grid_eval_point(frames, t_first, dt_frame, inv_dx, t, x, y, z, want_grad, ou
             au = 0.0
             iz = iz0
             for kz in range(4):
-                r0 = _row_u(frames, j0, j1, b0, a, c, iz, iy0, ix0, ix1, ix2, ix3, wx)
-                r1 = _row_u(frames, j0, j1, b0, a, c, iz, iy1, ix0, ix1, ix2, ix3, wx)
-                r2 = _row_u(frames, j0, j1, b0, a, c, iz, iy2, ix0, ix1, ix2, ix3, wx)
-                r3 = _row_u(frames, j0, j1, b0, a, c, iz, iy3, ix0, ix1, ix2, ix3, wx)
+                r0 = _ref_row_u(frames, j0, j1, b0, a, c, iz, iy0, ix0, ix1, ix2, ix3, wx)
+                r1 = _ref_row_u(frames, j0, j1, b0, a, c, iz, iy1, ix0, ix1, ix2, ix3, wx)
+                r2 = _ref_row_u(frames, j0, j1, b0, a, c, iz, iy2, ix0, ix1, ix2, ix3, wx)
+                r3 = _ref_row_u(frames, j0, j1, b0, a, c, iz, iy3, ix0, ix1, ix2, ix3, wx)
                 wzk, dwzk = _pick(wz, wz, kz)
                 au += wzk * (wy[0] * r0 + wy[1] * r1 + wy[2] * r2 + wy[3] * r3)
                 iz += 1
                 if iz >= nz:
                     iz -= nz
             out[c] = au
+
 
 
 #: below this many points sorting by cell does not pay
