@@ -54,6 +54,7 @@ def user_config(tmp_path, store, **swimmers):
                   "distributions_at": [1.0]},
         "targets": {"n_target": 4},
         "guided": {"strategies": ["greedy"]},   # the fewest guided jobs the config allows
+        "swarm": {"v_s": [], "p_target": [1.0], "T_p_T_E": [1.0]},   # no swarms
         "threads": {"flow": 1, "swimmers": 1},
     }
     p = tmp_path / "user.yaml"
