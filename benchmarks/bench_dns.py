@@ -11,6 +11,7 @@ The typical values are from the measured 64^3 run at nu = 0.012 (spin-up ~ 6.5 T
 T_L ~ 2.35, max(|u|+|v|+|w|) ~ 4.3 in the stationary state: 2112 steps in all); the step
 count scales with 1/dx for other n (nu ~ n^(-4/3) keeps k_max eta ~ 1.38).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -50,12 +51,25 @@ def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--n", type=int, default=64, help="grid of the flow-stage estimate")
     ap.add_argument("--sizes", type=int, nargs="*", default=[32, 64, 96, 128])
-    ap.add_argument("--threads", type=int, nargs="*", default=None,
-                    help="thread counts to try (default: 1 and numba's count)")
-    ap.add_argument("--budget", type=float, default=4.0,
-                    help="seconds of stepping per (n, backend, threads) case")
-    ap.add_argument("--spinup-T-L", type=float, default=6.5,
-                    help="spin-up length assumed for the estimate, in T_L")
+    ap.add_argument(
+        "--threads",
+        type=int,
+        nargs="*",
+        default=None,
+        help="thread counts to try (default: 1 and numba's count)",
+    )
+    ap.add_argument(
+        "--budget",
+        type=float,
+        default=4.0,
+        help="seconds of stepping per (n, backend, threads) case",
+    )
+    ap.add_argument(
+        "--spinup-T-L",
+        type=float,
+        default=6.5,
+        help="spin-up length assumed for the estimate, in T_L",
+    )
     args = ap.parse_args(argv)
 
     import numba
@@ -67,8 +81,10 @@ def main(argv=None) -> None:
     backends = (["pyfftw"] if _have_pyfftw() else []) + ["scipy"]
     import os
 
-    print(f"turbnav {__version__}; backends {backends}; threads {threads}; "
-          f"OMP_WAIT_POLICY={os.environ.get('OMP_WAIT_POLICY')}")
+    print(
+        f"turbnav {__version__}; backends {backends}; threads {threads}; "
+        f"OMP_WAIT_POLICY={os.environ.get('OMP_WAIT_POLICY')}"
+    )
     best: dict[tuple[int, str, int], float] = {}
     for n in sorted(set(args.sizes) | {args.n}):
         for thr in threads:
@@ -79,8 +95,11 @@ def main(argv=None) -> None:
                 steps = max(2, int(args.budget / 3 / max(t1, 1e-4)))
                 bmin, bmed = time_steps(n, be, thr, steps, 3)
                 best[(n, be, thr)] = bmin
-                print(f"n={n:4d} backend={be:7s} threads={thr}: {bmin * 1e3:8.1f} ms/step "
-                      f"(best of 3 x {steps} steps; median {bmed * 1e3:.1f})", flush=True)
+                print(
+                    f"n={n:4d} backend={be:7s} threads={thr}: {bmin * 1e3:8.1f} ms/step "
+                    f"(best of 3 x {steps} steps; median {bmed * 1e3:.1f})",
+                    flush=True,
+                )
 
     n = args.n
     T_L, spd = 2.35, 4.3  # 64^3 nu=0.012 stationary values (see the docstring)
@@ -88,9 +107,11 @@ def main(argv=None) -> None:
     nsteps = (args.spinup_T_L + 5.0) * T_L / dt
     for (nn, be, thr), t in sorted(best.items()):
         if nn == n:
-            print(f"estimate for the default flow stage at n={n} ({be}, {thr} threads): "
-                  f"~{nsteps:.0f} steps x {t * 1e3:.1f} ms = {nsteps * t / 60:.1f} min "
-                  f"(+ frame output and the flow card)")
+            print(
+                f"estimate for the default flow stage at n={n} ({be}, {thr} threads): "
+                f"~{nsteps:.0f} steps x {t * 1e3:.1f} ms = {nsteps * t / 60:.1f} min "
+                f"(+ frame output and the flow card)"
+            )
 
 
 if __name__ == "__main__":

@@ -9,6 +9,7 @@ cannot express the rule, so it is a lower bound for a tree-based search).
 
     python benchmarks/bench_guided.py [--quick]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -30,8 +31,9 @@ L = 2 * np.pi
 
 def _flow(n=64, frames=6, dt=0.05):
     times = np.arange(frames) * dt
-    return GridFlow(sample_on_grid(random_modes(40, 6, seed=1, amplitude=1.0), n, times, L),
-                    times, dt, L)
+    return GridFlow(
+        sample_on_grid(random_modes(40, 6, seed=1, amplitude=1.0), n, times, L), times, dt, L
+    )
 
 
 def _targets(M, times, seed=2):
@@ -65,36 +67,83 @@ def main(argv=None):
     rep = 2 if a.quick else 3
     # radii as in the embedded flow: r_track = 10 eta ~ 0.64 (paper variant) and a small one
     # (0.05) where almost every swimmer intercepts: the expensive case
-    params = {"r_track 0.64": G.GuidedParams(0.64, math.inf, 0.64, 1.2, 50),
-              "r_track 0.05": G.GuidedParams(0.05, math.inf, 0.05, 1.2, 50)}
+    params = {
+        "r_track 0.64": G.GuidedParams(0.64, math.inf, 0.64, 1.2, 50),
+        "r_track 0.05": G.GuidedParams(0.05, math.inf, 0.05, 1.2, 50),
+    }
     kw = dict(T_E=2.3, baseline_code=S.SURF, baseline_param=0.7, substeps=sub, t_start=0.0)
-    print(f"per swimmer-step cost, {a.threads} thread(s), 64^3 grid flow, {n_ctrl} control "
-          f"intervals x {sub} substeps")
+    print(
+        f"per swimmer-step cost, {a.threads} thread(s), 64^3 grid flow, {n_ctrl} control "
+        f"intervals x {sub} substeps"
+    )
     for N in (1000,) if a.quick else (1000, 10000):
         pos0 = np.random.default_rng(0).uniform(0, L, (3, N))
         steps = N * n_ctrl * sub
-        simulate(flow, pos0[:, :10], 1.0, 2 * dt, dt, substeps=sub, strategy_code=S.SURF,
-                 strategy_param=0.7, t_start=0.0)
-        t_loc = _best(lambda: simulate(flow, pos0, 1.0, T, dt, substeps=sub,
-                                       strategy_code=S.SURF, strategy_param=0.7,
-                                       t_start=0.0), rep) / steps
+        simulate(
+            flow,
+            pos0[:, :10],
+            1.0,
+            2 * dt,
+            dt,
+            substeps=sub,
+            strategy_code=S.SURF,
+            strategy_param=0.7,
+            t_start=0.0,
+        )
+        t_loc = (
+            _best(
+                lambda: simulate(
+                    flow,
+                    pos0,
+                    1.0,
+                    T,
+                    dt,
+                    substeps=sub,
+                    strategy_code=S.SURF,
+                    strategy_param=0.7,
+                    t_start=0.0,
+                ),
+                rep,
+            )
+            / steps
+        )
         print(f"N = {N}: local (surf) step {t_loc * 1e9:.0f} ns")
         if N == 1000:
             for M in (1000, 10000):
                 tg = _targets(M, times)
                 for name, p in params.items():
                     for strat, label in ((G.GREEDY, "greedy"), (G.PRED, "pred")):
-                        G.simulate_guided(flow, pos0[:, :10], 1.0, 2 * dt, dt,
-                                          _targets(M, times[:3]), p, strat, **kw)
-                        t = _best(lambda: G.simulate_guided(flow, pos0, 1.0, T, dt, tg, p, strat,
-                                                            **kw), rep) / steps
-                        print(f"  guided {label:6s} N_target = {M:5d}, {name}: {t * 1e9:6.0f} ns"
-                              f" = {t / t_loc:.2f} x local")
+                        G.simulate_guided(
+                            flow,
+                            pos0[:, :10],
+                            1.0,
+                            2 * dt,
+                            dt,
+                            _targets(M, times[:3]),
+                            p,
+                            strat,
+                            **kw,
+                        )
+                        t = (
+                            _best(
+                                lambda: G.simulate_guided(
+                                    flow, pos0, 1.0, T, dt, tg, p, strat, **kw
+                                ),
+                                rep,
+                            )
+                            / steps
+                        )
+                        print(
+                            f"  guided {label:6s} N_target = {M:5d}, {name}: {t * 1e9:6.0f} ns"
+                            f" = {t / t_loc:.2f} x local"
+                        )
         for p_t in (0.1, 0.5):
             p = params["r_track 0.64"]
             W.simulate_swarm(flow, pos0[:, :20], 1.0, 2 * dt, dt, p, p_t, 1.0, **kw)
-            t = _best(lambda: W.simulate_swarm(flow, pos0, 1.0, T, dt, p, p_t, 1.0, **kw),
-                      rep) / steps
+            t = (
+                _best(lambda: W.simulate_swarm(flow, pos0, 1.0, T, dt, p, p_t, 1.0, **kw), rep)
+                / steps
+            )
             print(f"  swarm p_target = {p_t}: {t * 1e9:6.0f} ns = {t / t_loc:.2f} x local")
 
     # the search alone: 50 nearest of M targets for N swimmers, per swimmer
@@ -108,17 +157,16 @@ def main(argv=None):
         idx = np.zeros(50, np.int64)
         d2 = np.zeros(50)
 
-
         search = _brute(sw, tw, idx, d2)
         t_b = _best(search, 3) / N
         tree_build = _best(lambda: cKDTree(tw.T, boxsize=L), 3)
         tree = cKDTree(tw.T, boxsize=L)
         t_q = _best(lambda: tree.query(sw.T, k=50), 3) / N
-        print(f"50 nearest of {M}: brute force (numba, image rule exact) {t_b * 1e6:.2f} us/"
-              f"swimmer; cKDTree {t_q * 1e6:.2f} us/swimmer + build {tree_build * 1e3:.2f} ms "
-              "per control time")
-
-
+        print(
+            f"50 nearest of {M}: brute force (numba, image rule exact) {t_b * 1e6:.2f} us/"
+            f"swimmer; cKDTree {t_q * 1e6:.2f} us/swimmer + build {tree_build * 1e3:.2f} ms "
+            "per control time"
+        )
 
 
 def _brute(sw, tw, idx, d2):

@@ -18,6 +18,7 @@ with the speed-up ref/new, and the NumPy-vectorised reference (N = 1e4) measured
 run. Timings are the best of ``repeat`` interleaved rounds (ref and new alternate, so load
 drifts on a shared machine hit both); the numbers are noisy, the ratios less so.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -74,24 +75,33 @@ def main(argv=None):
     max_threads = numba.config.NUMBA_NUM_THREADS
     thread_counts = [c for c in args.threads if c <= max_threads]
 
-    print(f"grid {n}^3, 2 frames ({frames.nbytes / 2**20:.1f} MiB float32), numba "
-          f"{numba.__version__}, ns/point/core = CPU time / N, best of {repeat} "
-          "interleaved rounds")
+    print(
+        f"grid {n}^3, 2 frames ({frames.nbytes / 2**20:.1f} MiB float32), numba "
+        f"{numba.__version__}, ns/point/core = CPU time / N, best of {repeat} "
+        "interleaved rounds"
+    )
 
     nref = 10_000
     xr, yr, zr = rng.uniform(0, L, (3, nref))
     tr = rng.uniform(0, dt, nref)
     ref_np = {}
     for grad in (False, True):
-        b = interleaved_best({0: lambda: interp.grid_eval_numpy(frames, 0.0, dt, L, tr, xr, yr, zr,
-                                                                 want_grad=grad)}, 2)
+        b = interleaved_best(
+            {0: lambda: interp.grid_eval_numpy(frames, 0.0, dt, L, tr, xr, yr, zr, want_grad=grad)},
+            2,
+        )
         ref_np[grad] = b[0] / nref * 1e9
-    print(f"numpy reference (N={nref}): u only {ref_np[False]:.0f} ns/point, "
-          f"u+A {ref_np[True]:.0f} ns/point")
+    print(
+        f"numpy reference (N={nref}): u only {ref_np[False]:.0f} ns/point, "
+        f"u+A {ref_np[True]:.0f} ns/point"
+    )
 
     cols = ["ref", "new", "ref sorted", "new sorted", "grid_eval"]
-    print(f"{'N':>7} {'thr':>3} {'what':>4} | " + " ".join(f"{c:>10}" for c in cols)
-          + f" | {'ref/new':>7} {'sorted':>7} | {'numpy/new':>9}")
+    print(
+        f"{'N':>7} {'thr':>3} {'what':>4} | "
+        + " ".join(f"{c:>10}" for c in cols)
+        + f" | {'ref/new':>7} {'sorted':>7} | {'numpy/new':>9}"
+    )
     old = numba.get_num_threads()
     try:
         for N in sizes:
@@ -103,23 +113,31 @@ def main(argv=None):
             for nt in thread_counts:
                 set_threads(nt)
                 for grad in (False, True):
+
                     def k(kern, pts):
                         return lambda: _eval_with(kern, frames, 0.0, dt, inv_dx, *pts, grad, out)
+
                     rnd = (t, x, y, z)
                     srt = (ts, xs, ys, zs)
-                    fns = {"ref": k(interp.grid_eval_point_reference, rnd),
-                           "new": k(interp.grid_eval_point, rnd),
-                           "ref sorted": k(interp.grid_eval_point_reference, srt),
-                           "new sorted": k(interp.grid_eval_point, srt),
-                           "grid_eval": lambda: fields.grid_eval(frames, 0.0, dt, L, t, x, y, z,
-                                                                 want_grad=grad)}
+                    fns = {
+                        "ref": k(interp.grid_eval_point_reference, rnd),
+                        "new": k(interp.grid_eval_point, rnd),
+                        "ref sorted": k(interp.grid_eval_point_reference, srt),
+                        "new sorted": k(interp.grid_eval_point, srt),
+                        "grid_eval": lambda: fields.grid_eval(
+                            frames, 0.0, dt, L, t, x, y, z, want_grad=grad
+                        ),
+                    }
                     b = interleaved_best(fns, repeat)
                     ns = {c: b[c] / N * 1e9 for c in cols}
-                    print(f"{N:>7} {nt:>3} {'u+A' if grad else 'u':>4} | "
-                          + " ".join(f"{ns[c]:>10.0f}" for c in cols)
-                          + f" | {ns['ref'] / ns['new']:>7.2f} "
-                          f"{ns['ref sorted'] / ns['new sorted']:>7.2f} | "
-                          f"{ref_np[grad] / ns['new']:>9.0f}", flush=True)
+                    print(
+                        f"{N:>7} {nt:>3} {'u+A' if grad else 'u':>4} | "
+                        + " ".join(f"{ns[c]:>10.0f}" for c in cols)
+                        + f" | {ns['ref'] / ns['new']:>7.2f} "
+                        f"{ns['ref sorted'] / ns['new sorted']:>7.2f} | "
+                        f"{ref_np[grad] / ns['new']:>9.0f}",
+                        flush=True,
+                    )
     finally:
         numba.set_num_threads(old)
 

@@ -19,6 +19,7 @@ pieces, and prints for each piece the best over the repetitions (s):
 
 Fixed cost = start + imports + open + numba + frames (+ write); the integration is the work.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -32,8 +33,15 @@ from pathlib import Path
 
 N = 64
 DT_FRAME = 0.0525  # 0.15 tau_eta of the default flow (tau_eta ~ 0.35)
-CARD = {"u_rms": 1.0, "eta": 0.05, "tau_eta": 0.35, "u_eta": 0.18, "T_E": 2.6,
-        "box_size": 2 * 3.141592653589793, "Re_lambda": 40.0}
+CARD = {
+    "u_rms": 1.0,
+    "eta": 0.05,
+    "tau_eta": 0.35,
+    "u_eta": 0.18,
+    "T_E": 2.6,
+    "box_size": 2 * 3.141592653589793,
+    "Re_lambda": 40.0,
+}
 
 
 def make_store(path: Path, n_frames: int) -> None:
@@ -45,9 +53,15 @@ def make_store(path: Path, n_frames: int) -> None:
 
     A = sample_on_grid(random_modes(24, 4, seed=1, time_dependent=False), N, [0.0])[0]
     B = sample_on_grid(random_modes(24, 4, seed=2, time_dependent=False), N, [0.0])[0]
-    with FlowStoreWriter(path, n=N, box_size=CARD["box_size"], viscosity=0.012,
-                         source="synthetic", provenance={"bench": "bench_job"},
-                         n_frames=n_frames) as w:
+    with FlowStoreWriter(
+        path,
+        n=N,
+        box_size=CARD["box_size"],
+        viscosity=0.012,
+        source="synthetic",
+        provenance={"bench": "bench_job"},
+        n_frames=n_frames,
+    ) as w:
         for j in range(n_frames):
             t = j * DT_FRAME
             w.write_frame(j, t, np.cos(t) * A + np.sin(t) * B)
@@ -59,14 +73,23 @@ def child(store: str, out_dir: str, n_swimmers: int) -> None:
     from turbnav.integrate import simulate  # noqa: F401
     from turbnav.runs import RunSpec, run_ensemble
     from turbnav.store import StoreFlow, write_dataset_atomic
+
     t_imports = time.time()
     flow = StoreFlow(store)
     t_open = time.time()
     # numba: the first kernel calls load the cache (the warm-up rule compiled it)
     import numpy as np
 
-    simulate(flow, np.zeros((3, 1)) + 0.1, 0.1, 2 * 0.0175, 0.0175, substeps=2,
-             t_start=flow.t_range[0], threads=1)
+    simulate(
+        flow,
+        np.zeros((3, 1)) + 0.1,
+        0.1,
+        2 * 0.0175,
+        0.0175,
+        substeps=2,
+        t_start=flow.t_range[0],
+        threads=1,
+    )
     t_numba = time.time()
     spent = [0.0]
     reads0 = flow.frames_read
@@ -79,17 +102,34 @@ def child(store: str, out_dir: str, n_swimmers: int) -> None:
         return r
 
     flow.kernel_args = timed
-    spec = RunSpec(strategy="surf", v_s=0.5, param=1.0, n_swimmers=n_swimmers, seed=0,
-                   dt_ctrl_tau_eta=0.05, substeps=10)
+    spec = RunSpec(
+        strategy="surf",
+        v_s=0.5,
+        param=1.0,
+        n_swimmers=n_swimmers,
+        seed=0,
+        dt_ctrl_tau_eta=0.05,
+        substeps=10,
+    )
     ds = run_ensemble(flow, CARD, spec, threads=1, progress=False)
     t_run = time.time()
     write_dataset_atomic(ds, Path(out_dir) / "run.zarr")
     t_write = time.time()
-    print(json.dumps({"t_first_line": t_first_line, "imports": t_imports - t_first_line,
-                      "open": t_open - t_imports, "numba": t_numba - t_open,
-                      "frames": spent[0], "integrate": t_run - t_numba - spent[0],
-                      "write": t_write - t_run, "frames_read": flow.frames_read - reads0,
-                      "steps": n_swimmers * int(ds.sizes["time"] - 1) * 10}))
+    print(
+        json.dumps(
+            {
+                "t_first_line": t_first_line,
+                "imports": t_imports - t_first_line,
+                "open": t_open - t_imports,
+                "numba": t_numba - t_open,
+                "frames": spent[0],
+                "integrate": t_run - t_numba - spent[0],
+                "write": t_write - t_run,
+                "frames_read": flow.frames_read - reads0,
+                "steps": n_swimmers * int(ds.sizes["time"] - 1) * 10,
+            }
+        )
+    )
 
 
 def main(argv=None):
@@ -118,9 +158,21 @@ def main(argv=None):
         # first child: warm the OS page cache and the numba cache (compiles if needed)
         for i in range(args.repeat + 1):
             t0 = time.time()
-            r = subprocess.run([sys.executable, __file__, "--swimmers", str(args.swimmers),
-                                "--child", str(store), tmp], check=True, env=env,
-                               capture_output=True, text=True)
+            r = subprocess.run(
+                [
+                    sys.executable,
+                    __file__,
+                    "--swimmers",
+                    str(args.swimmers),
+                    "--child",
+                    str(store),
+                    tmp,
+                ],
+                check=True,
+                env=env,
+                capture_output=True,
+                text=True,
+            )
             res = json.loads(r.stdout.strip().splitlines()[-1])
             res["start"] = res.pop("t_first_line") - t0
             res["total"] = time.time() - t0
@@ -131,11 +183,22 @@ def main(argv=None):
     best["python -c pass"] = min(starts)
     fixed = sum(best[k] for k in ("start", "imports", "open", "numba", "frames", "write"))
     print(f"store {store}: {best['frames_read']} frames read, {best['steps']:.3g} swimmer-steps")
-    for k in ("python -c pass", "start", "imports", "open", "numba", "frames", "write",
-              "integrate", "total"):
+    for k in (
+        "python -c pass",
+        "start",
+        "imports",
+        "open",
+        "numba",
+        "frames",
+        "write",
+        "integrate",
+        "total",
+    ):
         print(f"  {k:>15}: {best[k]:6.3f} s")
-    print(f"  {'fixed cost':>15}: {fixed:6.3f} s  (start + imports + open + numba + frames + "
-          f"write; best of {args.repeat} per piece)")
+    print(
+        f"  {'fixed cost':>15}: {fixed:6.3f} s  (start + imports + open + numba + frames + "
+        f"write; best of {args.repeat} per piece)"
+    )
 
 
 if __name__ == "__main__":

@@ -27,6 +27,7 @@ cannot live in turbnav's environment; put it in a side environment that sees tur
 
 (turbnav's in-memory ``GridFlow`` path used here never imports zarr.)
 """
+
 from __future__ import annotations
 
 import argparse
@@ -65,8 +66,10 @@ def parcels_runner(frames, times, pos0, h, n_steps):
     dx = L / n
     nodes = (np.arange(-PAD, n + PAD)) * dx
     pad = [(0, 0), (PAD, PAD), (PAD, PAD), (PAD, PAD)]
-    data = {name: np.pad(frames[:, c], pad, mode="wrap").astype(np.float32)
-            for c, name in enumerate(("U", "V", "W"))}  # (time, z, y, x) each
+    data = {
+        name: np.pad(frames[:, c], pad, mode="wrap").astype(np.float32)
+        for c, name in enumerate(("U", "V", "W"))
+    }  # (time, z, y, x) each
     dims = {"lon": nodes, "lat": nodes, "depth": nodes, "time": np.asarray(times, np.float64)}
     fs = parcels.FieldSet.from_data(data, dims, mesh="flat", allow_time_extrapolation=False)
     fs.add_constant("box", L)
@@ -85,8 +88,14 @@ def parcels_runner(frames, times, pos0, h, n_steps):
         elif particle.depth >= fieldset.box:
             particle_ddepth -= fieldset.box  # noqa: F821
 
-    ps = parcels.ParticleSet(fieldset=fs, pclass=parcels.JITParticle, lon=pos0[0], lat=pos0[1],
-                             depth=pos0[2], time=np.zeros(pos0.shape[1]))
+    ps = parcels.ParticleSet(
+        fieldset=fs,
+        pclass=parcels.JITParticle,
+        lon=pos0[0],
+        lat=pos0[1],
+        depth=pos0[2],
+        time=np.zeros(pos0.shape[1]),
+    )
     kernel = ps.Kernel(parcels.AdvectionRK4_3D) + ps.Kernel(periodic)
     # compile the C kernel and load the fields once, outside the timing: each timed call
     # continues the same particles for n_steps more steps (the field spans 5 calls)
@@ -113,7 +122,9 @@ def main(argv=None):
     grid = GridFlow(frames, times, 0.1, L)
     T = n_ctrl * dt_ctrl
     set_threads(1)
-    print(f"64^3 field, {len(times)} frames; h = {h}, {n_ctrl * substeps} steps; 1 thread; best of {repeat}")
+    print(
+        f"64^3 field, {len(times)} frames; h = {h}, {n_ctrl * substeps} steps; 1 thread; best of {repeat}"
+    )
     print("rates in M particle-steps/s")
     sizes = (1000, 10000)
     for N in sizes:
@@ -122,23 +133,38 @@ def main(argv=None):
         steps = N * n_ctrl * substeps
 
         def tn(v_s, code, param):
-            return lambda: simulate(grid, pos0, v_s, T, dt_ctrl, substeps=substeps,
-                                    strategy_code=code, strategy_param=param, t_start=0.0,
-                                    record=False, threads=1)
+            return lambda: simulate(
+                grid,
+                pos0,
+                v_s,
+                T,
+                dt_ctrl,
+                substeps=substeps,
+                strategy_code=code,
+                strategy_param=param,
+                t_start=0.0,
+                record=False,
+                threads=1,
+            )
 
         r_tr = steps / best_of(tn(0.0, S.UP, 0.0), repeat) / 1e6
         r_sw = steps / best_of(tn(0.5, S.SURF, 0.3), repeat) / 1e6
         run, ver = parcels_runner(frames, times, pos0, h, n_ctrl * substeps)
         if run is None:
             if N == sizes[0]:
-                print("Parcels is not installed here (see this script's docstring): "
-                      "turbnav rates only")
+                print(
+                    "Parcels is not installed here (see this script's docstring): "
+                    "turbnav rates only"
+                )
             print(f"N={N:>6}: turbnav tracer {r_tr:.2f}, swimmer (surf) {r_sw:.2f}")
             continue
         r_pa = steps / best_of(run, min(repeat, 4), warm=False) / 1e6
-        print(f"N={N:>6}: turbnav tracer {r_tr:.2f}, swimmer (surf) {r_sw:.2f} | Parcels "
-              f"{ver} RK4 tracer {r_pa:.2f} | ratio swimmer/Parcels {r_sw / r_pa:.2f}, "
-              f"tracer/Parcels {r_tr / r_pa:.2f}", flush=True)
+        print(
+            f"N={N:>6}: turbnav tracer {r_tr:.2f}, swimmer (surf) {r_sw:.2f} | Parcels "
+            f"{ver} RK4 tracer {r_pa:.2f} | ratio swimmer/Parcels {r_sw / r_pa:.2f}, "
+            f"tracer/Parcels {r_tr / r_pa:.2f}",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

@@ -6,6 +6,7 @@
 Printed, not asserted. The numba cache is kept (a warm cache is the normal case after the
 first run; pass --cold to point NUMBA_CACHE_DIR at an empty directory).
 """
+
 import argparse
 import os
 import subprocess
@@ -27,8 +28,19 @@ def main():
         env = dict(os.environ)
         if args.cold:
             env["NUMBA_CACHE_DIR"] = str(Path(tmp) / "numba")
-        cmd = [sys.executable, "-m", "snakemake", "-s", str(ROOT / "Snakefile"), "--directory",
-               tmp, "--cores", str(args.cores), "--quiet", "rules"]
+        cmd = [
+            sys.executable,
+            "-m",
+            "snakemake",
+            "-s",
+            str(ROOT / "Snakefile"),
+            "--directory",
+            tmp,
+            "--cores",
+            str(args.cores),
+            "--quiet",
+            "rules",
+        ]
         if not args.default:
             cmd += ["--configfile", str(ROOT / "config" / "smoke.yaml")]
         t0 = time.perf_counter()
@@ -38,9 +50,11 @@ def main():
             print(r.stdout[-3000:], r.stderr[-3000:])
             raise SystemExit(r.returncode)
         size = sum(f.stat().st_size for f in Path(tmp, "results").rglob("*") if f.is_file())
-        print(f"workflow ({'default' if args.default else 'smoke'} config, --cores {args.cores}, "
-              f"{'cold' if args.cold else 'warm'} numba cache): {wall:.1f} s wall, "
-              f"results {size / 1e6:.1f} MB")
+        print(
+            f"workflow ({'default' if args.default else 'smoke'} config, --cores {args.cores}, "
+            f"{'cold' if args.cold else 'warm'} numba cache): {wall:.1f} s wall, "
+            f"results {size / 1e6:.1f} MB"
+        )
 
 
 if __name__ == "__main__":

@@ -7,6 +7,7 @@ and surf (tau_surf in 1..4 tau_eta) at v_s = 0.22, 0.89, 2 u_rms, next to Re_lam
 strength of the box-periodic upwelling columns (flow card key
 ``column_uz_rms_over_u_prime``). Printed, not asserted; docs/results.md has one run.
 """
+
 import argparse
 
 import numpy as np
@@ -28,17 +29,23 @@ def main():
         flow = StoreFlow(path)
         card = flow.card
         col = card.get("column_uz_rms_over_u_prime", float("nan"))
-        print(f"{path}: n={card['grid_n']} Re_lambda={card['Re_lambda']:.1f} "
-              f"L_box/eta={card['L_box_over_eta']:.0f} T/tau_eta={card['duration_tau_eta']:.1f} "
-              f"column rms/u'={col:.2f}")
+        print(
+            f"{path}: n={card['grid_n']} Re_lambda={card['Re_lambda']:.1f} "
+            f"L_box/eta={card['L_box_over_eta']:.0f} T/tau_eta={card['duration_tau_eta']:.1f} "
+            f"column rms/u'={col:.2f}"
+        )
         for v_s in SPEEDS:
             parts = []
             for strategy, params in GRID.items():
                 best = None
                 for p in params:
-                    ds = run_ensemble(flow, card, RunSpec(strategy, v_s=v_s, param=p,
-                                                          n_swimmers=args.n, seed=20261213),
-                                      threads=args.threads, progress=False)
+                    ds = run_ensemble(
+                        flow,
+                        card,
+                        RunSpec(strategy, v_s=v_s, param=p, n_swimmers=args.n, seed=20261213),
+                        threads=args.threads,
+                        progress=False,
+                    )
                     chi = ds.chi_z.values
                     m, se = chi.mean(), chi.std(ddof=1) / np.sqrt(chi.size)
                     if best is None or m > best[0]:

@@ -6,6 +6,7 @@ For frame spacings 2, 4, 8 x frame_interval, compares the midpoint of the linear
 interpolation between frames j and j + 2m with the stored frame j + m (rms over the grid, in
 % of u_rms), and extrapolates to the stored spacing with the expected spacing^2 law.
 """
+
 import sys
 
 import numpy as np
@@ -25,11 +26,15 @@ def main(path):
             a, b, c = (f.frame(k).astype(np.float64) for k in (j, j + 2 * m, j + m))
             e.append(np.sqrt(((0.5 * (a + b) - c) ** 2).sum(axis=0).mean()))
         errs[m] = np.mean(e) / u_rms * 100
-        print(f"spacing {2 * m * f.dt_frame / tau:.3f} tau_eta: rms midpoint error "
-              f"{errs[m]:.3f} % of u_rms")
+        print(
+            f"spacing {2 * m * f.dt_frame / tau:.3f} tau_eta: rms midpoint error "
+            f"{errs[m]:.3f} % of u_rms"
+        )
     rate = np.log2(errs[2] / errs[1])
-    print(f"observed order {rate:.2f}; extrapolated to the stored spacing "
-          f"{f.dt_frame / tau:.3f} tau_eta: {errs[1] / 2 ** rate:.3f} % of u_rms")
+    print(
+        f"observed order {rate:.2f}; extrapolated to the stored spacing "
+        f"{f.dt_frame / tau:.3f} tau_eta: {errs[1] / 2**rate:.3f} % of u_rms"
+    )
 
 
 if __name__ == "__main__":

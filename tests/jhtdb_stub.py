@@ -4,6 +4,7 @@ Serves the client's metadata JSON and answers ``POST /turbulence-svc/values`` th
 service does (a JSON array of rows), with values computed by a FakeGiverny, and can be
 told to answer with an HTTP error. It records every request (path with query, body).
 """
+
 from __future__ import annotations
 
 import json
@@ -48,8 +49,14 @@ class Stub:
                         return
                     cube = stub.fake.turb_dataset(stub.fake.dataset, "stub-out", q["token"])
                     i = lambda k: int(q[k])  # noqa: E731
-                    ranges = np.array([[i("xs"), i("xe")], [i("ys"), i("ye")], [i("zs"), i("ze")],
-                                       [i("ts"), i("te")]])
+                    ranges = np.array(
+                        [
+                            [i("xs"), i("xe")],
+                            [i("ys"), i("ye")],
+                            [i("zs"), i("ze")],
+                            [i("ts"), i("te")],
+                        ]
+                    )
                     strides = np.array([i("stridex"), i("stridey"), i("stridez"), i("stridet")])
                     ds = stub.fake.getCutout(cube, q["function"], ranges, strides)
                     # the service's JSON is xarray's dict form: data_vars/coords with dims, data
@@ -70,8 +77,9 @@ class Stub:
                 pts = np.array([[float(c) for c in line.split("\t")] for line in body.split("\n")])
                 cube = stub.fake.turb_dataset(stub.fake.dataset, "stub-out", q["authToken"])
                 sop = q["sop"]
-                df = stub.fake.getData(cube, q["var"], float(q["t"]), q["tint"], q["sint"], sop, pts,
-                                       verbose=False)[0]
+                df = stub.fake.getData(
+                    cube, q["var"], float(q["t"]), q["tint"], q["sint"], sop, pts, verbose=False
+                )[0]
                 # float32 -> Python float is exact, and so is the way back in the client
                 self._send(200, json.dumps(df.to_numpy().astype(float).tolist()))
 

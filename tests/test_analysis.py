@@ -1,11 +1,17 @@
 """chi_z statistics, optimum selection and target population, on synthetic runs."""
+
 import numpy as np
 import pandas as pd
 import pytest
 import xarray as xr
 
-from turbnav.analysis import (build_target_population, chi_stats, optimum_table,
-                              select_targets, summarize_runs)
+from turbnav.analysis import (
+    build_target_population,
+    chi_stats,
+    optimum_table,
+    select_targets,
+    summarize_runs,
+)
 from turbnav.runs import chi_z
 
 
@@ -18,16 +24,35 @@ def fake_run(strategy, param, v_s=1.0, n=50, nt=11, seed=0, shift=0.0):
     chi = chi_z(z[:, 0], z[:, -1], v_s * u_rms, T, u_rms)
     zeros = np.zeros((n, nt))
     return xr.Dataset(
-        {"x": (("trajectory", "time"), zeros + 1), "y": (("trajectory", "time"), zeros + 2),
-         "z": (("trajectory", "time"), z), "v_x": (("trajectory", "time"), zeros.astype("f4")),
-         "v_y": (("trajectory", "time"), zeros.astype("f4")),
-         "v_z": (("trajectory", "time"), vz.astype("f4")), "chi_z": (("trajectory",), chi)},
+        {
+            "x": (("trajectory", "time"), zeros + 1),
+            "y": (("trajectory", "time"), zeros + 2),
+            "z": (("trajectory", "time"), z),
+            "v_x": (("trajectory", "time"), zeros.astype("f4")),
+            "v_y": (("trajectory", "time"), zeros.astype("f4")),
+            "v_z": (("trajectory", "time"), vz.astype("f4")),
+            "chi_z": (("trajectory",), chi),
+        },
         coords={"time": t, "trajectory": np.arange(n)},
-        attrs={"v_s_u_rms": v_s, "v_s": v_s * u_rms, "strategy": strategy, "param": param,
-               "run_key": f"vs{v_s}/{strategy}-{param}", "u_rms": u_rms, "tau_eta": 0.1,
-               "eta": 0.01, "T": T, "t_start": 0.0, "dt_ctrl": 0.1, "substeps": 5,
-               "sampling": "every_step", "turbnav_version": "x", "featureType": "trajectory",
-               "Conventions": "CF-1.10"})
+        attrs={
+            "v_s_u_rms": v_s,
+            "v_s": v_s * u_rms,
+            "strategy": strategy,
+            "param": param,
+            "run_key": f"vs{v_s}/{strategy}-{param}",
+            "u_rms": u_rms,
+            "tau_eta": 0.1,
+            "eta": 0.01,
+            "T": T,
+            "t_start": 0.0,
+            "dt_ctrl": 0.1,
+            "substeps": 5,
+            "sampling": "every_step",
+            "turbnav_version": "x",
+            "featureType": "trajectory",
+            "Conventions": "CF-1.10",
+        },
+    )
 
 
 def test_chi_stats_against_numpy():
@@ -53,8 +78,10 @@ def test_select_targets_count_and_threshold():
 
 def test_optimum_is_argmax_with_range():
     rows = []
-    for s, params, means in (("cga", [10, 30, 60], [0.05, 0.10, 0.02]),
-                             ("surf", [0.5, 1, 2], [0.08, 0.12, 0.119])):
+    for s, params, means in (
+        ("cga", [10, 30, 60], [0.05, 0.10, 0.02]),
+        ("surf", [0.5, 1, 2], [0.08, 0.12, 0.119]),
+    ):
         for p, m in zip(params, means):
             rows.append(dict(v_s=1.0, strategy=s, param=p, mean=m, std=0.3, se=0.005, n=1000))
     opt = optimum_table(pd.DataFrame(rows)).set_index("strategy")
@@ -66,15 +93,19 @@ def test_optimum_is_argmax_with_range():
 
 
 def test_target_population_reproduces_chi():
-    runs = [fake_run("up", 0, seed=0), fake_run("cga", 30, seed=1, shift=0.3),
-            fake_run("surf", 1.0, seed=2)]
+    runs = [
+        fake_run("up", 0, seed=0),
+        fake_run("cga", 30, seed=1, shift=0.3),
+        fake_run("surf", 1.0, seed=2),
+    ]
     ds = build_target_population(runs, 40)
     pool = np.concatenate([r.chi_z.values for r in runs])
     assert ds.sizes["target"] == 40
     assert ds.attrs["threshold_chi_z"] == pytest.approx(np.sort(pool)[-40])
     # every stored path reproduces its chi_z and points back to its source trajectory
-    chi_path = chi_z(ds.z.values[:, 0], ds.z.values[:, -1], ds.attrs["v_s"], ds.attrs["T"],
-                     ds.attrs["u_rms"])
+    chi_path = chi_z(
+        ds.z.values[:, 0], ds.z.values[:, -1], ds.attrs["v_s"], ds.attrs["T"], ds.attrs["u_rms"]
+    )
     np.testing.assert_allclose(chi_path, ds.chi_z.values, rtol=0, atol=1e-12)
     by_key = {r.attrs["run_key"]: r for r in runs}
     for i in range(40):

@@ -1,4 +1,5 @@
 """Analytic mode flows (turbnav.analytic): closed forms, solenoidality, periodicity, sampling."""
+
 import numpy as np
 import pytest
 from numba import njit
@@ -35,9 +36,13 @@ def test_abc_closed_form(pts):
     x, y, z = pts
     a, b, c, k = 1.0, 0.7, 0.4, 1.0
     u, A = fields.modes_eval(analytic.abc_flow(a, b, c, k), 5.0, x, y, z)
-    ex = np.array([a * np.sin(k * z) + c * np.cos(k * y),
-                   b * np.sin(k * x) + a * np.cos(k * z),
-                   c * np.sin(k * y) + b * np.cos(k * x)])
+    ex = np.array(
+        [
+            a * np.sin(k * z) + c * np.cos(k * y),
+            b * np.sin(k * x) + a * np.cos(k * z),
+            c * np.sin(k * y) + b * np.cos(k * x),
+        ]
+    )
     assert np.allclose(u, ex, atol=1e-13)
     assert np.allclose(A[0, 1], -c * k * np.sin(k * y), atol=1e-13)
     assert np.allclose(A[0, 2], a * k * np.cos(k * z), atol=1e-13)

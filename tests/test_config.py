@@ -1,4 +1,5 @@
 """Config validation: bad values are refused with a message naming the key."""
+
 import copy
 from pathlib import Path
 
@@ -27,21 +28,28 @@ def test_shipped_configs_are_valid():
         validate_config(cfg, SCHEMA)
 
 
-@pytest.mark.parametrize("edit, key, allowed", [
-    (lambda c: c["flow"]["dns"].update(n=-64), "flow.dns.n", ">= 8"),
-    (lambda c: c["flow"]["dns"].update(n=33), "flow.dns.n", "multiple of 2"),
-    (lambda c: c["flow"]["dns"].update(dt_store_tau_eta=0), "flow.dns.dt_store_tau_eta", "> 0"),
-    (lambda c: c["flow"].update(source="ftp"), "flow.source", "'dns', 'store'"),
-    (lambda c: c["local"].update(v_s=[]), "local.v_s", "at least 1"),
-    (lambda c: c["local"].update(theta_c_deg=[30, 120]), "local.theta_c_deg[1]", "<= 90"),
-    (lambda c: c["local"].update(tau_surf_tau_eta=[-1.0]), "local.tau_surf_tau_eta[0]", ">= 0"),
-    (lambda c: c["swimmers"].update(sampling="sometimes"), "swimmers.sampling", "every_step"),
-    (lambda c: c["swimmers"].update(n_swimmers=0), "swimmers.n_swimmers", ">= 1"),
-    (lambda c: c.update(colour="red"), "<top level>", "known keys"),
-    (lambda c: c["targets"].update(n_target=10**9), "targets.n_target", "pool"),
-    (lambda c: c["local"].update(distributions_at=[0.3]), "local.distributions_at", "not in local.v_s"),
-    (lambda c: c["flow"].update(source="store"), "flow.store.path", "required"),
-])
+@pytest.mark.parametrize(
+    "edit, key, allowed",
+    [
+        (lambda c: c["flow"]["dns"].update(n=-64), "flow.dns.n", ">= 8"),
+        (lambda c: c["flow"]["dns"].update(n=33), "flow.dns.n", "multiple of 2"),
+        (lambda c: c["flow"]["dns"].update(dt_store_tau_eta=0), "flow.dns.dt_store_tau_eta", "> 0"),
+        (lambda c: c["flow"].update(source="ftp"), "flow.source", "'dns', 'store'"),
+        (lambda c: c["local"].update(v_s=[]), "local.v_s", "at least 1"),
+        (lambda c: c["local"].update(theta_c_deg=[30, 120]), "local.theta_c_deg[1]", "<= 90"),
+        (lambda c: c["local"].update(tau_surf_tau_eta=[-1.0]), "local.tau_surf_tau_eta[0]", ">= 0"),
+        (lambda c: c["swimmers"].update(sampling="sometimes"), "swimmers.sampling", "every_step"),
+        (lambda c: c["swimmers"].update(n_swimmers=0), "swimmers.n_swimmers", ">= 1"),
+        (lambda c: c.update(colour="red"), "<top level>", "known keys"),
+        (lambda c: c["targets"].update(n_target=10**9), "targets.n_target", "pool"),
+        (
+            lambda c: c["local"].update(distributions_at=[0.3]),
+            "local.distributions_at",
+            "not in local.v_s",
+        ),
+        (lambda c: c["flow"].update(source="store"), "flow.store.path", "required"),
+    ],
+)
 def test_bad_values_name_the_key(edit, key, allowed):
     cfg = copy.deepcopy(default())
     edit(cfg)
@@ -60,7 +68,11 @@ def test_fmt_value_is_stable():
 
 def test_units_convert_with_the_card():
     u = Units(u_rms=2.0, eta=0.05, tau_eta=0.3, u_eta=0.1, T_E=3.0, box_size=6.0)
-    assert u.speed(0.5) == 1.0 and u.time(2) == pytest.approx(0.6) and u.length(10) == pytest.approx(0.5)
+    assert (
+        u.speed(0.5) == 1.0
+        and u.time(2) == pytest.approx(0.6)
+        and u.length(10) == pytest.approx(0.5)
+    )
 
 
 # ---- issue 6: late or silent config failures now stop at start-up, naming the key -----------
@@ -68,31 +80,67 @@ def test_units_convert_with_the_card():
 from turbnav.config import check_flow  # noqa: E402
 
 
-@pytest.mark.parametrize("edit, key, why", [
-    (lambda c: c["flow"]["dns"].pop("nu"), "flow.dns", "'nu' is a required property"),
-    (lambda c: c["flow"]["dns"].pop("seed"), "flow.dns", "'seed' is a required property"),
-    (lambda c: c["flow"]["dns"].pop("duration_T_L"), "flow.dns", "'duration_T_L' is a required"),
-    (lambda c: c["local"].update(v_s=[float("nan"), 2.0]), "local.v_s[0]", "not a finite number"),
-    (lambda c: c["local"].update(theta_c_deg=[30, float("inf")]), "local.theta_c_deg[1]",
-     "not a finite number"),
-    (lambda c: c["swimmers"].update(dt_ctrl_tau_eta=float("-inf")), "swimmers.dt_ctrl_tau_eta",
-     "not a finite number"),
-    (lambda c: c["flow"]["dns"].update(nu=float("nan")), "flow.dns.nu", "not a finite number"),
-    (lambda c: c["local"].update(theta_c_deg=[30, 30.0000001]), "local.theta_c_deg",
-     "both map to the file name '30'"),
-    (lambda c: c["local"].update(v_s=[0.5, 0.50000001, 2.0]), "local.v_s",
-     "both map to the file name '0.5'"),
-    (lambda c: c["local"].update(tau_surf_tau_eta=[1, 1.0000004]), "local.tau_surf_tau_eta",
-     "file name '1'"),
-    (lambda c: c["flow"]["dns"].update(duration_T_L=0.01), "flow.dns.duration_T_L",
-     "shorter than flow.checks.min_duration_T_L"),
-    (lambda c: c["flow"]["dns"].update(n=24, nu=0.0005), "flow.dns.nu", "k_max eta = 0.0"),
-    (lambda c: c["flow"]["checks"].update(override=["everything"]), "flow.checks.override[0]",
-     "short_flow"),
-    (lambda c: c["targets"].update(n_target="many"), "targets.n_target", "not of type"),
-    (lambda c: c["swimmers"].update(n_swimmers="1e9x"), "swimmers.n_swimmers", "is not a number"),
-    (lambda c: c["swimmers"].update(n_swimmers="1.5e0"), "swimmers.n_swimmers", "not of type"),
-])
+@pytest.mark.parametrize(
+    "edit, key, why",
+    [
+        (lambda c: c["flow"]["dns"].pop("nu"), "flow.dns", "'nu' is a required property"),
+        (lambda c: c["flow"]["dns"].pop("seed"), "flow.dns", "'seed' is a required property"),
+        (
+            lambda c: c["flow"]["dns"].pop("duration_T_L"),
+            "flow.dns",
+            "'duration_T_L' is a required",
+        ),
+        (
+            lambda c: c["local"].update(v_s=[float("nan"), 2.0]),
+            "local.v_s[0]",
+            "not a finite number",
+        ),
+        (
+            lambda c: c["local"].update(theta_c_deg=[30, float("inf")]),
+            "local.theta_c_deg[1]",
+            "not a finite number",
+        ),
+        (
+            lambda c: c["swimmers"].update(dt_ctrl_tau_eta=float("-inf")),
+            "swimmers.dt_ctrl_tau_eta",
+            "not a finite number",
+        ),
+        (lambda c: c["flow"]["dns"].update(nu=float("nan")), "flow.dns.nu", "not a finite number"),
+        (
+            lambda c: c["local"].update(theta_c_deg=[30, 30.0000001]),
+            "local.theta_c_deg",
+            "both map to the file name '30'",
+        ),
+        (
+            lambda c: c["local"].update(v_s=[0.5, 0.50000001, 2.0]),
+            "local.v_s",
+            "both map to the file name '0.5'",
+        ),
+        (
+            lambda c: c["local"].update(tau_surf_tau_eta=[1, 1.0000004]),
+            "local.tau_surf_tau_eta",
+            "file name '1'",
+        ),
+        (
+            lambda c: c["flow"]["dns"].update(duration_T_L=0.01),
+            "flow.dns.duration_T_L",
+            "shorter than flow.checks.min_duration_T_L",
+        ),
+        (lambda c: c["flow"]["dns"].update(n=24, nu=0.0005), "flow.dns.nu", "k_max eta = 0.0"),
+        (
+            lambda c: c["flow"]["checks"].update(override=["everything"]),
+            "flow.checks.override[0]",
+            "short_flow",
+        ),
+        (lambda c: c["targets"].update(n_target="many"), "targets.n_target", "not of type"),
+        (
+            lambda c: c["swimmers"].update(n_swimmers="1e9x"),
+            "swimmers.n_swimmers",
+            "is not a number",
+        ),
+        (lambda c: c["swimmers"].update(n_swimmers="1.5e0"), "swimmers.n_swimmers", "not of type"),
+    ],
+)
 def test_issue6_bad_values_name_the_key(edit, key, why):
     cfg = copy.deepcopy(default())
     edit(cfg)
@@ -111,7 +159,7 @@ swimmers: {n_swimmers: 1e3, seed: 0, dt_ctrl_tau_eta: 5.0e-2, substeps: 10, samp
 local: {v_s: [1.0e0, 2], theta_c_deg: [30], tau_surf_tau_eta: [1]}
 targets: {n_target: 10}
 """)
-    assert cfg["flow"]["dns"]["nu"] == "5e-2"          # what YAML 1.1 gives
+    assert cfg["flow"]["dns"]["nu"] == "5e-2"  # what YAML 1.1 gives
     validate_config(cfg, SCHEMA)
     assert cfg["flow"]["dns"]["nu"] == 0.05 and cfg["swimmers"]["n_swimmers"] == 1000
     assert isinstance(cfg["swimmers"]["n_swimmers"], int)
@@ -135,18 +183,25 @@ def test_predicted_resolution_matches_the_shipped_flows():
     assert predicted_k_max_eta(default()["flow"]["dns"]) == pytest.approx(1.36, rel=0.03)
 
 
-GOOD_CARD = {"duration_T_L": 5.0, "k_max_eta": 1.4, "spinup_converged": True,
-             "duration_tau_eta": 33.0}
+GOOD_CARD = {
+    "duration_T_L": 5.0,
+    "k_max_eta": 1.4,
+    "spinup_converged": True,
+    "duration_tau_eta": 33.0,
+}
 
 
-@pytest.mark.parametrize("card_edit, cfg_edit, key", [
-    ({"k_max_eta": 0.057}, {}, "flow.checks.min_k_max_eta"),
-    ({"k_max_eta": float("nan")}, {}, "flow.checks.min_k_max_eta"),
-    ({"duration_T_L": 0.02}, {}, "flow.checks.min_duration_T_L"),
-    ({"spinup_converged": False}, {}, "flow.dns"),
-    ({}, {"duration_tau_eta": 1000}, "swimmers.duration_tau_eta"),
-    ({"duration_tau_eta": None}, {"duration_tau_eta": 10}, "swimmers.duration_tau_eta"),
-])
+@pytest.mark.parametrize(
+    "card_edit, cfg_edit, key",
+    [
+        ({"k_max_eta": 0.057}, {}, "flow.checks.min_k_max_eta"),
+        ({"k_max_eta": float("nan")}, {}, "flow.checks.min_k_max_eta"),
+        ({"duration_T_L": 0.02}, {}, "flow.checks.min_duration_T_L"),
+        ({"spinup_converged": False}, {}, "flow.dns"),
+        ({}, {"duration_tau_eta": 1000}, "swimmers.duration_tau_eta"),
+        ({"duration_tau_eta": None}, {"duration_tau_eta": 10}, "swimmers.duration_tau_eta"),
+    ],
+)
 def test_flow_checks_stop_naming_the_key(card_edit, cfg_edit, key):
     card = {**GOOD_CARD, **card_edit}
     cfg = {"flow": {}, "swimmers": {"duration_tau_eta": None, **cfg_edit}}
@@ -157,8 +212,10 @@ def test_flow_checks_stop_naming_the_key(card_edit, cfg_edit, key):
 
 def test_flow_check_override_is_recorded():
     card = {**GOOD_CARD, "k_max_eta": 0.057, "spinup_converged": False}
-    cfg = {"flow": {"checks": {"override": ["under_resolved", "spinup_not_converged"]}},
-           "swimmers": {}}
+    cfg = {
+        "flow": {"checks": {"override": ["under_resolved", "spinup_not_converged"]}},
+        "swimmers": {},
+    }
     res = check_flow(card, cfg)
     assert res["overrides"] == ["under_resolved", "spinup_not_converged"]
     assert res["checks"]["under_resolved"]["overridden"] and res["checks"]["short_flow"]["passed"]

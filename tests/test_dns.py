@@ -3,6 +3,7 @@
 Small grids (16^3-24^3) so the whole file runs in a few seconds; the 32^3 physics check is
 marked slow.
 """
+
 import math
 
 import numpy as np
@@ -12,8 +13,9 @@ from turbnav import dns, spectral
 from turbnav.dns import DNSParams, SpectralNS, run_dns, run_dns_arrays
 
 # 24^3 with k_max eta ~ 1.37 (eta scales as n^-1 at fixed k_max eta: nu ~ n^(-4/3))
-SMALL = dict(n=24, nu=0.045, duration=1.0, spinup_min_T_L=3.0, spinup_max_T_L=12.0,
-             log_interval_s=1e9)
+SMALL = dict(
+    n=24, nu=0.045, duration=1.0, spinup_min_T_L=3.0, spinup_max_T_L=12.0, log_interval_s=1e9
+)
 
 
 @pytest.fixture(scope="module")
@@ -24,7 +26,7 @@ def small_run():
 
 def _rel_div(u):
     d = spectral.longitudinal_derivatives(u)
-    return spectral.divergence_max(u) / math.sqrt(np.mean(d ** 2))
+    return spectral.divergence_max(u) / math.sqrt(np.mean(d**2))
 
 
 def test_frames_layout_and_times(small_run):
@@ -42,6 +44,7 @@ def test_frames_layout_and_times(small_run):
     prov = meta["provenance"]
     assert prov["generator"] == "turbnav.dns" and prov["seed"] == 0
     from turbnav import __version__
+
     assert prov["turbnav_version"] == __version__
 
 
@@ -65,7 +68,7 @@ def test_divergence_round_off(small_run):
         ns.step_cfl(0.5)
     kz, ky, kx = np.meshgrid(ns.kz, ns.ky, ns.kx, indexing="ij")
     kdotu = np.abs(kx * ns.uh[0] + ky * ns.uh[1] + kz * ns.uh[2])
-    scale = np.sqrt(kx ** 2 + ky ** 2 + kz ** 2) * np.sqrt(np.sum(np.abs(ns.uh) ** 2, axis=0))
+    scale = np.sqrt(kx**2 + ky**2 + kz**2) * np.sqrt(np.sum(np.abs(ns.uh) ** 2, axis=0))
     assert kdotu.max() < 1e-13 * scale.max()
     assert _rel_div(ns.velocity()) < 1e-10
 
@@ -105,8 +108,15 @@ def test_spectrum_shape(small_run):
 
 
 def test_reproducible_same_seed_and_seed_dependent():
-    p = DNSParams(n=16, nu=0.06, spinup_min_T_L=0.5, spinup_max_T_L=0.5, duration=5.0,
-                  duration_unit="tau_eta", log_interval_s=1e9)
+    p = DNSParams(
+        n=16,
+        nu=0.06,
+        spinup_min_T_L=0.5,
+        spinup_max_T_L=0.5,
+        duration=5.0,
+        duration_unit="tau_eta",
+        log_interval_s=1e9,
+    )
     t1, f1, m1 = run_dns_arrays(p)
     t2, f2, m2 = run_dns_arrays(p)
     assert np.array_equal(t1, t2) and np.array_equal(f1, f2)
@@ -147,8 +157,16 @@ def test_rk4_fourth_order():
 
 
 def test_dt_store_explicit_and_tau_eta_duration():
-    p = DNSParams(n=16, nu=0.06, spinup_min_T_L=0.3, spinup_max_T_L=0.3, dt_store=0.1,
-                  duration=10.0, duration_unit="tau_eta", log_interval_s=1e9)
+    p = DNSParams(
+        n=16,
+        nu=0.06,
+        spinup_min_T_L=0.3,
+        spinup_max_T_L=0.3,
+        dt_store=0.1,
+        duration=10.0,
+        duration_unit="tau_eta",
+        log_interval_s=1e9,
+    )
     seen = []
     meta = run_dns(p, lambda i, t, u: seen.append((i, t, u.shape, u.dtype)), progress=None)
     assert meta["dt_store"] == 0.1
@@ -164,16 +182,31 @@ def test_dt_store_explicit_and_tau_eta_duration():
 
 def test_progress_lines():
     lines = []
-    p = DNSParams(n=16, nu=0.06, spinup_min_T_L=0.3, spinup_max_T_L=0.3, duration=2.0,
-                  duration_unit="tau_eta", log_interval_s=0.0)
+    p = DNSParams(
+        n=16,
+        nu=0.06,
+        spinup_min_T_L=0.3,
+        spinup_max_T_L=0.3,
+        duration=2.0,
+        duration_unit="tau_eta",
+        log_interval_s=0.0,
+    )
     run_dns(p, lambda i, t, u: None, progress=lines.append)
     assert any("spin-up" in s and "steps/s" in s for s in lines)
     assert any("recording" in s and "ETA" in s for s in lines)
 
 
-@pytest.mark.parametrize("bad", [dict(n=15), dict(nu=0.0), dict(duration_unit="s"),
-                                 dict(spinup_min_T_L=5, spinup_max_T_L=4), dict(k_force=9.0),
-                                 dict(fft_backend="cufft")])
+@pytest.mark.parametrize(
+    "bad",
+    [
+        dict(n=15),
+        dict(nu=0.0),
+        dict(duration_unit="s"),
+        dict(spinup_min_T_L=5, spinup_max_T_L=4),
+        dict(k_force=9.0),
+        dict(fft_backend="cufft"),
+    ],
+)
 def test_params_validation(bad):
     with pytest.raises(ValueError):
         DNSParams(**{**dict(n=16), **bad}).validate()

@@ -1,4 +1,5 @@
 """The flow interface (turbnav.fields): ModeFlow, GridFlow, kernel arguments, dispatcher."""
+
 import math
 
 import numpy as np
@@ -16,8 +17,7 @@ def user_kernel(fb, t, pos, want_grad):
     n = pos.shape[1]
     res = np.empty((n, 12))
     for p in prange(n):
-        fields.eval_point(fb, t[p],
-                          pos[0, p], pos[1, p], pos[2, p], want_grad, res[p])
+        fields.eval_point(fb, t[p], pos[0, p], pos[1, p], pos[2, p], want_grad, res[p])
     return res
 
 
@@ -84,9 +84,15 @@ def test_gridflow_basics(gridflow, modes):
 
 def test_gridflow_kernel_args_windows(gridflow):
     fr = gridflow.frames
-    for (ts, te, j0, j1) in [(1.0, 1.0, 0, 0), (1.0, 1.05, 0, 1), (1.01, 1.04, 0, 1),
-                             (1.05, 1.15, 1, 3), (1.149, 1.2, 2, 4), (1.2, 1.2, 4, 4),
-                             (0.05 * 3 + 1.0, 1.2, 3, 4)]:
+    for ts, te, j0, j1 in [
+        (1.0, 1.0, 0, 0),
+        (1.0, 1.05, 0, 1),
+        (1.01, 1.04, 0, 1),
+        (1.05, 1.15, 1, 3),
+        (1.149, 1.2, 2, 4),
+        (1.2, 1.2, 4, 4),
+        (0.05 * 3 + 1.0, 1.2, 3, 4),
+    ]:
         kind, w, t_first, dt, inv_dx, m = gridflow.kernel_args(ts, te)
         assert kind == fields.KIND_GRID and m is fields.DUMMY_MODES
         assert w.shape[0] == j1 - j0 + 1 and np.shares_memory(w, fr)

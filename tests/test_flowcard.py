@@ -1,4 +1,5 @@
 """Tests of turbnav.flowcard on synthetic series whose card is known in closed form."""
+
 import json
 import math
 import os
@@ -54,7 +55,7 @@ def test_single_mode_card_closed_form(mode_case):
     assert card["u_prime"] == pytest.approx(math.sqrt(a2 / 6), rel=1e-12)
     eps = nu * k2 * a2 / 2
     assert card["epsilon"] == pytest.approx(eps, rel=1e-12)
-    assert card["eta"] == pytest.approx((nu ** 3 / eps) ** 0.25, rel=1e-12)
+    assert card["eta"] == pytest.approx((nu**3 / eps) ** 0.25, rel=1e-12)
     assert card["tau_eta"] == pytest.approx((nu / eps) ** 0.5, rel=1e-12)
     assert card["u_eta"] == pytest.approx((nu * eps) ** 0.25, rel=1e-12)
     # integral length of one mode at |k|: (pi/(2u'^2)) E/|k| with E = |a|^2/4 -> 3 pi/(4|k|)
@@ -75,7 +76,8 @@ def test_single_mode_card_closed_form(mode_case):
     assert card["frame_interval_tau_eta"] == pytest.approx(0.02 / card["tau_eta"])
     assert card["grid_n"] == 16 and card["box_size"] == TWO_PI and card["nu"] == nu
     assert card["k_max"] == pytest.approx(16 / 3) and card["k_max_eta"] == pytest.approx(
-        16 / 3 * card["eta"])
+        16 / 3 * card["eta"]
+    )
     assert card["L_box_over_eta"] == pytest.approx(TWO_PI / card["eta"])
     # spectrum: all energy in the shell |k| = sqrt(14) -> 4
     E = np.array(card["spectrum_E"])
@@ -86,33 +88,35 @@ def test_derived_scales_consistent(mode_case):
     c = mode_case
     card = flowcard.compute_flow_card(c["frames"], c["times"], TWO_PI, c["nu"])
     nu, eps, up = card["nu"], card["epsilon"], card["u_prime"]
-    lam = math.sqrt(15 * nu * up ** 2 / eps)
+    lam = math.sqrt(15 * nu * up**2 / eps)
     assert card["taylor_lambda"] == pytest.approx(lam, rel=1e-12)
     assert card["Re_lambda"] == pytest.approx(up * lam / nu, rel=1e-12)
-    assert card["Re_lambda"] == pytest.approx(up ** 2 * math.sqrt(15 / (nu * eps)), rel=1e-12)
+    assert card["Re_lambda"] == pytest.approx(up**2 * math.sqrt(15 / (nu * eps)), rel=1e-12)
     assert card["eta"] == pytest.approx(card["u_eta"] * card["tau_eta"], rel=1e-12)
 
 
 def test_xarray_input_gives_same_card(mode_case):
     xr = pytest.importorskip("xarray")
     c = mode_case
-    da = xr.DataArray(c["frames"][:40].astype(np.float32),
-                      dims=("time", "component", "z", "y", "x"))
+    da = xr.DataArray(
+        c["frames"][:40].astype(np.float32), dims=("time", "component", "z", "y", "x")
+    )
     card_x = flowcard.compute_flow_card(da, c["times"][:40], TWO_PI, c["nu"])
-    card_n = flowcard.compute_flow_card(c["frames"][:40].astype(np.float32), c["times"][:40],
-                                        TWO_PI, c["nu"])
+    card_n = flowcard.compute_flow_card(
+        c["frames"][:40].astype(np.float32), c["times"][:40], TWO_PI, c["nu"]
+    )
     assert card_x == card_n
 
 
 def test_gaussian_field_skewness_and_point_subsample():
     n = 24
-    frames = np.stack([spectral.random_bandlimited_field(n, 8.0, seed=s, slope=0.0)
-                       for s in range(4)])
-    card = flowcard.compute_flow_card(frames, np.arange(4) * 0.1, TWO_PI, 0.01,
-                                      max_points=512)
+    frames = np.stack(
+        [spectral.random_bandlimited_field(n, 8.0, seed=s, slope=0.0) for s in range(4)]
+    )
+    card = flowcard.compute_flow_card(frames, np.arange(4) * 0.1, TWO_PI, 0.01, max_points=512)
     assert abs(card["derivative_skewness"]) < 0.05
     assert card["u_rms"] == pytest.approx(1.0, rel=1e-12)
-    assert card["T_E_points"] == 8 ** 3  # stride 3 gives 8^3 <= 512 points
+    assert card["T_E_points"] == 8**3  # stride 3 gives 8^3 <= 512 points
 
 
 def test_integral_time_without_zero_crossing():

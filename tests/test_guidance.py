@@ -1,4 +1,5 @@
 """Guided navigation: geometry, interception, ranking, modes and the guided driver."""
+
 import math
 
 import numpy as np
@@ -14,6 +15,7 @@ L = 2 * np.pi
 # ---------------------------------------------------------------------------------------
 # minimum image and the image rule
 # ---------------------------------------------------------------------------------------
+
 
 def _brute_separation(s, t, L, image_dz):
     """All images within two boxes; the minimum-image one per component, then the rule."""
@@ -40,8 +42,9 @@ def test_separation_rule_fires_in_a_large_box():
     # across the periodic seam: target at z = 290 is 20 below (minimum image), kept
     assert G.separation(*s, 10.0, 10.0, 290.0, Lb, 100.0) == pytest.approx((0, 0, -20.0))
     # unwrapped inputs many boxes away give the same separation
-    assert G.separation(10.0 + 3 * Lb, 10.0, 10.0 - 5 * Lb, 10.0, 10.0 + 7 * Lb, 90.0, Lb,
-                        100.0) == pytest.approx((0.0, 0.0, 80.0))
+    assert G.separation(
+        10.0 + 3 * Lb, 10.0, 10.0 - 5 * Lb, 10.0, 10.0 + 7 * Lb, 90.0, Lb, 100.0
+    ) == pytest.approx((0.0, 0.0, 80.0))
 
 
 def test_separation_rule_cannot_fire_in_a_small_box():
@@ -62,8 +65,7 @@ def test_separation_matches_brute_force_with_the_rule():
     for _ in range(500):
         s, t = rng.uniform(-30, 30, 3), rng.uniform(-30, 30, 3)
         dz = rng.uniform(0.0, 5.0)
-        assert np.allclose(G.separation(*s, *t, Lb, dz), _brute_separation(s, t, Lb, dz),
-                           atol=1e-9)
+        assert np.allclose(G.separation(*s, *t, Lb, dz), _brute_separation(s, t, Lb, dz), atol=1e-9)
 
 
 def _brute_nearest(s, targets, L, image_dz, K):
@@ -82,12 +84,18 @@ def test_nearest_targets_equal_brute_force(image_dz):
     M, K = 400, 50
     tw = rng.uniform(0, Lb, (3, M))
     # a few targets right across the periodic seam from the swimmer
-    tw[:, :5] = np.array([[2.99, 0.01, 1.5, 1.5, 0.02], [1.5, 1.5, 2.995, 0.005, 2.98],
-                          [1.5, 1.5, 1.5, 1.5, 0.01]])
+    tw[:, :5] = np.array(
+        [[2.99, 0.01, 1.5, 1.5, 0.02], [1.5, 1.5, 2.995, 0.005, 2.98], [1.5, 1.5, 1.5, 1.5, 0.01]]
+    )
     idx = np.zeros(K, np.int64)
     d2 = np.zeros(K)
-    for s in ([0.005, 1.5, 1.5], [1.5, 0.001, 1.5], [2.999, 2.999, 0.0], rng.uniform(0, Lb, 3),
-              rng.uniform(-20, 20, 3)):
+    for s in (
+        [0.005, 1.5, 1.5],
+        [1.5, 0.001, 1.5],
+        [2.999, 2.999, 0.0],
+        rng.uniform(0, Lb, 3),
+        rng.uniform(-20, 20, 3),
+    ):
         cnt = G.nearest_targets(*s, tw, Lb, image_dz, K, idx, d2)
         ref_i, ref_d = _brute_nearest(np.array(s), tw, Lb, image_dz, K)
         assert cnt == K
@@ -107,6 +115,7 @@ def test_nearest_targets_fewer_than_k_and_ties():
 # ---------------------------------------------------------------------------------------
 # interception
 # ---------------------------------------------------------------------------------------
+
 
 def _miss(R, w, v_s, h, tau):
     """Distance between the aim point and a swimmer swimming straight at it."""
@@ -147,8 +156,9 @@ def test_intercept_against_brute_force():
         tau, h = G.intercept(*R, *w, v_s, h_max)
         # brute force over the aim height: the highest h on a grid with a reachable point
         hs = np.linspace(h_max, 0.0, 41)
-        feasible = [hh for hh in hs
-                    if math.isfinite(_brute_first_tau(R + np.array([0, 0, hh]), w, v_s))]
+        feasible = [
+            hh for hh in hs if math.isfinite(_brute_first_tau(R + np.array([0, 0, hh]), w, v_s))
+        ]
         if not feasible:
             assert not math.isfinite(tau)
             n_unreach += 1
@@ -189,6 +199,7 @@ def test_intercept_of_a_fleeing_target_is_unreachable():
 # smoothing
 # ---------------------------------------------------------------------------------------
 
+
 def test_smoothing_constant_and_step():
     dt, tau_s = 0.01, 3.5
     a = G.smoothing_alpha(dt, tau_s)
@@ -208,12 +219,37 @@ def test_smoothing_constant_and_step():
 # decision: J_i, J_stay and modes on hand-made cases
 # ---------------------------------------------------------------------------------------
 
-def _gp(strategy=G.PRED, v_s=1.0, T_end=10.0, T_E=2.0, r_track=0.1, K=50, j_kind=G.J_PRECALC,
-        T_p=math.inf, stay=G.STAY_REMAINING, box=100.0):
-    return G.KernelParams(strategy=strategy, v_s=v_s, box_size=box, r_track=r_track,
-                          image_dz=math.inf, aim_margin=0.0, n_candidates=K, alpha=1.0,
-                          T_E=T_E, T_end=T_end, j_kind=j_kind, T_p=T_p, stay=stay,
-                          baseline_code=S.UP, baseline_param=0.0, reaim=0)
+
+def _gp(
+    strategy=G.PRED,
+    v_s=1.0,
+    T_end=10.0,
+    T_E=2.0,
+    r_track=0.1,
+    K=50,
+    j_kind=G.J_PRECALC,
+    T_p=math.inf,
+    stay=G.STAY_REMAINING,
+    box=100.0,
+):
+    return G.KernelParams(
+        strategy=strategy,
+        v_s=v_s,
+        box_size=box,
+        r_track=r_track,
+        image_dz=math.inf,
+        aim_margin=0.0,
+        n_candidates=K,
+        alpha=1.0,
+        T_E=T_E,
+        T_end=T_end,
+        j_kind=j_kind,
+        T_p=T_p,
+        stay=stay,
+        baseline_code=S.UP,
+        baseline_param=0.0,
+        reaim=0,
+    )
 
 
 def _decide(gp, x, ub, tw, tvb, tz=None, t=0.0, dt=0.1):
@@ -223,8 +259,25 @@ def _decide(gp, x, ub, tw, tvb, tz=None, t=0.0, dt=0.1):
     aim = np.zeros(7)
     rec = np.zeros(4)
     K = max(1, gp.n_candidates)
-    mode = G.decide(*x, np.zeros(3), np.zeros(9), np.asarray(ub, float), t, tw, tvb, tvb, tz,
-                    0.0, dt, gp, np.zeros(K, np.int64), np.zeros(K), n, aim, rec)
+    mode = G.decide(
+        *x,
+        np.zeros(3),
+        np.zeros(9),
+        np.asarray(ub, float),
+        t,
+        tw,
+        tvb,
+        tvb,
+        tz,
+        0.0,
+        dt,
+        gp,
+        np.zeros(K, np.int64),
+        np.zeros(K),
+        n,
+        aim,
+        rec,
+    )
     return mode, n, rec
 
 
@@ -313,6 +366,7 @@ def test_swarm_ranking_eq11_and_horizon():
 # the guided driver
 # ---------------------------------------------------------------------------------------
 
+
 def _zero_flow():
     return ModeFlow(np.zeros((0, 10)), L)
 
@@ -327,8 +381,14 @@ def _rising_targets(T, dt, starts, speed):
 
 
 def _params(r_track=0.3, margin=0.3, heading="reaim"):
-    return G.GuidedParams(r_track=r_track, image_dz=math.inf, aim_margin=margin,
-                          smoothing_time=0.5, n_candidates=50, reaim=heading == "reaim")
+    return G.GuidedParams(
+        r_track=r_track,
+        image_dz=math.inf,
+        aim_margin=margin,
+        smoothing_time=0.5,
+        n_candidates=50,
+        reaim=heading == "reaim",
+    )
 
 
 @pytest.mark.parametrize("heading", ["reaim", "held"])
@@ -336,14 +396,26 @@ def test_greedy_catches_a_rising_target_in_zero_flow_and_tracks_it(heading):
     T, dt = 6.0, 0.02
     tg = _rising_targets(T, dt, np.array([[1.0], [1.0], [1.0]]), 0.5)
     pos0 = np.array([[2.5, 0.2], [1.0, 2.0], [0.3, 1.0]])
-    res = G.simulate_guided(_zero_flow(), pos0, 1.0, T, dt, tg, _params(heading=heading),
-                            G.GREEDY, T_E=1.0, baseline_code=S.UP, baseline_param=0.0,
-                            substeps=5, t_start=0.0)
+    res = G.simulate_guided(
+        _zero_flow(),
+        pos0,
+        1.0,
+        T,
+        dt,
+        tg,
+        _params(heading=heading),
+        G.GREEDY,
+        T_E=1.0,
+        baseline_code=S.UP,
+        baseline_param=0.0,
+        substeps=5,
+        t_start=0.0,
+    )
     R = res["R"]
     assert np.all(res["target"] == 0)
     # caught within the time a straight chase takes (relative speed >= 0.5), then tracked
     caught = np.argmax(R < 0.3, axis=0)
-    assert np.all(R[caught[0]:, 0] < 0.3) and np.all(R[caught[1]:, 1] < 0.3)
+    assert np.all(R[caught[0] :, 0] < 0.3) and np.all(R[caught[1] :, 1] < 0.3)
     assert np.all(caught * dt < 2 * 2.0 / 0.5)
     assert np.all(res["mode"][-1] == G.MODE_TRACK)
     # the recorded velocity is u + v_s n with u = 0
@@ -354,9 +426,21 @@ def test_predictive_swims_baseline_when_no_target_pays():
     T, dt = 2.0, 0.05
     tg = _rising_targets(T, dt, np.array([[3.0], [3.0], [3.0]]), -0.8)  # sinking target
     pos0 = np.array([[0.5], [0.5], [0.5]])
-    res = G.simulate_guided(_zero_flow(), pos0, 1.0, T, dt, tg, _params(r_track=0.1), G.PRED,
-                            T_E=1.0, baseline_code=S.SURF, baseline_param=1.0, substeps=4,
-                            t_start=0.0)
+    res = G.simulate_guided(
+        _zero_flow(),
+        pos0,
+        1.0,
+        T,
+        dt,
+        tg,
+        _params(r_track=0.1),
+        G.PRED,
+        T_E=1.0,
+        baseline_code=S.SURF,
+        baseline_param=1.0,
+        substeps=4,
+        t_start=0.0,
+    )
     assert np.all(res["mode"] == G.MODE_BASELINE)
     assert np.allclose(res["n"][:, 2], 1.0)  # surfing in a zero flow swims up
     assert res["pos"][-1, 2, 0] == pytest.approx(0.5 + T)
@@ -365,8 +449,20 @@ def test_predictive_swims_baseline_when_no_target_pays():
 def test_target_time_axis_is_checked():
     tg = _rising_targets(1.0, 0.05, np.zeros((3, 2)), 0.1)
     with pytest.raises(ValueError, match="not sampled at the guided control times"):
-        G.simulate_guided(_zero_flow(), np.zeros((3, 1)), 1.0, 1.0, 0.04, tg, _params(),
-                          G.GREEDY, 1.0, S.UP, 0.0, t_start=0.0)
+        G.simulate_guided(
+            _zero_flow(),
+            np.zeros((3, 1)),
+            1.0,
+            1.0,
+            0.04,
+            tg,
+            _params(),
+            G.GREEDY,
+            1.0,
+            S.UP,
+            0.0,
+            t_start=0.0,
+        )
 
 
 def _random_flow_setup(n=60, M=80, T=1.2, dt=0.04, seed=4):
@@ -388,9 +484,21 @@ def _random_flow_setup(n=60, M=80, T=1.2, dt=0.04, seed=4):
 
 def test_stored_greedy_headings_are_recomputable():
     flow, tg, pos0, T, dt = _random_flow_setup()
-    res = G.simulate_guided(flow, pos0, 0.8, T, dt, tg, _params(r_track=0.5), G.GREEDY,
-                            T_E=1.0, baseline_code=S.UP, baseline_param=0.0, substeps=4,
-                            t_start=0.0)
+    res = G.simulate_guided(
+        flow,
+        pos0,
+        0.8,
+        T,
+        dt,
+        tg,
+        _params(r_track=0.5),
+        G.GREEDY,
+        T_E=1.0,
+        baseline_code=S.UP,
+        baseline_param=0.0,
+        substeps=4,
+        t_start=0.0,
+    )
     pos, n_rec, tgt = res["pos"], res["n"], res["target"]
     for k in range(pos.shape[0]):
         for i in range(pos.shape[2]):
@@ -410,8 +518,11 @@ def test_guided_deterministic_across_threads(strategy):
     kw = dict(T_E=0.5, baseline_code=S.SURF, baseline_param=0.3, substeps=3, t_start=0.0)
     runs = []
     for th in (1, min(2, numba.config.NUMBA_NUM_THREADS)):
-        runs.append(G.simulate_guided(flow, pos0, 1.2, T, dt, tg, _params(r_track=0.3), strategy,
-                                      threads=th, **kw))
+        runs.append(
+            G.simulate_guided(
+                flow, pos0, 1.2, T, dt, tg, _params(r_track=0.3), strategy, threads=th, **kw
+            )
+        )
     for key in G.GUIDED_RECORD:
         assert np.array_equal(runs[0][key], runs[1][key], equal_nan=True), key
     if strategy == G.PRED:
@@ -430,5 +541,18 @@ def test_guided_run_stops_on_a_non_finite_flow_sample():
     tg = _rising_targets(0.3, 0.05, np.array([[1.0], [1.0], [1.0]]), 0.5)
     pos0 = np.array([[3 * L / n], [3 * L / n], [3 * L / n - 0.05]])  # drifts into the NaN
     with pytest.raises(NonFiniteFlowError, match="swimmer 0"):
-        G.simulate_guided(flow, pos0, 1.0, 0.3, 0.05, tg, _params(), G.PRED, T_E=1.0,
-                          baseline_code=S.UP, baseline_param=0.0, substeps=2, t_start=0.0)
+        G.simulate_guided(
+            flow,
+            pos0,
+            1.0,
+            0.3,
+            0.05,
+            tg,
+            _params(),
+            G.PRED,
+            T_E=1.0,
+            baseline_code=S.UP,
+            baseline_param=0.0,
+            substeps=2,
+            t_start=0.0,
+        )

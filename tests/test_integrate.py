@@ -1,4 +1,5 @@
 """Tests of the swimmer integrator (turbnav.integrate)."""
+
 import numba
 import numpy as np
 import pytest
@@ -7,8 +8,15 @@ from scipy.integrate import solve_ivp
 from turbnav import strategies as S
 from turbnav.analytic import random_modes
 from turbnav.fields import modes_eval
-from turbnav.integrate import (SCRATCH_COLS, advance_interval, advance_local, chi_z,
-                               chi_z_from_velocity, sample_swimmers, simulate)
+from turbnav.integrate import (
+    SCRATCH_COLS,
+    advance_interval,
+    advance_local,
+    chi_z,
+    chi_z_from_velocity,
+    sample_swimmers,
+    simulate,
+)
 
 L = 2 * np.pi
 NO_AIM = np.empty((0, 7))
@@ -34,12 +42,16 @@ def tflow():
 def _mixed(n, seed=3):
     rng = np.random.default_rng(seed)
     code = np.arange(n) % 3
-    param = np.where(code == S.CGA, rng.uniform(0.2, 1.2, n),
-                     np.where(code == S.SURF, rng.uniform(0.1, 2.0, n), 0.0))
+    param = np.where(
+        code == S.CGA,
+        rng.uniform(0.2, 1.2, n),
+        np.where(code == S.SURF, rng.uniform(0.1, 2.0, n), 0.0),
+    )
     return code.astype(np.int64), param
 
 
 # ---------------------------------------------------------------- exact cases
+
 
 @pytest.mark.parametrize("sampling", ["every_step", "paper"])
 def test_no_flow_straight_up(sampling):
@@ -47,8 +59,18 @@ def test_no_flow_straight_up(sampling):
     p0 = _pos0(30)
     code, param = _mixed(30)
     v_s, T = 0.7, 1.3
-    res = simulate(flow, p0, v_s, T, 0.05, substeps=7, strategy_code=code, strategy_param=param,
-                   sampling=sampling, t_start=0.0)
+    res = simulate(
+        flow,
+        p0,
+        v_s,
+        T,
+        0.05,
+        substeps=7,
+        strategy_code=code,
+        strategy_param=param,
+        sampling=sampling,
+        t_start=0.0,
+    )
     assert res.T == pytest.approx(1.3, rel=1e-12)
     exp = p0 + np.array([0, 0, v_s * res.T])[:, None]
     assert np.allclose(res.final_pos, exp, rtol=0, atol=1e-13)
@@ -70,6 +92,7 @@ def test_uniform_flow():
 
 
 # ---------------------------------------------------------------- convergence
+
 
 def _reference(modes, p0, v_s, T, t0=0.0):
     n = p0.shape[1]
@@ -129,8 +152,20 @@ def test_steering_strategies_converge(tflow):
     modes, flow = tflow
     p0 = _pos0(30, seed=4)
     code, param = _mixed(30)
-    runs = [simulate(flow, p0, 0.6, 1.6, 0.1, substeps=s, strategy_code=code,
-                     strategy_param=param, t_start=0.0).final_pos for s in (4, 8, 16, 64)]
+    runs = [
+        simulate(
+            flow,
+            p0,
+            0.6,
+            1.6,
+            0.1,
+            substeps=s,
+            strategy_code=code,
+            strategy_param=param,
+            t_start=0.0,
+        ).final_pos
+        for s in (4, 8, 16, 64)
+    ]
     e = [np.abs(r - runs[-1]).max() for r in runs[:3]]
     assert e[0] / e[1] > 3.5 and e[1] / e[2] > 3.5, e
 
@@ -155,14 +190,16 @@ def test_paper_sampling_converges(steady):
 
 # ---------------------------------------------------------------- chi_z
 
+
 def test_chi_z_trapezoid_vs_displacement(tflow):
     modes, flow = tflow
     n = 40
     p0 = _pos0(n, seed=7)
     code, param = _mixed(n)
     v_s, T, dt = 0.5, 3.0, 0.01
-    res = simulate(flow, p0, v_s, T, dt, substeps=10, strategy_code=code, strategy_param=param,
-                   t_start=0.0)
+    res = simulate(
+        flow, p0, v_s, T, dt, substeps=10, strategy_code=code, strategy_param=param, t_start=0.0
+    )
     u_rms = 1.0
     c_disp = chi_z(res.pos[0, 2], res.pos[-1, 2], v_s, res.T, u_rms)
     c_trap = chi_z_from_velocity(res.times, res.vel[:, 2], v_s, u_rms)
@@ -193,6 +230,7 @@ def test_chi_z_formula():
 
 # ---------------------------------------------------------------- determinism, mixing
 
+
 def test_threads_bit_identical(tflow):
     _, flow = tflow
     n = 64
@@ -217,12 +255,32 @@ def test_mixed_equals_separate(tflow, sampling):
     n = 30
     p0 = _pos0(n, seed=9)
     code, param = _mixed(n)
-    mixed = simulate(flow, p0, 0.6, 0.8, 0.05, substeps=4, strategy_code=code,
-                     strategy_param=param, sampling=sampling, t_start=0.0)
+    mixed = simulate(
+        flow,
+        p0,
+        0.6,
+        0.8,
+        0.05,
+        substeps=4,
+        strategy_code=code,
+        strategy_param=param,
+        sampling=sampling,
+        t_start=0.0,
+    )
     for c in (S.UP, S.CGA, S.SURF):
         sel = code == c
-        sep = simulate(flow, p0[:, sel], 0.6, 0.8, 0.05, substeps=4, strategy_code=c,
-                       strategy_param=param[sel], sampling=sampling, t_start=0.0)
+        sep = simulate(
+            flow,
+            p0[:, sel],
+            0.6,
+            0.8,
+            0.05,
+            substeps=4,
+            strategy_code=c,
+            strategy_param=param[sel],
+            sampling=sampling,
+            t_start=0.0,
+        )
         assert np.array_equal(sep.pos, mixed.pos[:, :, sel])
         assert np.array_equal(sep.nz, mixed.nz[:, sel])
 
@@ -252,8 +310,17 @@ def test_guided_hook_matches_local_kernel(tflow):
     p0 = _pos0(n, seed=12)
     code, param = _mixed(n)
     dt, sub, v_s = 0.05, 4, 0.5
-    ref = simulate(flow, p0, v_s, 10 * dt, dt, substeps=sub, strategy_code=code,
-                   strategy_param=param, t_start=0.0)
+    ref = simulate(
+        flow,
+        p0,
+        v_s,
+        10 * dt,
+        dt,
+        substeps=sub,
+        strategy_code=code,
+        strategy_param=param,
+        t_start=0.0,
+    )
     args = flow.kernel_args(0.0, 10 * dt)
     pos = p0.copy()
     hist = np.zeros((2, 3, n))
@@ -266,8 +333,25 @@ def test_guided_hook_matches_local_kernel(tflow):
         sample_swimmers(args, pos, k * dt, ctrl)
         A = np.transpose(ctrl[:, 3:12].reshape(n, 3, 3), (1, 2, 0))
         hd = np.ascontiguousarray(S.headings(code, param, A))
-        advance_interval(args, pos, hist, nh, k * dt, (k + 1) * dt, sub, v_s, hd, NO_AIM, 0, ctrl,
-                         True, rp, rv, rn, k)
+        advance_interval(
+            args,
+            pos,
+            hist,
+            nh,
+            k * dt,
+            (k + 1) * dt,
+            sub,
+            v_s,
+            hd,
+            NO_AIM,
+            0,
+            ctrl,
+            True,
+            rp,
+            rv,
+            rn,
+            k,
+        )
     assert np.array_equal(pos, ref.final_pos)
     assert np.array_equal(rp, ref.pos[:10]) and np.array_equal(rn, ref.nz[:10])
 
@@ -294,14 +378,20 @@ def test_grid_flow_windows(tflow):
 
 # ---------------------------------------------------------------- validation
 
+
 def test_bad_inputs(tflow):
     _, flow = tflow
     p0 = _pos0(4)
     ok = dict(v_s=0.5, T=1.0, dt_ctrl=0.1)
     cases = [
-        (dict(v_s=-1.0), "v_s"), (dict(v_s=np.nan), "v_s"), (dict(dt_ctrl=0.0), "dt_ctrl"),
-        (dict(dt_ctrl=-0.1), "dt_ctrl"), (dict(T=0.0), "T"), (dict(T=0.05), "T"),
-        (dict(substeps=0), "substeps"), (dict(substeps=2.5), "substeps"),
+        (dict(v_s=-1.0), "v_s"),
+        (dict(v_s=np.nan), "v_s"),
+        (dict(dt_ctrl=0.0), "dt_ctrl"),
+        (dict(dt_ctrl=-0.1), "dt_ctrl"),
+        (dict(T=0.0), "T"),
+        (dict(T=0.05), "T"),
+        (dict(substeps=0), "substeps"),
+        (dict(substeps=2.5), "substeps"),
         (dict(sampling="linear"), "sampling"),
         (dict(strategy_code=np.array([0, 1, 7, 0])), "strategy_code"),
         (dict(strategy_code=np.array([0, 1])), "strategy_code"),
@@ -322,8 +412,16 @@ def test_bad_inputs(tflow):
 def test_progress_reports(tflow):
     _, flow = tflow
     seen = []
-    simulate(flow, _pos0(3), 0.5, 1.0, 0.001, substeps=1, t_start=0.0,
-             progress=lambda done, total: seen.append((done, total)))
+    simulate(
+        flow,
+        _pos0(3),
+        0.5,
+        1.0,
+        0.001,
+        substeps=1,
+        t_start=0.0,
+        progress=lambda done, total: seen.append((done, total)),
+    )
     assert len(seen) >= 2 and seen[-1][0] == pytest.approx(seen[-1][1])
     assert all(a[0] < b[0] for a, b in zip(seen, seen[1:]))
     res = simulate(flow, _pos0(3), 0.5, 0.1, 0.05, substeps=2, t_start=0.0, progress=True)
@@ -349,8 +447,25 @@ def test_kernel_split_calls_bit_identical(tflow):
         hd = np.zeros((3, n))
         k0 = 0
         for m in splits:
-            advance_local(args, pos, hist, nh, 0.1, k0, m, 0.07, 3, 0.4, code, param, 0, ctrl,
-                          hd, False, *empty)
+            advance_local(
+                args,
+                pos,
+                hist,
+                nh,
+                0.1,
+                k0,
+                m,
+                0.07,
+                3,
+                0.4,
+                code,
+                param,
+                0,
+                ctrl,
+                hd,
+                False,
+                *empty,
+            )
             k0 += m
         out.append(pos)
     assert np.array_equal(out[0], out[1])
@@ -375,11 +490,18 @@ def test_paper_mode_integrates_the_frozen_model_exactly(substeps):
     nh = np.zeros(n, np.int64)
     start = pos.copy()
     empty = (np.empty((0, 3, n)), np.empty((0, 3, n), np.float32), np.empty((0, n), np.float32))
-    advance_interval(fb, pos, hist, nh, 0.0, dt, substeps, v_s, hd, NO_AIM, 1, ctrl, False,
-                     *empty, 0)
+    advance_interval(
+        fb, pos, hist, nh, 0.0, dt, substeps, v_s, hd, NO_AIM, 1, ctrl, False, *empty, 0
+    )
     for i in range(n):
         A = ctrl[i, 3:12].reshape(3, 3)
         b = ctrl[i, 0:3] + v_s * hd[:, i]
-        sol = solve_ivp(lambda t, y: A @ y + b, (0, dt), np.zeros(3), rtol=1e-12, atol=1e-14,
-                        method="DOP853")
+        sol = solve_ivp(
+            lambda t, y, A=A, b=b: A @ y + b,
+            (0, dt),
+            np.zeros(3),
+            rtol=1e-12,
+            atol=1e-14,
+            method="DOP853",
+        )
         assert np.allclose(pos[:, i] - start[:, i], sol.y[:, -1], rtol=1e-10, atol=1e-12)

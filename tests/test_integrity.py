@@ -1,6 +1,7 @@
 """Data integrity: corrupt or non-finite flow data stops with a message naming file and
 frame (or time, swimmer and position), results are never written with non-finite chi_z, a
 user's store is only read, and killed jobs' temporaries are cleaned (issue 6)."""
+
 import json
 import os
 import shutil
@@ -16,9 +17,19 @@ from turbnav.fields import GridFlow
 from turbnav.flowcard import check_card, compute_flow_card, override_note
 from turbnav.flowstage import card_for_store
 from turbnav.integrate import NonFiniteFlowError, simulate
-from turbnav.store import (FlowStoreError, FlowStoreWriter, NonFiniteDataError, StoreFlow,
-                           atomic_path, clean_stale_outputs, frame_crc32, open_flow_store,
-                           store_fingerprint, verify_flow_store, write_dataset_atomic)
+from turbnav.store import (
+    FlowStoreError,
+    FlowStoreWriter,
+    NonFiniteDataError,
+    StoreFlow,
+    atomic_path,
+    clean_stale_outputs,
+    frame_crc32,
+    open_flow_store,
+    store_fingerprint,
+    verify_flow_store,
+    write_dataset_atomic,
+)
 
 N, NT, DT = 8, 6, 0.25
 L = 2 * np.pi
@@ -41,8 +52,9 @@ def smooth_frames(n=N, nt=NT, seed=0):
 
 def write_store(path, frames=None, nu=0.05):
     frames = smooth_frames() if frames is None else frames
-    with FlowStoreWriter(path, n=frames.shape[-1], box_size=L, viscosity=nu, source="test",
-                         provenance={"test": True}) as w:
+    with FlowStoreWriter(
+        path, n=frames.shape[-1], box_size=L, viscosity=nu, source="test", provenance={"test": True}
+    ) as w:
         for i, f in enumerate(frames):
             w.write_frame(i, 1.0 + i * DT, f)
     return frames
@@ -68,13 +80,15 @@ def poke_nan(store, j, start=0, count=5):
 
 # ---- the store: completeness, finiteness, checksums -------------------------------------
 
+
 def test_checksums_recorded_at_write_time(store):
     ds = open_flow_store(store)
     crcs = ds.attrs["frame_crc32"]
     vel = ds["velocity"].values
     assert len(crcs) == NT
-    assert all(c == zlib.crc32(np.ascontiguousarray(vel[j], "<f4").tobytes())
-               for j, c in enumerate(crcs))
+    assert all(
+        c == zlib.crc32(np.ascontiguousarray(vel[j], "<f4").tobytes()) for j, c in enumerate(crcs)
+    )
     assert verify_flow_store(store)["frames"] == NT
 
 
@@ -158,6 +172,7 @@ def test_writer_refuses_non_finite_frames(tmp_path):
 
 # ---- the card: computed from verified frames, never written into the store ------------------
 
+
 def test_card_of_read_only_user_store_goes_elsewhere(store, tmp_path):
     before = store_fingerprint(store)
     stamps = {p: p.stat().st_mtime_ns for p in Path(store).rglob("*")}
@@ -207,21 +222,23 @@ def test_override_note_in_titles():
 
 # ---- the store fingerprint -------------------------------------------------------------------
 
+
 def test_fingerprint_follows_content(store, tmp_path):
     cache = tmp_path / "fp.json"
     a = store_fingerprint(store, cache=cache)
     assert a["files"] > NT and cache.exists()
-    assert store_fingerprint(store, cache=cache) == a            # cached: same answer
+    assert store_fingerprint(store, cache=cache) == a  # cached: same answer
     copy = tmp_path / "copy.zarr"
-    shutil.copytree(store, copy)                                 # a plain copy: same content
+    shutil.copytree(store, copy)  # a plain copy: same content
     assert store_fingerprint(copy)["digest"] == a["digest"]
-    poke_nan(store, 1)                                           # a frame rewritten in place
+    poke_nan(store, 1)  # a frame rewritten in place
     b = store_fingerprint(store, cache=cache)
     assert b["digest"] != a["digest"]
     assert store_fingerprint(tmp_path / "nothing")["digest"] == "missing"
 
 
 # ---- the integrator stops on a non-finite flow sample ---------------------------------------
+
 
 def _nan_flow(block):
     frames = smooth_frames(nt=NT)
@@ -231,7 +248,7 @@ def _nan_flow(block):
 
 @pytest.mark.parametrize("record", [True, False])
 def test_simulate_stops_naming_time_swimmer_position(record):
-    flow = _nan_flow(np.s_[3])                 # frame 3 (t = 1.75) entirely NaN
+    flow = _nan_flow(np.s_[3])  # frame 3 (t = 1.75) entirely NaN
     pos0 = np.random.default_rng(1).uniform(0, L, (3, 20))
     with pytest.raises(NonFiniteFlowError) as e:
         simulate(flow, pos0, 0.5, 1.2, 0.05, substeps=4, record=record, t_start=1.0)
@@ -255,7 +272,7 @@ def test_simulate_reports_the_swimmer_near_a_local_nan_block():
         simulate(flow, pos0, 0.0, 1.0, 0.05, substeps=4, t_start=1.0)
     msg = str(e.value)
     xyz = np.array([float(v) for v in msg.split("position (")[1].split(")")[0].split(",")])
-    d = (xyz - 4 * dx + L / 2) % L - L / 2     # periodic distance to the bad node
+    d = (xyz - 4 * dx + L / 2) % L - L / 2  # periodic distance to the bad node
     assert np.all(np.abs(d) < 2 * dx + 1e-9), (xyz, msg)
 
 
@@ -267,6 +284,7 @@ def test_simulate_clean_flow_is_unaffected():
 
 
 # ---- Flow.evaluate contract ------------------------------------------------------------------
+
 
 def test_far_positions_rejected_not_nan():
     flow = GridFlow(smooth_frames(), 1.0 + DT * np.arange(NT), box_size=L)
@@ -292,9 +310,11 @@ def test_store_flow_accepts_per_point_times(store):
 
 # ---- written results -------------------------------------------------------------------------
 
+
 def _run_ds(chi):
-    return xr.Dataset({"chi_z": (("trajectory",), np.asarray(chi, dtype=float))},
-                      attrs={"threshold_chi_z": 0.1})
+    return xr.Dataset(
+        {"chi_z": (("trajectory",), np.asarray(chi, dtype=float))}, attrs={"threshold_chi_z": 0.1}
+    )
 
 
 def test_non_finite_chi_never_written(tmp_path):
@@ -313,8 +333,9 @@ def test_non_finite_chi_never_written(tmp_path):
 
 # ---- temporaries of killed jobs --------------------------------------------------------------
 
+
 def _dead_pid():
-    pid = 2 ** 22 - 7
+    pid = 2**22 - 7
     while True:
         try:
             os.kill(pid, 0)
@@ -333,9 +354,9 @@ def test_leftover_temporaries_cleaned_when_rule_runs_again(tmp_path):
     (stale / "sub" / "big").write_bytes(b"x" * 1000)
     old = tmp_path / f"vs1.zarr.old-{dead}"
     old.mkdir()
-    live = tmp_path / f"vs1.zarr.tmp-{os.getppid()}"   # a live writer's: kept
+    live = tmp_path / f"vs1.zarr.tmp-{os.getppid()}"  # a live writer's: kept
     live.mkdir()
-    other = tmp_path / f"vs10.zarr.tmp-{dead}"          # another output's: kept
+    other = tmp_path / f"vs10.zarr.tmp-{dead}"  # another output's: kept
     other.mkdir()
     write_dataset_atomic(_run_ds([0.1]), final)
     assert final.exists() and not stale.exists() and not old.exists()

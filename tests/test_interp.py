@@ -43,8 +43,11 @@ def bound_A(modes, dx):
     out = np.empty((3, 3))
     for j in range(3):
         a, b = [q for q in range(3) if q != j]
-        g = (k[:, j] ** 4 * dx**3 / 12 + (9 / 16) * k[:, j] ** 5 * dx**4 / 120
-             + (2 / dx) * (e[:, a] + 1.25 * e[:, b]))
+        g = (
+            k[:, j] ** 4 * dx**3 / 12
+            + (9 / 16) * k[:, j] ** 5 * dx**4 / 120
+            + (2 / dx) * (e[:, a] + 1.25 * e[:, b])
+        )
         out[:, j] = amp.T @ g + 4 * EPS32 * amp.sum(0) * (2 / dx) * 1.25**2
     return out
 
@@ -81,9 +84,11 @@ def test_accuracy_random_field(field, grids, points):
         dA = np.abs(A - Ae)
         bu = bound_u(field, L / n)
         bA = bound_A(field, L / n)
-        print(f"\n{n}^3: rms|du|/u_rms = {rms(u - ue, 0) / u_rms:.3e}, max|du| = {du.max():.3e} "
-              f"(bound {bu.max():.3e}); rms|dA|/A_rms = {rms(A - Ae, (0, 1)) / A_rms:.3e}, "
-              f"max|dA| = {dA.max():.3e} (bound {bA.max():.3e})")
+        print(
+            f"\n{n}^3: rms|du|/u_rms = {rms(u - ue, 0) / u_rms:.3e}, max|du| = {du.max():.3e} "
+            f"(bound {bu.max():.3e}); rms|dA|/A_rms = {rms(A - Ae, (0, 1)) / A_rms:.3e}, "
+            f"max|dA| = {dA.max():.3e} (bound {bA.max():.3e})"
+        )
         assert np.all(du.max(axis=1) <= bu)
         assert np.all(dA.max(axis=2) <= bA)
     # the scheme is much better than the bound says in relative terms at 64^3
@@ -102,8 +107,10 @@ def test_convergence_orders(field, grids, points):
         err[n] = (rms(u - ue, 0), rms(A - Ae, (0, 1)))
     r_u = err[32][0] / err[64][0]
     r_A = err[32][1] / err[64][1]
-    print(f"\nratio 16->32: u {err[16][0] / err[32][0]:.2f} A {err[16][1] / err[32][1]:.2f}; "
-          f"32->64: u {r_u:.2f} A {r_A:.2f}")
+    print(
+        f"\nratio 16->32: u {err[16][0] / err[32][0]:.2f} A {err[16][1] / err[32][1]:.2f}; "
+        f"32->64: u {r_u:.2f} A {r_A:.2f}"
+    )
     assert r_u > 12
     assert r_A > 6
 
@@ -124,7 +131,11 @@ def test_trace_solenoidal(field, grids, points):
 
 @pytest.mark.parametrize("name", ["taylor_green", "abc"])
 def test_analytic_flows_on_grid(name):
-    modes = analytic.taylor_green(1.0, 1.0) if name == "taylor_green" else analytic.abc_flow(1.0, 0.7, 0.4)
+    modes = (
+        analytic.taylor_green(1.0, 1.0)
+        if name == "taylor_green"
+        else analytic.abc_flow(1.0, 0.7, 0.4)
+    )
     n = 32
     fr = analytic.sample_on_grid(modes, n, [0.0])
     rng = np.random.default_rng(3)
@@ -154,7 +165,15 @@ def test_periodic_wrap_faces_and_corners(field, n):
     # a shifted node (x = 0 -> x + L) may round into either neighbouring cell: compare A only
     # off the nodes; u is continuous and compared everywhere.
     on_node = (X == 0) | (Y == 0) | (Z == 0)
-    for sx, sy, sz in [(1, 0, 0), (0, -1, 0), (0, 0, 3), (-1, 1, -1), (3, 3, 3), (-3, -1, 2), (-7, 11, 5)]:
+    for sx, sy, sz in [
+        (1, 0, 0),
+        (0, -1, 0),
+        (0, 0, 3),
+        (-1, 1, -1),
+        (3, 3, 3),
+        (-3, -1, 2),
+        (-7, 11, 5),
+    ]:
         u1, A1 = fields.grid_eval(fr, 0.0, 1.0, L, 0.0, X + sx * L, Y + sy * L, Z + sz * L)
         assert np.max(np.abs(u1 - u0)) < 1e-11
         assert np.max(np.abs(A1 - A0)[:, :, ~on_node]) < 1e-9
@@ -238,7 +257,7 @@ def test_linear_in_time_field_reproduced():
         uU, AU = fields.modes_eval(U, 0.0, x, y, z)
         uV, AV = fields.modes_eval(V, 0.0, x, y, z)
         both = np.concatenate([U, V])
-        both[len(U):, 3:9] *= s * dt
+        both[len(U) :, 3:9] *= s * dt
         assert np.all(np.abs(u - (uU + s * dt * uV)).max(axis=1) <= bound_u(both, L / n) + 1e-6)
         assert np.all(np.abs(A - (AU + s * dt * AV)).max(axis=2) <= bound_A(both, L / n) + 1e-5)
     const = np.stack([np.full((3, 8, 8, 8), 1.0), np.full((3, 8, 8, 8), 2.0)]).astype(np.float32)
@@ -298,8 +317,13 @@ def test_kernel_clamps_and_nan(timed):
     interp.grid_eval_point(fr, 0.5, 0.3, n / L, 1.1, 0.3, 0.2, 0.1, True, ref)
     interp.grid_eval_point(fr, 0.5, 0.3, n / L, 1e6, 0.3, 0.2, 0.1, True, out)
     assert np.array_equal(out, ref)
-    for bad in [(np.nan, 0.3, 0.2, 0.1), (0.6, np.inf, 0.2, 0.1), (0.6, 0.3, -np.inf, 0.1),
-                (0.6, 0.3, 0.2, 1e300), (np.inf, 0.3, 0.2, 0.1)]:
+    for bad in [
+        (np.nan, 0.3, 0.2, 0.1),
+        (0.6, np.inf, 0.2, 0.1),
+        (0.6, 0.3, -np.inf, 0.1),
+        (0.6, 0.3, 0.2, 1e300),
+        (np.inf, 0.3, 0.2, 0.1),
+    ]:
         interp.grid_eval_point(fr, 0.5, 0.3, n / L, *bad, True, out)
         assert np.all(np.isnan(out))
     # want_grad False leaves out[3:] untouched

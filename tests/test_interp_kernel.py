@@ -37,15 +37,18 @@ def _points(n, rng, npts):
     q = rng.uniform(-3 * L, 4 * L, (3, npts))
     i = rng.integers(-2 * n, 3 * n, (3, npts))
     faces = i * dx
-    special = np.concatenate([
-        faces,  # exactly on nodes (in all three directions at once)
-        faces * (1 + 1e-15),
-        faces - 1e-13,
-        np.where(rng.random((3, npts)) < 0.5, faces, q),  # on a face in some directions
-        rng.uniform(-2 * dx, 2 * dx, (3, npts)),  # around the seam at 0 = L
-        rng.uniform(L - 3 * dx, L, (3, npts)),  # last cells: stencil wraps in x
-        rng.uniform(-3 * dx, 0, (3, npts)) - 5 * L,
-    ], axis=1)
+    special = np.concatenate(
+        [
+            faces,  # exactly on nodes (in all three directions at once)
+            faces * (1 + 1e-15),
+            faces - 1e-13,
+            np.where(rng.random((3, npts)) < 0.5, faces, q),  # on a face in some directions
+            rng.uniform(-2 * dx, 2 * dx, (3, npts)),  # around the seam at 0 = L
+            rng.uniform(L - 3 * dx, L, (3, npts)),  # last cells: stencil wraps in x
+            rng.uniform(-3 * dx, 0, (3, npts)) - 5 * L,
+        ],
+        axis=1,
+    )
     pts = np.concatenate([q, special], axis=1)
     return pts
 
@@ -57,8 +60,9 @@ def _compare(frames, t_first, dt, pts, t, want_grad):
     new = np.full((N, 12), 7.0)
     ref = np.full((N, 12), 7.0)
     _eval_all(interp.grid_eval_point, frames, t_first, dt, inv_dx, t, *pts, want_grad, new)
-    _eval_all(interp.grid_eval_point_reference, frames, t_first, dt, inv_dx, t, *pts,
-              want_grad, ref)
+    _eval_all(
+        interp.grid_eval_point_reference, frames, t_first, dt, inv_dx, t, *pts, want_grad, ref
+    )
     vmax = float(np.max(np.abs(frames)))
     tol_u = 24 * EPS64 * 1.25**3 * vmax
     tol_A = 24 * EPS64 * 1.25**2 * 2 * inv_dx * vmax
@@ -107,8 +111,14 @@ def test_new_kernel_nan_and_clamp_like_reference():
     n = 8
     rng = np.random.default_rng(3)
     frames = rng.uniform(-1, 1, (3, 3, n, n, n)).astype(np.float32)
-    bad = [(np.nan, 0.3, 0.2, 0.1), (0.5, np.inf, 0.2, 0.1), (0.5, 0.3, -np.inf, 0.1),
-           (0.5, 0.3, 0.2, 1e300), (-100.0, 0.3, 0.2, 0.1), (1e6, 0.3, 0.2, 0.1)]
+    bad = [
+        (np.nan, 0.3, 0.2, 0.1),
+        (0.5, np.inf, 0.2, 0.1),
+        (0.5, 0.3, -np.inf, 0.1),
+        (0.5, 0.3, 0.2, 1e300),
+        (-100.0, 0.3, 0.2, 0.1),
+        (1e6, 0.3, 0.2, 0.1),
+    ]
     for t, x, y, z in bad:
         for grad in (True, False):
             o1 = np.full(12, 7.0)

@@ -1,6 +1,7 @@
 """JHTDB flow source, all offline: a fake client with givernylocal's interface serving an
 analytic periodic flow, a local HTTP stub for the real client, SQLite cache, retries, token
 hygiene, cutout conversion, config start-up checks and the cost estimate."""
+
 from __future__ import annotations
 
 import json
@@ -49,9 +50,14 @@ def modes():
 def make(modes, token=TOKEN, sleeps=None, retry=None, **flow_kw):
     fake = FakeGiverny(ModeFlow(modes))
     sl = sleeps if sleeps is not None else []
-    svc = JHTDBService(DATASET, token, client=fake, sleep=sl.append,
-                       retry=retry or RetryPolicy(max_attempts=4, base_delay_s=1.0,
-                                                  max_delay_s=8.0, min_split_points=2))
+    svc = JHTDBService(
+        DATASET,
+        token,
+        client=fake,
+        sleep=sl.append,
+        retry=retry
+        or RetryPolicy(max_attempts=4, base_delay_s=1.0, max_delay_s=8.0, min_split_points=2),
+    )
     return fake, svc, JHTDBFlow(svc, **flow_kw)
 
 
@@ -64,10 +70,11 @@ TOL = 2e-6
 # JHTDBFlow against the exact flow
 # ---------------------------------------------------------------------------------------
 
+
 def test_flow_exact_in_order_across_batches_and_wrap(modes):
     fake, svc, flow = make(modes, max_points=7)
     rng = np.random.default_rng(1)
-    p = rng.uniform(-20.0, 20.0, (3, 31))          # unwrapped, well outside [0, 2pi)
+    p = rng.uniform(-20.0, 20.0, (3, 31))  # unwrapped, well outside [0, 2pi)
     u, A = flow.evaluate(0.7, p[0], p[1], p[2])
     ue, Ae = ModeFlow(modes).evaluate(0.7, p[0], p[1], p[2])
     assert np.max(np.abs(u - ue)) < TOL and np.max(np.abs(A - Ae)) < TOL
@@ -76,8 +83,10 @@ def test_flow_exact_in_order_across_batches_and_wrap(modes):
     # ceil(31 / 7) = 5 batches per quantity, one request each (pchip on the server)
     assert len(fake.calls) == 10 and all(c["n"] <= 7 for c in fake.calls)
     assert {c["tint"] for c in fake.calls} == {"pchip"}
-    assert {(c["sop"], c["sint"]) for c in fake.calls} == {("field", "lag4"),
-                                                           ("gradient", "fd4lag4")}
+    assert {(c["sop"], c["sint"]) for c in fake.calls} == {
+        ("field", "lag4"),
+        ("gradient", "fd4lag4"),
+    }
     # periodic images give the same answer (wrapped before the query)
     shift = 2 * np.pi * np.array([[3.0], [-2.0], [5.0]])
     u2, A2 = flow.evaluate(0.7, *(p + shift))
@@ -157,6 +166,7 @@ def test_fake_enforces_client_limits(modes):
 # contract: the real client against a local HTTP stub returns what the fake returns
 # ---------------------------------------------------------------------------------------
 
+
 @pytest.fixture
 def real_client(monkeypatch, modes):
     tt = pytest.importorskip("givernylocal.turbulence_toolkit")
@@ -183,8 +193,9 @@ def real_client(monkeypatch, modes):
 
 def test_contract_real_getdata_matches_fake(real_client, tmp_path):
     tt, fake, stub = real_client
-    cube = tt.turb_dataset(DATASET, str(tmp_path / "client"), TOKEN,
-                           json_url=stub.base + "/meta.json")
+    cube = tt.turb_dataset(
+        DATASET, str(tmp_path / "client"), TOKEN, json_url=stub.base + "/meta.json"
+    )
     pts = np.random.default_rng(4).uniform(-3, 9, (6, 3))
     fcube = fake.turb_dataset(DATASET, "x", TOKEN)
     for tint, sint, sop in (("none", "lag4", "field"), ("pchip", "fd4lag4", "gradient")):
@@ -192,8 +203,11 @@ def test_contract_real_getdata_matches_fake(real_client, tmp_path):
         mine = fake.getData(fcube, "velocity", 1.25, tint, sint, sop, pts, verbose=False)
         assert isinstance(real, list) and len(real) == len(mine) == 1
         r, m = real[0], mine[0]
-        assert list(r.columns) == list(m.columns) == list(
-            VELOCITY_COLUMNS if sop == "field" else GRADIENT_COLUMNS)
+        assert (
+            list(r.columns)
+            == list(m.columns)
+            == list(VELOCITY_COLUMNS if sop == "field" else GRADIENT_COLUMNS)
+        )
         assert list(r.dtypes) == list(m.dtypes) == [np.dtype(np.float32)] * r.shape[1]
         assert r.index.name == m.index.name == "index" and list(r.index) == list(m.index)
         assert np.array_equal(r.to_numpy(), m.to_numpy())
@@ -208,28 +222,40 @@ def test_contract_real_getdata_matches_fake(real_client, tmp_path):
 def test_contract_real_client_through_flow_and_errors(real_client, tmp_path):
     tt, fake, stub = real_client
     sleeps = []
-    svc = JHTDBService(DATASET, TOKEN, client=tt, output_path=str(tmp_path / "client"),
-                       json_url=stub.base + "/meta.json", sleep=sleeps.append,
-                       retry=RetryPolicy(max_attempts=3, base_delay_s=0.5))
+    svc = JHTDBService(
+        DATASET,
+        TOKEN,
+        client=tt,
+        output_path=str(tmp_path / "client"),
+        json_url=stub.base + "/meta.json",
+        sleep=sleeps.append,
+        retry=RetryPolicy(max_attempts=3, base_delay_s=0.5),
+    )
     flow = JHTDBFlow(svc, AnswerCache(tmp_path / "c.sqlite"), max_points=4)
     p = np.random.default_rng(5).uniform(0, 2 * np.pi, (3, 10))
-    stub.fail_with = [503]                     # the real client's "HTTP Error 503" is retried
+    stub.fail_with = [503]  # the real client's "HTTP Error 503" is retried
     u, A = flow.evaluate(2.0, *p)
     ue, Ae = ModeFlow(fake.flow.modes).evaluate(2.0, *p)
     assert np.max(np.abs(u - ue)) < TOL and np.max(np.abs(A - Ae)) < TOL
     assert len(sleeps) == 1
-    stub.fail_with = [401]                     # ... a 401 is not
+    stub.fail_with = [401]  # ... a 401 is not
     with pytest.raises(AuthError) as ei:
         flow.evaluate(2.5, *p)
     assert TOKEN not in str(ei.value) and len(sleeps) == 1
     # a real connection error (nothing listens there) carries the URL with the token
-    svc_dead = JHTDBService(DATASET, TOKEN, client=tt, output_path=str(tmp_path / "client"),
-                            json_url=stub.base + "/meta.json", sleep=sleeps.append,
-                            retry=RetryPolicy(max_attempts=2, base_delay_s=0.5,
-                                              min_split_points=100))
+    svc_dead = JHTDBService(
+        DATASET,
+        TOKEN,
+        client=tt,
+        output_path=str(tmp_path / "client"),
+        json_url=stub.base + "/meta.json",
+        sleep=sleeps.append,
+        retry=RetryPolicy(max_attempts=2, base_delay_s=0.5, min_split_points=100),
+    )
     svc_dead.cube()
     tt.requests.post = lambda url, *a, **k: tt.requests.Session().post(
-        url.replace("https://web.idies.jhu.edu", "http://127.0.0.1:9"), *a, **k)
+        url.replace("https://web.idies.jhu.edu", "http://127.0.0.1:9"), *a, **k
+    )
     with pytest.raises(ServiceUnavailable) as ei:
         JHTDBFlow(svc_dead).evaluate(2.0, *p)
     text = "".join(traceback.format_exception(ei.value))
@@ -242,8 +268,9 @@ def test_contract_real_getcutout_converts(real_client, tmp_path):
     from turbnav.jhtdb.cutout import cutout_to_frames
 
     tt, fake, stub = real_client
-    cube = tt.turb_dataset(DATASET, str(tmp_path / "client"), TOKEN,
-                           json_url=stub.base + "/meta.json")
+    cube = tt.turb_dataset(
+        DATASET, str(tmp_path / "client"), TOKEN, json_url=stub.base + "/meta.json"
+    )
     ranges = np.array([[3, 8], [1, 6], [10, 15], [2, 3]])
     strides = np.array([1, 1, 1, 1])
     real = tt.getCutout(cube, "velocity", ranges, strides, verbose=False)
@@ -267,14 +294,27 @@ def test_contract_real_getcutout_converts(real_client, tmp_path):
 # cache and resume
 # ---------------------------------------------------------------------------------------
 
+
 def _runs(n_per=(5, 4)):
     from turbnav.jhtdb.driver import LockstepRun
 
     rng = np.random.default_rng(6)
-    return [LockstepRun("cga", 0.4, rng.uniform(0, 2 * np.pi, (3, n_per[0])),
-                        np.full(n_per[0], 1), np.full(n_per[0], 0.6)),
-            LockstepRun("surf", 0.4, rng.uniform(0, 2 * np.pi, (3, n_per[1])),
-                        np.full(n_per[1], 2), np.full(n_per[1], 0.2))]
+    return [
+        LockstepRun(
+            "cga",
+            0.4,
+            rng.uniform(0, 2 * np.pi, (3, n_per[0])),
+            np.full(n_per[0], 1),
+            np.full(n_per[0], 0.6),
+        ),
+        LockstepRun(
+            "surf",
+            0.4,
+            rng.uniform(0, 2 * np.pi, (3, n_per[1])),
+            np.full(n_per[1], 2),
+            np.full(n_per[1], 0.2),
+        ),
+    ]
 
 
 def _drive(flow, n_ctrl=6):
@@ -290,9 +330,18 @@ def test_lockstep_matches_simulate_paper_mode(modes):
     mf = ModeFlow(modes)
     res = _drive(mf)
     for r, run in zip(res, _runs()):
-        ref = simulate(mf, run.pos0, run.v_s, 6 * 0.05, 0.05, substeps=4,
-                       strategy_code=run.code, strategy_param=run.param, sampling="paper",
-                       t_start=0.1)
+        ref = simulate(
+            mf,
+            run.pos0,
+            run.v_s,
+            6 * 0.05,
+            0.05,
+            substeps=4,
+            strategy_code=run.code,
+            strategy_param=run.param,
+            sampling="paper",
+            t_start=0.1,
+        )
         for k in ("times", "pos", "vel", "nz"):
             assert np.array_equal(r[k], ref[k]), k
 
@@ -332,11 +381,24 @@ def test_cache_key_is_exactly_the_request():
     k0, d = request_key(DATASET, "velocity", "field", "lag4", "pchip", 1.0, p)
     assert d["n_points"] == 2 and "0.10000000" not in json.dumps(d)
     same = request_key(DATASET, "velocity", "field", "lag4", "pchip", 1.0, p + 1e-11)[0]
-    assert same == k0                      # identical bytes on the wire ("%.8f")
-    for change in (dict(t=1.0 + 1e-12), dict(op="gradient"), dict(sm="lag6"), dict(tm="none"),
-                   dict(pts=p + 1e-8), dict(pts=p[::-1])):
-        k = request_key(DATASET, "velocity", change.get("op", "field"), change.get("sm", "lag4"),
-                        change.get("tm", "pchip"), change.get("t", 1.0), change.get("pts", p))[0]
+    assert same == k0  # identical bytes on the wire ("%.8f")
+    for change in (
+        dict(t=1.0 + 1e-12),
+        dict(op="gradient"),
+        dict(sm="lag6"),
+        dict(tm="none"),
+        dict(pts=p + 1e-8),
+        dict(pts=p[::-1]),
+    ):
+        k = request_key(
+            DATASET,
+            "velocity",
+            change.get("op", "field"),
+            change.get("sm", "lag4"),
+            change.get("tm", "pchip"),
+            change.get("t", 1.0),
+            change.get("pts", p),
+        )[0]
         assert k != k0, change
 
 
@@ -344,17 +406,20 @@ def test_cache_key_is_exactly_the_request():
 # retries, splitting, token hygiene
 # ---------------------------------------------------------------------------------------
 
+
 def test_retries_transient_errors_with_backoff(modes):
     sleeps = []
-    fake, svc, flow = make(modes, sleeps=sleeps,
-                           retry=RetryPolicy(max_attempts=5, base_delay_s=1.0, max_delay_s=3.0,
-                                             jitter=0.5))
+    fake, svc, flow = make(
+        modes,
+        sleeps=sleeps,
+        retry=RetryPolicy(max_attempts=5, base_delay_s=1.0, max_delay_s=3.0, jitter=0.5),
+    )
     fake.script = ["503", "conn", "unfilled", "timeout"]
     p = np.random.default_rng(7).uniform(0, 6, (3, 3))
     u, _ = flow.evaluate(0.5, *p, want_grad=False)
     assert np.max(np.abs(u - ModeFlow(modes).evaluate(0.5, *p)[0])) < TOL
     assert svc.requests == 5 and len(sleeps) == 4
-    caps = [1.0, 2.0, 3.0, 3.0]            # min(max_delay, base 2^k), jitter in [0.5, 1] x cap
+    caps = [1.0, 2.0, 3.0, 3.0]  # min(max_delay, base 2^k), jitter in [0.5, 1] x cap
     assert all(0.5 * c <= s <= c for s, c in zip(sleeps, caps))
 
 
@@ -370,17 +435,20 @@ def test_client_errors_are_not_retried(modes, kind, cls):
 
 def test_failed_batch_is_split_before_giving_up(modes, tmp_path):
     sleeps = []
-    fake, svc, _ = make(modes, sleeps=sleeps,
-                        retry=RetryPolicy(max_attempts=2, base_delay_s=1.0, min_split_points=2))
+    fake, svc, _ = make(
+        modes,
+        sleeps=sleeps,
+        retry=RetryPolicy(max_attempts=2, base_delay_s=1.0, min_split_points=2),
+    )
     flow = JHTDBFlow(svc, AnswerCache(tmp_path / "s.sqlite"))
-    fake.script = ["503", "503"]               # the 8-point batch fails twice ...
+    fake.script = ["503", "503"]  # the 8-point batch fails twice ...
     p = np.random.default_rng(8).uniform(0, 6, (3, 8))
     u, _ = flow.evaluate(0.5, *p, want_grad=False)  # ... its halves succeed
     assert [c["n"] for c in fake.calls] == [8, 8, 4, 4]
     assert np.max(np.abs(u - ModeFlow(modes).evaluate(0.5, *p)[0])) < TOL
     fake.calls.clear()
     flow2 = JHTDBFlow(svc, AnswerCache(tmp_path / "s.sqlite"))
-    flow2.evaluate(0.5, *p, want_grad=False)   # the whole batch's key was stored too
+    flow2.evaluate(0.5, *p, want_grad=False)  # the whole batch's key was stored too
     assert fake.calls == []
     # below the split floor it gives up with a clear message
     fake.script = ["503"] * 20
@@ -399,14 +467,28 @@ def test_token_never_leaks(modes, tmp_path, caplog, capsys):
     # retried failures whose messages and contexts carry the token, then a 401
     fake.script = ["conn", "503", "timeout", "unfilled"]
     out = [tmp_path / "vs0.5" / n for n in ("up-0.zarr", "cga-30.zarr", "surf-0.5.zarr")]
-    speed_job(cfg, [str(p) for p in out], tmp_path / "cache.sqlite", client=fake,
-              environ=env, progress=True, sleep=lambda s: None)
+    speed_job(
+        cfg,
+        [str(p) for p in out],
+        tmp_path / "cache.sqlite",
+        client=fake,
+        environ=env,
+        progress=True,
+        sleep=lambda s: None,
+    )
     texts = []
     for script in (["conn"] * 10, ["401"]):
         fake.script = list(script)
         with pytest.raises(JHTDBError) as ei:
-            speed_job(cfg, [str(tmp_path / "vs0.7" / "up-0.zarr")], tmp_path / "c2.sqlite",
-                      client=fake, environ=env, progress=True, sleep=lambda s: None)
+            speed_job(
+                cfg,
+                [str(tmp_path / "vs0.7" / "up-0.zarr")],
+                tmp_path / "c2.sqlite",
+                client=fake,
+                environ=env,
+                progress=True,
+                sleep=lambda s: None,
+            )
         e = ei.value
         assert e.__cause__ is None and e.__suppress_context__
         texts += [str(e), repr(e), "".join(traceback.format_exception(e))]
@@ -415,8 +497,15 @@ def test_token_never_leaks(modes, tmp_path, caplog, capsys):
     for kind in ("conn", "401"):
         fake.script = [kind]
         try:
-            fake.getData(fake.turb_dataset(DATASET, "x", TOKEN), "velocity", 1.0, "none", "lag4",
-                         "field", np.zeros((1, 3)))
+            fake.getData(
+                fake.turb_dataset(DATASET, "x", TOKEN),
+                "velocity",
+                1.0,
+                "none",
+                "lag4",
+                "field",
+                np.zeros((1, 3)),
+            )
         except Exception as e:  # noqa: BLE001
             raw.append("".join(traceback.format_exception(e)))
     assert all(TOKEN in r for r in raw)
@@ -431,8 +520,10 @@ def test_token_never_leaks(modes, tmp_path, caplog, capsys):
 
 
 def test_redact_patterns():
-    s = ("https://web.idies.jhu.edu/turbulence-svc/values?authToken=abc.def-1&dataset=x "
-         "/cutout/api/local?token=zz9&function=velocity {'auth_token': 'qq'}")
+    s = (
+        "https://web.idies.jhu.edu/turbulence-svc/values?authToken=abc.def-1&dataset=x "
+        "/cutout/api/local?token=zz9&function=velocity {'auth_token': 'qq'}"
+    )
     r = redact(s)
     assert "abc.def-1" not in r and "zz9" not in r and "qq" not in r and "dataset=x" in r
 
@@ -449,6 +540,7 @@ def test_url_logging_silenced(modes, caplog):
 # ---------------------------------------------------------------------------------------
 # workflow jobs, cutout, config, estimate
 # ---------------------------------------------------------------------------------------
+
 
 def _job_config(**jhtdb):
     import yaml
@@ -472,9 +564,15 @@ def test_speed_job_writes_runs_with_exact_flow(modes, tmp_path):
     fake = FakeGiverny(ModeFlow(modes))
     cfg = _job_config()
     out = [str(tmp_path / "vs2" / n) for n in ("up-0.zarr", "cga-45.zarr", "surf-2.zarr")]
-    out.append(str(tmp_path / "vs0.5" / "up-0.zarr"))   # another speed in the same lockstep
-    speed_job(cfg, out, tmp_path / "c.sqlite", client=fake,
-              environ={"JHTDB_AUTH_TOKEN": TOKEN}, progress=None)
+    out.append(str(tmp_path / "vs0.5" / "up-0.zarr"))  # another speed in the same lockstep
+    speed_job(
+        cfg,
+        out,
+        tmp_path / "c.sqlite",
+        client=fake,
+        environ={"JHTDB_AUTH_TOKEN": TOKEN},
+        progress=None,
+    )
     # 0.3 tau_eta / 0.05 tau_eta = 6 intervals: 7 control times including the last
     assert len({round(c["t"], 12) for c in fake.calls}) == 7
     # 4 runs x 6 swimmers = 24 points per control time: 3 batches of <= 10, 2 quantities
@@ -485,9 +583,18 @@ def test_speed_job_writes_runs_with_exact_flow(modes, tmp_path):
     assert ds.attrs["sampling"] == "paper" and ds.attrs["flow_source"] == f"jhtdb:{DATASET}"
     spec = RunSpec("cga", 2.0, 45.0, n_swimmers=6, seed=cfg["swimmers"]["seed"])
     pos0 = initial_positions(6, 2 * np.pi, run_seed(spec.seed, spec.key()))
-    ref = simulate(ModeFlow(modes), pos0, 2.0 * card["u_rms"], 6 * 0.05 * card["tau_eta"],
-                   0.05 * card["tau_eta"], substeps=4, strategy_code=1,
-                   strategy_param=np.deg2rad(45.0), sampling="paper", t_start=0.0)
+    ref = simulate(
+        ModeFlow(modes),
+        pos0,
+        2.0 * card["u_rms"],
+        6 * 0.05 * card["tau_eta"],
+        0.05 * card["tau_eta"],
+        substeps=4,
+        strategy_code=1,
+        strategy_param=np.deg2rad(45.0),
+        sampling="paper",
+        t_start=0.0,
+    )
     assert np.allclose(ds["x"].values, ref.pos[:, 0].T, atol=1e-6, rtol=0)
     assert np.allclose(ds["z"].values, ref.pos[:, 2].T, atol=1e-6, rtol=0)
 
@@ -497,8 +604,7 @@ def test_cutout_conversion_exact_and_resumable(modes, tmp_path):
     from turbnav.store import StoreFlow, open_flow_store
 
     fake = FakeGiverny(ModeFlow(modes), n=16)
-    consts = {"nu": 1.85e-4, "grid_n": 16, "box_size": 2 * np.pi, "dt_frame": 0.002,
-              "t_start": 0.0}
+    consts = {"nu": 1.85e-4, "grid_n": 16, "box_size": 2 * np.pi, "dt_frame": 0.002, "t_start": 0.0}
     svc = JHTDBService(DATASET, TOKEN, client=fake, sleep=lambda s: None)
     cube = fake.turb_dataset(DATASET, "x", TOKEN)
     # a full-grid cutout in the client's format, 3 time indices
@@ -516,24 +622,43 @@ def test_cutout_conversion_exact_and_resumable(modes, tmp_path):
     # download in z-slabs of 5 planes (4 requests per time), killed after 5 requests
     fake.script = [None] * 5 + [KeyboardInterrupt()]
     with pytest.raises(KeyboardInterrupt):
-        download_cutout(svc, tmp_path / "store.zarr", ranges, strides, tmp_path / "parts",
-                        consts, max_points_per_request=5 * 256, log=None)
+        download_cutout(
+            svc,
+            tmp_path / "store.zarr",
+            ranges,
+            strides,
+            tmp_path / "parts",
+            consts,
+            max_points_per_request=5 * 256,
+            log=None,
+        )
     n_before = len(fake.calls)
-    info = download_cutout(svc, tmp_path / "store.zarr", ranges, strides, tmp_path / "parts",
-                           consts, max_points_per_request=5 * 256, log=None)
+    info = download_cutout(
+        svc,
+        tmp_path / "store.zarr",
+        ranges,
+        strides,
+        tmp_path / "parts",
+        consts,
+        max_points_per_request=5 * 256,
+        log=None,
+    )
     assert info["requests"] == 12 and len(fake.calls) - n_before == 12 - 5
     st = open_flow_store(tmp_path / "store.zarr")
     assert np.array_equal(st["velocity"].values, frames)
     assert np.allclose(st["time"].values, [0.004, 0.006, 0.008])
     prov = json.loads(st.attrs["provenance"])
-    assert prov["dataset"] == DATASET and prov["query"]["index_ranges_xyzt_1based_inclusive"][3] == [3, 5]
+    assert prov["dataset"] == DATASET and prov["query"]["index_ranges_xyzt_1based_inclusive"][
+        3
+    ] == [3, 5]
     assert st.attrs["viscosity"] == 1.85e-4 and st.attrs["periodic"] is True
     assert "flow_card" in st.attrs and TOKEN not in json.dumps(dict(st.attrs))
     StoreFlow(tmp_path / "store.zarr").evaluate(0.005, [1.0], [2.0], [3.0])
     # a sub-box is flagged non-periodic, with its origin
     sub = np.array([[3, 10], [5, 12], [1, 8], [1, 2]])
-    info = download_cutout(svc, tmp_path / "sub.zarr", sub, strides, tmp_path / "parts2",
-                           consts, log=None)
+    info = download_cutout(
+        svc, tmp_path / "sub.zarr", sub, strides, tmp_path / "parts2", consts, log=None
+    )
     sa = open_flow_store(tmp_path / "sub.zarr").attrs
     assert info["periodic"] is False and sa["periodic"] is False
     assert np.allclose(json.loads(sa["origin"]), [2 * 2 * np.pi / 16, 4 * 2 * np.pi / 16, 0.0])
@@ -545,8 +670,11 @@ def test_startup_check_names_what_is_missing(monkeypatch):
     from turbnav.jhtdb import settings
 
     cfg = _job_config()
-    monkeypatch.setattr(settings.importlib.util, "find_spec",
-                        lambda name: None if name == "givernylocal" else object())
+    monkeypatch.setattr(
+        settings.importlib.util,
+        "find_spec",
+        lambda name: None if name == "givernylocal" else object(),
+    )
     with pytest.raises(ConfigError) as ei:
         settings.check_startup(cfg, environ={})
     msg = str(ei.value)
@@ -565,8 +693,9 @@ def test_startup_check_names_what_is_missing(monkeypatch):
         settings.check_startup(cfg, environ={"MY_TOKEN": "x"})
     settings.check_startup({"flow": {"source": "dns"}}, environ={})  # no-op
     # cutout mode as the workflow's flow: only a periodic (whole-grid) box
-    cut = _job_config(mode="cutout", cutout={"x": [1, 256], "y": [1, 256], "z": [1, 256],
-                                             "t": [1, 11]})
+    cut = _job_config(
+        mode="cutout", cutout={"x": [1, 256], "y": [1, 256], "z": [1, 256], "t": [1, 11]}
+    )
     with pytest.raises(ConfigError, match="does not cover the whole periodic grid"):
         settings.check_startup(cut, environ={"JHTDB_AUTH_TOKEN": "x"})
     cut["flow"]["jhtdb"]["cutout"].update(x=[1, 1024], y=[1, 1024], z=[1, 1024], stride=8)
@@ -585,8 +714,13 @@ def test_preflight_stops_on_bad_token_or_dead_service(modes, tmp_path):
         check_job(cfg, tmp_path / "p.json", client=fake, environ={"JHTDB_AUTH_TOKEN": "bad"})
     fake.script = ["conn"] * 6
     with pytest.raises(ServiceUnavailable):
-        check_job(cfg, tmp_path / "p.json", client=fake, environ={"JHTDB_AUTH_TOKEN": "good"},
-                  sleep=lambda s: None)
+        check_job(
+            cfg,
+            tmp_path / "p.json",
+            client=fake,
+            environ={"JHTDB_AUTH_TOKEN": "good"},
+            sleep=lambda s: None,
+        )
     assert not (tmp_path / "p.json").exists()
     info = check_job(cfg, tmp_path / "p.json", client=fake, environ={"JHTDB_AUTH_TOKEN": "good"})
     assert info["ok"] and "good" not in (tmp_path / "p.json").read_text()
@@ -596,6 +730,7 @@ def test_preflight_stops_on_bad_token_or_dead_service(modes, tmp_path):
         raise ModuleNotFoundError("No module named 'givernylocal'")
 
     import builtins
+
     real_import = builtins.__import__
 
     def fake_import(name, *a, **k):
@@ -617,15 +752,18 @@ def test_default_config_never_imports_client(tmp_path):
     poison = tmp_path / "poison" / "givernylocal"
     poison.mkdir(parents=True)
     (poison / "__init__.py").write_text("raise RuntimeError('givernylocal imported')\n")
-    code = ("import sys, yaml\n"
-            "import turbnav.jhtdb, turbnav.jhtdb.flow, turbnav.jhtdb.driver, turbnav.jhtdb.jobs\n"
-            "import turbnav.jhtdb.cutout, turbnav.jhtdb.estimate, turbnav.jhtdb.__main__\n"
-            "from turbnav.jhtdb.settings import check_startup\n"
-            "check_startup(yaml.safe_load(open('config/config.yaml')), environ={})\n"
-            "assert 'givernylocal' not in sys.modules\n")
+    code = (
+        "import sys, yaml\n"
+        "import turbnav.jhtdb, turbnav.jhtdb.flow, turbnav.jhtdb.driver, turbnav.jhtdb.jobs\n"
+        "import turbnav.jhtdb.cutout, turbnav.jhtdb.estimate, turbnav.jhtdb.__main__\n"
+        "from turbnav.jhtdb.settings import check_startup\n"
+        "check_startup(yaml.safe_load(open('config/config.yaml')), environ={})\n"
+        "assert 'givernylocal' not in sys.modules\n"
+    )
     env = {"PYTHONPATH": f"{poison.parent}:{ROOT / 'src'}", "PATH": "/usr/bin:/bin"}
-    r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True,
-                       text=True)
+    r = subprocess.run(
+        [sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True, text=True
+    )
     assert r.returncode == 0, r.stderr
 
 
@@ -642,10 +780,24 @@ def test_estimate_paper_profile():
     assert e["points"] == 2 * e["positions"]
     assert e["requests"] == 7 * 4744 * 2
     assert e["seconds"][1000] == pytest.approx(e["points"] / 1000)
-    cfg["flow"]["jhtdb"]["lockstep"] = "all"       # one job: 91000 swimmers per request
+    cfg["flow"]["jhtdb"]["lockstep"] = "all"  # one job: 91000 swimmers per request
     e_all = estimate(cfg, [1000])
     assert e_all["points"] == e["points"] and e_all["requests"] == 4744 * 2
-    r = subprocess.run([sys.executable, "-m", "turbnav.jhtdb", "estimate", "--configfile",
-                        "config/paper.yaml", "--rates", "100", "1000", "10000"], cwd=ROOT,
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "turbnav.jhtdb",
+            "estimate",
+            "--configfile",
+            "config/paper.yaml",
+            "--rates",
+            "100",
+            "1000",
+            "10000",
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 0 and "points/s" in r.stdout and "days" in r.stdout

@@ -1,5 +1,6 @@
 """The JHTDB source through Snakemake, offline: start-up checks and an end-to-end run whose
 answers come from the fake client (flow.jhtdb.fake_client)."""
+
 import os
 import subprocess
 import sys
@@ -8,15 +9,31 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-CONFIGS = [ROOT / "config" / "smoke.yaml", ROOT / "config" / "paper.yaml",
-           ROOT / "tests" / "data" / "jhtdb_smoke.yaml"]
+CONFIGS = [
+    ROOT / "config" / "smoke.yaml",
+    ROOT / "config" / "paper.yaml",
+    ROOT / "tests" / "data" / "jhtdb_smoke.yaml",
+]
 TOKEN = "SECRET-wf-55e1"
 
 
 def snakemake(workdir, *args, env_extra=None, configs=CONFIGS):
-    cmd = [sys.executable, "-m", "snakemake", *args, "-s", str(ROOT / "Snakefile"), "--directory",
-           str(workdir), "--cores", "2", "--resources", "jhtdb=1", "--configfile",
-           *map(str, configs)]
+    cmd = [
+        sys.executable,
+        "-m",
+        "snakemake",
+        *args,
+        "-s",
+        str(ROOT / "Snakefile"),
+        "--directory",
+        str(workdir),
+        "--cores",
+        "2",
+        "--resources",
+        "jhtdb=1",
+        "--configfile",
+        *map(str, configs),
+    ]
     env = {k: v for k, v in os.environ.items() if k != "JHTDB_AUTH_TOKEN"}
     env.update(env_extra or {})
     return subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=1500)
@@ -30,8 +47,9 @@ def test_paper_profile_without_token_stops_at_startup(tmp_path):
 
 
 def test_paper_profile_dry_run_one_job_per_speed(tmp_path):
-    r = snakemake(tmp_path, "-n", configs=CONFIGS[1:2] + [CONFIGS[2]],
-                  env_extra={"JHTDB_AUTH_TOKEN": TOKEN})
+    r = snakemake(
+        tmp_path, "-n", configs=CONFIGS[1:2] + [CONFIGS[2]], env_extra={"JHTDB_AUTH_TOKEN": TOKEN}
+    )
     out = r.stdout + r.stderr
     assert r.returncode == 0, out[-3000:]
     assert "jhtdb_speed" in out and "local_run" not in out and "flow_dns" not in out
@@ -41,11 +59,11 @@ def test_paper_profile_dry_run_one_job_per_speed(tmp_path):
 def test_lockstep_all_is_one_job(tmp_path):
     extra = tmp_path / "all.yaml"
     extra.write_text("flow: {jhtdb: {lockstep: all}}\n")
-    r = snakemake(tmp_path, "-n", configs=CONFIGS + [extra],
-                  env_extra={"JHTDB_AUTH_TOKEN": TOKEN})
+    r = snakemake(tmp_path, "-n", configs=CONFIGS + [extra], env_extra={"JHTDB_AUTH_TOKEN": TOKEN})
     out = r.stdout + r.stderr
     assert r.returncode == 0, out[-3000:]
     import re
+
     assert re.search(r"jhtdb_speed\s+1\n", out) and "local_run" not in out
 
 
@@ -53,8 +71,12 @@ def test_lockstep_all_is_one_job(tmp_path):
 def test_jhtdb_fake_end_to_end(tmp_path):
     r = snakemake(tmp_path, env_extra={"JHTDB_AUTH_TOKEN": TOKEN})
     assert r.returncode == 0, (r.stdout + r.stderr)[-5000:]
-    for f in ("results/figures/fig1.png", "results/local/jhtdbfake/optimum.csv",
-              "results/logs/jhtdb/jhtdbfake/check.log", "results/flow/jhtdbfake/flow_card.json"):
+    for f in (
+        "results/figures/fig1.png",
+        "results/local/jhtdbfake/optimum.csv",
+        "results/logs/jhtdb/jhtdbfake/check.log",
+        "results/flow/jhtdbfake/flow_card.json",
+    ):
         assert (tmp_path / f).stat().st_size > 0, f
     for f in tmp_path.rglob("*"):
         if f.is_file():
@@ -62,6 +84,7 @@ def test_jhtdb_fake_end_to_end(tmp_path):
     assert TOKEN not in r.stdout + r.stderr
     # asking again for a deleted run recomputes its speed's job entirely from the cache
     import shutil
+
     run = "results/local/jhtdbfake/vs2/cga-30.zarr"
     shutil.rmtree(tmp_path / run)
     r2 = snakemake(tmp_path, run, env_extra={"JHTDB_AUTH_TOKEN": TOKEN})
@@ -71,11 +94,19 @@ def test_jhtdb_fake_end_to_end(tmp_path):
 
 
 def test_check_command(tmp_path):
-    base = [sys.executable, "-m", "turbnav.jhtdb", "check", "--configfile",
-            str(ROOT / "config" / "paper.yaml"), str(ROOT / "tests" / "data" / "jhtdb_smoke.yaml")]
+    base = [
+        sys.executable,
+        "-m",
+        "turbnav.jhtdb",
+        "check",
+        "--configfile",
+        str(ROOT / "config" / "paper.yaml"),
+        str(ROOT / "tests" / "data" / "jhtdb_smoke.yaml"),
+    ]
     env = {k: v for k, v in os.environ.items() if k != "JHTDB_AUTH_TOKEN"}
     r = subprocess.run(base, cwd=tmp_path, env=env, capture_output=True, text=True)
     assert r.returncode == 2 and "JHTDB_AUTH_TOKEN" in r.stderr
-    r = subprocess.run(base, cwd=tmp_path, env={**env, "JHTDB_AUTH_TOKEN": TOKEN},
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        base, cwd=tmp_path, env={**env, "JHTDB_AUTH_TOKEN": TOKEN}, capture_output=True, text=True
+    )
     assert r.returncode == 0 and '"ok": true' in r.stdout and TOKEN not in r.stdout + r.stderr

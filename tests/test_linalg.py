@@ -7,6 +7,7 @@ Error bounds, with u = 2^-52 and ||M|| the 1-norm:
 * vs scipy.linalg.expm: <= 1000 u max(1, ||M||), because scipy itself is off by up to
   ~500 u ||M|| on some of these (measured against mpmath), not because of expm3.
 """
+
 import math
 
 import numpy as np
@@ -81,8 +82,9 @@ def test_diagonal_and_rotation():
     assert np.all(got[~np.eye(3, dtype=bool)] == 0.0)
     th = 2.5
     W = np.array([[0.0, -th, 0.0], [th, 0.0, 0.0], [0.0, 0.0, 0.0]])
-    R = np.array([[math.cos(th), -math.sin(th), 0.0], [math.sin(th), math.cos(th), 0.0],
-                  [0.0, 0.0, 1.0]])
+    R = np.array(
+        [[math.cos(th), -math.sin(th), 0.0], [math.sin(th), math.cos(th), 0.0], [0.0, 0.0, 1.0]]
+    )
     assert np.allclose(_ours(W), R, rtol=0, atol=16 * EPS * th)
 
 
@@ -102,8 +104,12 @@ def test_columns_and_surf_vector():
         ref = sl.expm(X)[:, 2]
         tol = 1e3 * EPS * max(1.0, np.abs(X).sum(axis=0).max()) * np.abs(sl.expm(X)).max()
         assert np.allclose(v, ref, rtol=0, atol=tol)
-        assert np.allclose(np.array(expm3_tuple(*M.ravel())).reshape(3, 3), E, rtol=1e-12,
-                           atol=1e-12 * np.abs(E).max())
+        assert np.allclose(
+            np.array(expm3_tuple(*M.ravel())).reshape(3, 3),
+            E,
+            rtol=1e-12,
+            atol=1e-12 * np.abs(E).max(),
+        )
 
 
 def test_non_finite_gives_nan():
@@ -130,5 +136,9 @@ def test_expm_phi3_against_scipy(scale):
         big[:3, 3:] = np.eye(3)
         ref = sl.expm(big)
         tol = 1e-14 * max(1.0, np.linalg.norm(M, 1)) * 10
-        assert np.allclose(np.reshape(e, (3, 3)), ref[:3, :3], rtol=tol, atol=tol * np.abs(ref[:3, :3]).max())
-        assert np.allclose(np.reshape(f, (3, 3)), ref[:3, 3:], rtol=tol, atol=tol * np.abs(ref[:3, 3:]).max())
+        assert np.allclose(
+            np.reshape(e, (3, 3)), ref[:3, :3], rtol=tol, atol=tol * np.abs(ref[:3, :3]).max()
+        )
+        assert np.allclose(
+            np.reshape(f, (3, 3)), ref[:3, 3:], rtol=tol, atol=tol * np.abs(ref[:3, 3:]).max()
+        )

@@ -1,5 +1,6 @@
 """Property-based checks (hypothesis) of cheap geometric invariants: periodic evaluation,
 unit headings, the CGA clamp angle."""
+
 import math
 
 import numpy as np
@@ -11,11 +12,12 @@ from turbnav.strategies import CGA, SURF, UP, headings
 
 L = 2 * np.pi
 _rng = np.random.default_rng(11)
-FLOW = GridFlow(_rng.standard_normal((3, 3, 8, 8, 8)).astype(np.float32), [0.0, 0.5, 1.0],
-                box_size=L)
+FLOW = GridFlow(
+    _rng.standard_normal((3, 3, 8, 8, 8)).astype(np.float32), [0.0, 0.5, 1.0], box_size=L
+)
 
 coord = st.floats(-50.0, 50.0, allow_nan=False)
-shift = st.integers(-10**6, 10**6)
+shift = st.integers(-(10**6), 10**6)
 finite = st.floats(-1e3, 1e3, allow_nan=False, allow_infinity=False)
 gradient = st.lists(finite, min_size=9, max_size=9)
 
@@ -54,13 +56,13 @@ def test_cga_heading_within_clamp_angle_and_ascends(a, theta_c):
     n = headings(CGA, theta_c, A)
     polar = math.atan2(math.hypot(n[0], n[1]), n[2])
     assert polar <= theta_c + 1e-12
-    g = A[2]                                   # grad u_z
+    g = A[2]  # grad u_z
     gn = np.linalg.norm(g)
     if gn > 0:
         theta_g = math.atan2(math.hypot(g[0], g[1]), g[2])
-        if theta_g <= theta_c:                 # unclamped: exactly along grad u_z
+        if theta_g <= theta_c:  # unclamped: exactly along grad u_z
             np.testing.assert_allclose(n, g / gn, atol=1e-12)
-        else:                                  # clamped: on the cone, azimuth of grad u_z
+        else:  # clamped: on the cone, azimuth of grad u_z
             assert abs(polar - theta_c) < 1e-9
             if math.hypot(g[0], g[1]) > 1e-9 * gn and theta_c > 1e-6:
                 assert abs(math.atan2(n[1], n[0]) - math.atan2(g[1], g[0])) < 1e-9

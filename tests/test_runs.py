@@ -1,4 +1,5 @@
 """Ensembles end to end on a gridded analytic flow: determinism, datasets, targets."""
+
 import numpy as np
 import pytest
 
@@ -22,8 +23,16 @@ def flow_and_card():
 
 
 def spec(strategy, param=0.0, v_s=0.5, **kw):
-    return RunSpec(strategy, v_s=v_s, param=param, n_swimmers=40, seed=11, dt_ctrl_tau_eta=0.5,
-                   substeps=4, **kw)
+    return RunSpec(
+        strategy,
+        v_s=v_s,
+        param=param,
+        n_swimmers=40,
+        seed=11,
+        dt_ctrl_tau_eta=0.5,
+        substeps=4,
+        **kw,
+    )
 
 
 def test_same_seed_bit_identical_and_thread_independent(flow_and_card):
@@ -58,8 +67,9 @@ def test_dataset_layout_and_chi(flow_and_card, tmp_path):
     uz = ds.v_z.values - ds.attrs["v_s"] * ds.n_z.values
     np.testing.assert_allclose(ds.n_z.values, 1.0)
     disp = np.trapezoid(uz, ds.time.values, axis=1)
-    np.testing.assert_allclose(ds.z.values[:, -1] - ds.z.values[:, 0] - ds.attrs["v_s"] * T,
-                               disp, atol=2e-3)
+    np.testing.assert_allclose(
+        ds.z.values[:, -1] - ds.z.values[:, 0] - ds.attrs["v_s"] * T, disp, atol=2e-3
+    )
     write_dataset_atomic(ds, tmp_path / "run.zarr")
     back = open_dataset(tmp_path / "run.zarr")
     np.testing.assert_array_equal(back.z.values, ds.z.values)
@@ -68,14 +78,17 @@ def test_dataset_layout_and_chi(flow_and_card, tmp_path):
 
 def test_targets_from_real_runs_reproduce_chi(flow_and_card):
     flow, card = flow_and_card
-    runs = [run_ensemble(flow, card, spec(s, p), progress=False)
-            for s, p in (("up", 0), ("cga", 45), ("surf", 1.0))]
+    runs = [
+        run_ensemble(flow, card, spec(s, p), progress=False)
+        for s, p in (("up", 0), ("cga", 45), ("surf", 1.0))
+    ]
     tg = build_target_population(runs, 25)
     pool = np.concatenate([r.chi_z.values for r in runs])
     assert tg.sizes["target"] == 25
     assert tg.attrs["threshold_chi_z"] == np.sort(pool)[-25]
-    chi = chi_z(tg.z.values[:, 0], tg.z.values[:, -1], tg.attrs["v_s"], tg.attrs["T"],
-                tg.attrs["u_rms"])
+    chi = chi_z(
+        tg.z.values[:, 0], tg.z.values[:, -1], tg.attrs["v_s"], tg.attrs["T"], tg.attrs["u_rms"]
+    )
     np.testing.assert_allclose(chi, tg.chi_z.values, rtol=0, atol=1e-14)
 
 
@@ -107,16 +120,31 @@ def test_guided_run_dataset(flow_and_card, tmp_path):
 
     flow, card = flow_and_card
     card = {**card, "integral_length": 1.0, "T_L": 0.5}
-    runs = [run_ensemble(flow, card, spec(s, p), progress=False)
-            for s, p in (("up", 0), ("cga", 30), ("cga", 60), ("surf", 0.5), ("surf", 1.0))]
+    runs = [
+        run_ensemble(flow, card, spec(s, p), progress=False)
+        for s, p in (("up", 0), ("cga", 30), ("cga", 60), ("surf", 0.5), ("surf", 1.0))
+    ]
     optimum = optimum_table(summarize_runs(runs))
     tg = build_target_population(runs, 30)
-    variant = {"r_track_eta": 4, "image_dz_eta": 100, "aim_margin_eta": 4,
-               "smoothing_tau_eta": 1.0, "n_candidates": 10}
+    variant = {
+        "r_track_eta": 4,
+        "image_dz_eta": 100,
+        "aim_margin_eta": 4,
+        "smoothing_tau_eta": 1.0,
+        "n_candidates": 10,
+    }
     out = {}
     for s in ("greedy", "pred"):
-        gs = GuidedRunSpec(s, v_s=0.5, variant="t", variant_params=variant, n_swimmers=40,
-                           seed=11, dt_ctrl_tau_eta=0.5, substeps=4)
+        gs = GuidedRunSpec(
+            s,
+            v_s=0.5,
+            variant="t",
+            variant_params=variant,
+            n_swimmers=40,
+            seed=11,
+            dt_ctrl_tau_eta=0.5,
+            substeps=4,
+        )
         ds = run_guided(flow, card, gs, tg, optimum, progress=False)
         write_dataset_atomic(ds, tmp_path / f"{s}.zarr")
         out[s] = open_dataset(tmp_path / f"{s}.zarr")
@@ -131,7 +159,7 @@ def test_guided_run_dataset(flow_and_card, tmp_path):
     assert set(np.unique(p["mode"].values)) <= set(MODE_NAMES)
     assert g.attrs["baseline_strategy"] in ("cga", "surf")
     # the recorded heading is a unit vector; the swimmer velocity is u + v_s n
-    nn = np.sqrt(g.n_x.values ** 2 + g.n_y.values ** 2 + g.n_z.values ** 2)
+    nn = np.sqrt(g.n_x.values**2 + g.n_y.values**2 + g.n_z.values**2)
     np.testing.assert_allclose(nn, 1.0, atol=1e-6)
     # every stored greedy heading is recomputable from the stored swimmer and target
     # positions: the unit vector to the nearest target's minimum image
@@ -140,7 +168,7 @@ def test_guided_run_dataset(flow_and_card, tmp_path):
     for k in range(0, g.sizes["time"], 3):
         d = tx[:, None, :, k] - gx[:, :, None, k]
         d -= L * np.round(d / L)
-        m = np.argmin((d ** 2).sum(0), axis=1)
+        m = np.argmin((d**2).sum(0), axis=1)
         r = d[:, np.arange(d.shape[1]), m]
         n_rec = np.stack([g.n_x.values[:, k], g.n_y.values[:, k], g.n_z.values[:, k]])
         np.testing.assert_allclose(n_rec, r / np.linalg.norm(r, axis=0), atol=1e-6)

@@ -1,4 +1,5 @@
 """Tests of turbnav.spectral: normalisation, exact evaluation, derivative statistics."""
+
 import math
 
 import numpy as np
@@ -30,7 +31,7 @@ def test_spectrum_normalisation(L):
     k, E = spectral.energy_spectrum(u, L)
     dk = k[1] - k[0]
     assert dk == pytest.approx(TWO_PI / L)
-    assert np.sum(E) * dk == pytest.approx(0.5 * np.mean(np.sum(u ** 2, axis=0)), rel=1e-12)
+    assert np.sum(E) * dk == pytest.approx(0.5 * np.mean(np.sum(u**2, axis=0)), rel=1e-12)
 
 
 def test_spectrum_single_mode_in_its_shell():
@@ -63,8 +64,7 @@ def test_spectral_eval_single_mode_closed_form():
     ph = kk[0] * x + kk[1] * y + kk[2] * z
     u_exact = a[:, None] * np.cos(ph) + b[:, None] * np.sin(ph)
     # du_i/dx_j = (-a_i sin + b_i cos) k_j
-    A_exact = ((-a[:, None] * np.sin(ph) + b[:, None] * np.cos(ph))[:, None, :]
-               * kk[None, :, None])
+    A_exact = (-a[:, None] * np.sin(ph) + b[:, None] * np.cos(ph))[:, None, :] * kk[None, :, None]
     assert np.max(np.abs(up - u_exact)) < 1e-12
     assert np.max(np.abs(A - A_exact)) < 1e-11
 
@@ -78,8 +78,9 @@ def test_spectral_eval_grid_nodes_and_nyquist():
     assert A is None
     assert np.max(np.abs(up - u.reshape(3, -1))) < 1e-12
     # the interpolant is real and periodic (shift by one box)
-    up2, _ = spectral.spectral_eval(u, X.ravel() + TWO_PI, Y.ravel(), Z.ravel() - TWO_PI,
-                                    want_grad=False)
+    up2, _ = spectral.spectral_eval(
+        u, X.ravel() + TWO_PI, Y.ravel(), Z.ravel() - TWO_PI, want_grad=False
+    )
     assert np.max(np.abs(up2 - up)) < 1e-11
 
 
@@ -98,9 +99,9 @@ def test_spectral_eval_gradient_matches_grid_derivative():
 def test_random_field_properties():
     u = spectral.random_bandlimited_field(24, 6.0, seed=7, u_rms=2.0)
     assert u.dtype == np.float64 and u.shape == (3, 24, 24, 24)
-    assert np.sqrt(np.mean(np.sum(u ** 2, axis=0))) == pytest.approx(2.0, rel=1e-12)
+    assert np.sqrt(np.mean(np.sum(u**2, axis=0))) == pytest.approx(2.0, rel=1e-12)
     d = spectral.longitudinal_derivatives(u)
-    assert spectral.divergence_max(u) < 1e-12 * np.sqrt(np.mean(d ** 2))
+    assert spectral.divergence_max(u) < 1e-12 * np.sqrt(np.mean(d**2))
     k, E = spectral.energy_spectrum(u)
     assert np.all(E[7:] < 1e-25 * E.max())  # |k| <= 6 only (shell 7 starts at 6.5)
     # reproducible, seed-dependent
@@ -117,6 +118,6 @@ def test_skewness_gaussian_near_zero_and_sign():
     f = lambda t: np.sin(t) + 0.5 * np.sin(2 * t)  # noqa: E731
     v = np.stack([f(X), f(Y), f(Z)])
     d = np.cos(X) + np.cos(2 * X)
-    expect = np.mean(d ** 3) / np.mean(d ** 2) ** 1.5
-    assert expect == pytest.approx(0.75 / 1.0 ** 1.5, rel=1e-12)  # <d^3>=3/4, <d^2>=1
+    expect = np.mean(d**3) / np.mean(d**2) ** 1.5
+    assert expect == pytest.approx(0.75 / 1.0**1.5, rel=1e-12)  # <d^3>=3/4, <d^2>=1
     assert spectral.derivative_skewness(v) == pytest.approx(expect, rel=1e-10)

@@ -1,12 +1,19 @@
 """Flow store: atomic writes, validation of bad or foreign stores, frame streaming."""
+
 import json
 
 import numpy as np
 import pytest
 import zarr
 
-from turbnav.store import (FlowStoreError, FlowStoreWriter, StoreFlow, open_flow_store,
-                           read_flow_card, update_store_attrs)
+from turbnav.store import (
+    FlowStoreError,
+    FlowStoreWriter,
+    StoreFlow,
+    open_flow_store,
+    read_flow_card,
+    update_store_attrs,
+)
 
 L = 2 * np.pi
 
@@ -14,8 +21,9 @@ L = 2 * np.pi
 def _write(path, n=8, nt=5, dt=0.1, card=None):
     rng = np.random.default_rng(0)
     frames = rng.standard_normal((nt, 3, n, n, n)).astype(np.float32)
-    with FlowStoreWriter(path, n=n, box_size=L, viscosity=0.01, source="test",
-                         provenance={"seed": 0}) as w:
+    with FlowStoreWriter(
+        path, n=n, box_size=L, viscosity=0.01, source="test", provenance={"seed": 0}
+    ) as w:
         for i in range(nt):
             w.write_frame(i, i * dt, frames[i])
         if card is not None:
@@ -43,8 +51,7 @@ def test_roundtrip_layout_and_attrs(tmp_path):
 def test_interrupted_write_leaves_no_store(tmp_path):
     p = tmp_path / "flow.zarr"
     with pytest.raises(RuntimeError):
-        with FlowStoreWriter(p, n=8, box_size=L, viscosity=0.01, source="test",
-                             provenance={}) as w:
+        with FlowStoreWriter(p, n=8, box_size=L, viscosity=0.01, source="test", provenance={}) as w:
             w.write_frame(0, 0.0, np.zeros((3, 8, 8, 8)))
             raise RuntimeError("killed")
     assert not p.exists()
@@ -55,24 +62,28 @@ def test_incomplete_write_refused_and_old_store_kept(tmp_path):
     p = tmp_path / "flow.zarr"
     frames = _write(p)
     with pytest.raises(FlowStoreError, match="never written"):
-        with FlowStoreWriter(p, n=8, box_size=L, viscosity=0.01, source="test",
-                             provenance={}, n_frames=3) as w:
+        with FlowStoreWriter(
+            p, n=8, box_size=L, viscosity=0.01, source="test", provenance={}, n_frames=3
+        ) as w:
             w.write_frame(0, 0.0, np.zeros((3, 8, 8, 8)))
     np.testing.assert_array_equal(open_flow_store(p)["velocity"].values, frames)
 
 
 def test_bad_frames_rejected(tmp_path):
     with pytest.raises(FlowStoreError, match="shape"):
-        with FlowStoreWriter(tmp_path / "a.zarr", n=8, box_size=L, viscosity=0.01,
-                             source="t", provenance={}) as w:
+        with FlowStoreWriter(
+            tmp_path / "a.zarr", n=8, box_size=L, viscosity=0.01, source="t", provenance={}
+        ) as w:
             w.write_frame(0, 0.0, np.zeros((3, 8, 8, 4)))
     with pytest.raises(FlowStoreError, match="non-finite"):
-        with FlowStoreWriter(tmp_path / "b.zarr", n=8, box_size=L, viscosity=0.01,
-                             source="t", provenance={}) as w:
+        with FlowStoreWriter(
+            tmp_path / "b.zarr", n=8, box_size=L, viscosity=0.01, source="t", provenance={}
+        ) as w:
             w.write_frame(0, 0.0, np.full((3, 8, 8, 8), np.nan))
     with pytest.raises(FlowStoreError, match="uniform"):
-        with FlowStoreWriter(tmp_path / "c.zarr", n=8, box_size=L, viscosity=0.01,
-                             source="t", provenance={}) as w:
+        with FlowStoreWriter(
+            tmp_path / "c.zarr", n=8, box_size=L, viscosity=0.01, source="t", provenance={}
+        ) as w:
             for i, t in enumerate([0.0, 0.1, 0.3]):
                 w.write_frame(i, t, np.zeros((3, 8, 8, 8)))
 

@@ -1,4 +1,5 @@
 """StoreFlow frame reads: raw chunk reads equal zarr's, windows are views that stay valid."""
+
 import numpy as np
 import pytest
 
@@ -10,8 +11,7 @@ L = 2 * np.pi
 def _write(path, n=8, nt=30, dt=0.1):
     rng = np.random.default_rng(4)
     frames = rng.standard_normal((nt, 3, n, n, n)).astype(np.float32)
-    with FlowStoreWriter(path, n=n, box_size=L, viscosity=0.01, source="test",
-                         provenance={}) as w:
+    with FlowStoreWriter(path, n=n, box_size=L, viscosity=0.01, source="test", provenance={}) as w:
         for i in range(nt):
             w.write_frame(i, 1.0 + i * dt, frames[i])
     return frames
@@ -39,7 +39,7 @@ def test_windows_are_views_and_stay_valid(tmp_path):
         t0 = 1.0 + 0.1 * k
         _, w, t_first, dt, _, _ = flow.kernel_args(t0, t0 + 0.15)
         j0 = int(round((t_first - 1.0) / 0.1))
-        np.testing.assert_array_equal(w, frames[j0:j0 + w.shape[0]])
+        np.testing.assert_array_equal(w, frames[j0 : j0 + w.shape[0]])
         assert w.flags.c_contiguous and w.dtype == np.float32
         wins.append((j0, w))
     assert flow.frames_read == 30  # each frame read once on a forward pass
@@ -47,7 +47,7 @@ def test_windows_are_views_and_stay_valid(tmp_path):
     assert np.shares_memory(wins[0][1], wins[1][1])
     # ... and windows handed out before a block change are left unchanged
     for j0, w in wins:
-        np.testing.assert_array_equal(w, frames[j0:j0 + w.shape[0]])
+        np.testing.assert_array_equal(w, frames[j0 : j0 + w.shape[0]])
     assert flow._block.shape[0] <= 5
 
 

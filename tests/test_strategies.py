@@ -1,4 +1,5 @@
 """Tests of the local headings (paper Eqs. 2-4)."""
+
 import numpy as np
 import pytest
 import scipy.linalg as sl

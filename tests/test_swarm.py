@@ -1,4 +1,5 @@
 """Swarm navigation: election, roles, horizon, the p_target -> 1 limit, determinism."""
+
 import math
 
 import numpy as np
@@ -17,8 +18,7 @@ L = 2 * np.pi
 def test_election_top_fraction_stable_under_ties():
     ubz = np.array([0.3, 1.0, -2.0, 1.0, 0.5, 1.0, 0.0, 2.0])
     role = np.zeros(8, np.int8)
-    for p, expect in ((0.25, {7, 1}), (0.5, {7, 1, 3, 5}), (0.4, {7, 1, 3}),
-                      (1.0, set(range(8)))):
+    for p, expect in ((0.25, {7, 1}), (0.5, {7, 1, 3, 5}), (0.4, {7, 1, 3}), (1.0, set(range(8)))):
         k = W.n_targets_of(p, 8)
         assert k == int(math.floor(p * 8 + 0.5))
         W.elect(ubz, k, role)
@@ -26,8 +26,11 @@ def test_election_top_fraction_stable_under_ties():
     # the count is exact for any N and p
     for n in (1, 7, 1000):
         for p in (0.001, 0.1, 0.33, 0.5, 0.999, 1.0):
-            W.elect(np.random.default_rng(n).normal(size=n), W.n_targets_of(p, n),
-                    role := np.zeros(n, np.int8))
+            W.elect(
+                np.random.default_rng(n).normal(size=n),
+                W.n_targets_of(p, n),
+                role := np.zeros(n, np.int8),
+            )
             assert role.sum() == W.n_targets_of(p, n)
     with pytest.raises(ValueError, match="p_target"):
         W.n_targets_of(0.0, 10)
@@ -36,8 +39,14 @@ def test_election_top_fraction_stable_under_ties():
 def _setup(n=200, seed=3, amplitude=0.4):
     flow = ModeFlow(random_modes(24, 3, seed=seed, amplitude=amplitude, omega=1.0), L)
     pos0 = np.random.default_rng(seed).uniform(0, L, (3, n))
-    params = GuidedParams(r_track=0.15, image_dz=math.inf, aim_margin=0.15, smoothing_time=0.3,
-                          n_candidates=20, reaim=True)
+    params = GuidedParams(
+        r_track=0.15,
+        image_dz=math.inf,
+        aim_margin=0.15,
+        smoothing_time=0.3,
+        n_candidates=20,
+        reaim=True,
+    )
     return flow, pos0, params
 
 
@@ -47,8 +56,17 @@ KW = dict(T_E=0.6, baseline_code=S.SURF, baseline_param=0.3, substeps=4, t_start
 def test_p_target_one_is_the_baseline_run_bit_for_bit():
     flow, pos0, params = _setup()
     res = W.simulate_swarm(flow, pos0, 1.5, 1.0, 0.05, params, p_target=1.0, T_p=0.6, **KW)
-    ref = simulate(flow, pos0, 1.5, 1.0, 0.05, substeps=4, strategy_code=S.SURF,
-                   strategy_param=0.3, t_start=0.0)
+    ref = simulate(
+        flow,
+        pos0,
+        1.5,
+        1.0,
+        0.05,
+        substeps=4,
+        strategy_code=S.SURF,
+        strategy_param=0.3,
+        t_start=0.0,
+    )
     assert np.all(res["role"] == W.ROLE_TARGET)
     assert np.array_equal(res["pos"], ref.pos)
     assert np.array_equal(res["vel"], ref.vel)
@@ -82,8 +100,11 @@ def test_swarm_deterministic_across_threads():
     import numba
 
     flow, pos0, params = _setup(n=400)
-    runs = [W.simulate_swarm(flow, pos0, 2.0, 0.8, 0.05, params, p_target=0.5, T_p=0.5,
-                             threads=th, **KW)
-            for th in (1, min(2, numba.config.NUMBA_NUM_THREADS))]
+    runs = [
+        W.simulate_swarm(
+            flow, pos0, 2.0, 0.8, 0.05, params, p_target=0.5, T_p=0.5, threads=th, **KW
+        )
+        for th in (1, min(2, numba.config.NUMBA_NUM_THREADS))
+    ]
     for key in ("pos", "vel", "n", "mode", "target", "R", "tau", "ubar", "role"):
         assert np.array_equal(runs[0][key], runs[1][key], equal_nan=True), key

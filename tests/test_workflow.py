@@ -3,6 +3,7 @@
 Each test runs Snakemake in a temporary working directory (``--directory``), so the
 repository's own ``results/`` is never touched.
 """
+
 import os
 import re
 import subprocess
@@ -18,12 +19,26 @@ SMOKE = ROOT / "config" / "smoke.yaml"
 
 def snakemake(workdir, *args, extra_config=(), check=True):
     configs = [str(SMOKE), *map(str, extra_config)]
-    cmd = [sys.executable, "-m", "snakemake", "-s", str(ROOT / "Snakefile"), "--directory",
-           str(workdir), "--cores", "2", *args, "--configfile", *configs]
+    cmd = [
+        sys.executable,
+        "-m",
+        "snakemake",
+        "-s",
+        str(ROOT / "Snakefile"),
+        "--directory",
+        str(workdir),
+        "--cores",
+        "2",
+        *args,
+        "--configfile",
+        *configs,
+    ]
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     r = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=1500)
     if check and r.returncode != 0:
-        raise AssertionError(f"snakemake {' '.join(args)} failed:\n{r.stdout[-4000:]}\n{r.stderr[-6000:]}")
+        raise AssertionError(
+            f"snakemake {' '.join(args)} failed:\n{r.stdout[-4000:]}\n{r.stderr[-6000:]}"
+        )
     return r
 
 
@@ -42,7 +57,9 @@ def job_counts(output: str) -> dict:
 
 def test_bad_config_stops_before_any_job(tmp_path):
     bad = tmp_path / "bad.yaml"
-    bad.write_text(yaml.safe_dump({"local": {"v_s": [], "theta_c_deg": [30], "tau_surf_tau_eta": [1]}}))
+    bad.write_text(
+        yaml.safe_dump({"local": {"v_s": [], "theta_c_deg": [30], "tau_surf_tau_eta": [1]}})
+    )
     r = snakemake(tmp_path, "-n", extra_config=[bad], check=False)
     assert r.returncode != 0
     out = r.stdout + r.stderr
@@ -75,9 +92,13 @@ def test_smoke_workflow_end_to_end(tmp_path):
 
     snakemake(tmp_path)
     figures = [f"results/figures/fig{k}.{ext}" for k in range(1, 6) for ext in ("pdf", "png")]
-    tables = ["results/local/smoke24/optimum.csv", "results/guided/smoke24/summary.csv",
-              "results/swarm/smoke24/paper-horizon/summary.csv",
-              "results/headline/smoke24/headline.csv", "results/headline/smoke24/headline.md"]
+    tables = [
+        "results/local/smoke24/optimum.csv",
+        "results/guided/smoke24/summary.csv",
+        "results/swarm/smoke24/paper-horizon/summary.csv",
+        "results/headline/smoke24/headline.csv",
+        "results/headline/smoke24/headline.md",
+    ]
     for f in figures + tables + ["results/flow/smoke24/flow_card.json"]:
         assert (tmp_path / f).stat().st_size > 0, f
     headline = (tmp_path / "results/headline/smoke24/headline.md").read_text()
@@ -90,11 +111,19 @@ def test_smoke_workflow_end_to_end(tmp_path):
     snakemake(tmp_path, "--report", str(tmp_path / "report.html"))
     html = (tmp_path / "report.html").read_text(errors="replace")
     assert "flow card" in html.lower()
-    for label in ("local strategies", "predictive modes (schematic)", "guided strategies",
-                  "interception and tracking", "swarm navigation"):
+    for label in (
+        "local strategies",
+        "predictive modes (schematic)",
+        "guided strategies",
+        "interception and tracking",
+        "swarm navigation",
+    ):
         assert label in html, label
-    for caption in ("Guided navigation (paper Sec. III)", "Swarm navigation (paper Sec. IV)",
-                    "headline numbers"):
+    for caption in (
+        "Guided navigation (paper Sec. III)",
+        "Swarm navigation (paper Sec. IV)",
+        "headline numbers",
+    ):
         assert caption in html, caption
 
     # one more speed: only its runs, its targets, its guided runs and the aggregates

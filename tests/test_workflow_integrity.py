@@ -5,6 +5,7 @@ A tiny synthetic user store (no DNS) keeps these runs short. Library edits are m
 temporary copy of the package (``PYTHONPATH`` points the dry runs at it); the code digests
 are content-based, so the untouched copy is "Nothing to be done".
 """
+
 import os
 import re
 import shutil
@@ -24,8 +25,20 @@ SRC = Path(__import__("turbnav").__file__).resolve().parents[1]
 
 
 def smk(workdir, config, *args, pythonpath=None, check=True):
-    cmd = [sys.executable, "-m", "snakemake", "-s", str(ROOT / "Snakefile"), "--directory",
-           str(workdir), "--cores", "2", *args, "--configfile", str(config)]
+    cmd = [
+        sys.executable,
+        "-m",
+        "snakemake",
+        "-s",
+        str(ROOT / "Snakefile"),
+        "--directory",
+        str(workdir),
+        "--cores",
+        "2",
+        *args,
+        "--configfile",
+        str(config),
+    ]
     env = {**os.environ, "PYTHONUNBUFFERED": "1", "PYTHONPATH": str(pythonpath or SRC)}
     r = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=900)
     if check and r.returncode != 0:
@@ -36,7 +49,7 @@ def smk(workdir, config, *args, pythonpath=None, check=True):
 def job_counts(out):
     m = re.search(r"Job stats:\s*\n(.*?)\n\s*\n", out, re.S)
     counts = {}
-    for line in (m.group(1).splitlines() if m else []):
+    for line in m.group(1).splitlines() if m else []:
         parts = line.split()
         if len(parts) == 2 and parts[1].isdigit() and parts[0] not in ("job", "total"):
             counts[parts[0]] = int(parts[1])
@@ -45,16 +58,31 @@ def job_counts(out):
 
 def user_config(tmp_path, store, **swimmers):
     cfg = {
-        "flow": {"name": "usr", "source": "store", "store": {"path": str(store)},
-                 # the synthetic flow is short and coarse: waived, and so recorded
-                 "checks": {"override": ["short_flow", "under_resolved"]}},
-        "swimmers": {"n_swimmers": 16, "seed": 1, "dt_ctrl_tau_eta": 0.1, "substeps": 2,
-                     "sampling": "every_step", "duration_tau_eta": None, **swimmers},
-        "local": {"v_s": [1.0], "theta_c_deg": [30], "tau_surf_tau_eta": [1.0],
-                  "distributions_at": [1.0]},
+        "flow": {
+            "name": "usr",
+            "source": "store",
+            "store": {"path": str(store)},
+            # the synthetic flow is short and coarse: waived, and so recorded
+            "checks": {"override": ["short_flow", "under_resolved"]},
+        },
+        "swimmers": {
+            "n_swimmers": 16,
+            "seed": 1,
+            "dt_ctrl_tau_eta": 0.1,
+            "substeps": 2,
+            "sampling": "every_step",
+            "duration_tau_eta": None,
+            **swimmers,
+        },
+        "local": {
+            "v_s": [1.0],
+            "theta_c_deg": [30],
+            "tau_surf_tau_eta": [1.0],
+            "distributions_at": [1.0],
+        },
         "targets": {"n_target": 4},
-        "guided": {"strategies": ["greedy"]},   # the fewest guided jobs the config allows
-        "swarm": {"v_s": [], "p_target": [1.0], "T_p_T_E": [1.0]},   # no swarms
+        "guided": {"strategies": ["greedy"]},  # the fewest guided jobs the config allows
+        "swarm": {"v_s": [], "p_target": [1.0], "T_p_T_E": [1.0]},  # no swarms
         "threads": {"flow": 1, "swimmers": 1},
     }
     p = tmp_path / "user.yaml"
@@ -91,8 +119,7 @@ def _package_copy(tmp):
     dst = tmp / "src_copy"
     if dst.exists():
         shutil.rmtree(dst)
-    shutil.copytree(SRC / "turbnav", dst / "turbnav",
-                    ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(SRC / "turbnav", dst / "turbnav", ignore=shutil.ignore_patterns("__pycache__"))
     return dst
 
 
@@ -100,12 +127,19 @@ FLOW_JOBS = {"flow_card", "flow_check"}
 LOCAL_JOBS = {"local_run", "local_summary", "targets"}
 
 
-@pytest.mark.parametrize("module, must, must_not", [
-    (None, {}, FLOW_JOBS | LOCAL_JOBS | {"figure1"}),
-    ("figures.py", {"figure1": 1}, FLOW_JOBS | LOCAL_JOBS | {"guided_run"}),
-    ("analysis.py", {"local_summary": 1, "targets": 1, "figure1": 1}, FLOW_JOBS | {"local_run"}),
-    ("integrate.py", {"local_run": 3, "local_summary": 1, "targets": 1}, FLOW_JOBS),
-])
+@pytest.mark.parametrize(
+    "module, must, must_not",
+    [
+        (None, {}, FLOW_JOBS | LOCAL_JOBS | {"figure1"}),
+        ("figures.py", {"figure1": 1}, FLOW_JOBS | LOCAL_JOBS | {"guided_run"}),
+        (
+            "analysis.py",
+            {"local_summary": 1, "targets": 1, "figure1": 1},
+            FLOW_JOBS | {"local_run"},
+        ),
+        ("integrate.py", {"local_run": 3, "local_summary": 1, "targets": 1}, FLOW_JOBS),
+    ],
+)
 def test_library_edit_reruns_exactly_its_stages(finished, tmp_path, module, must, must_not):
     work, cfg, _ = finished
     src = _package_copy(tmp_path)
@@ -154,8 +188,9 @@ def test_deleted_chunk_stops_the_first_job_naming_file_and_frame(tmp_path):
 def test_swimmer_duration_beyond_the_flow_stops_at_the_flow_check(tmp_path):
     store = tmp_path / "s.zarr"
     write_store(store, smooth_frames(n=12, nt=12))
-    r, out = smk(tmp_path / "work", user_config(tmp_path, store, duration_tau_eta=1000),
-                 check=False)
+    r, out = smk(
+        tmp_path / "work", user_config(tmp_path, store, duration_tau_eta=1000), check=False
+    )
     assert r.returncode != 0
     log = (tmp_path / "work/results/logs/flow_check_usr.log").read_text()
     assert "config key swimmers.duration_tau_eta" in log and "1000" in log
@@ -166,8 +201,10 @@ def test_swimmer_duration_beyond_the_flow_stops_at_the_flow_check(tmp_path):
 def test_start_up_failures_name_the_key(tmp_path):
     store = tmp_path / "s.zarr"
     write_store(store)
-    for edit, key in [({"local": {"v_s": [".nan", 2]}}, "local.v_s[0]"),
-                      ({"local": {"theta_c_deg": [30, 30.0000001]}}, "local.theta_c_deg")]:
+    for edit, key in [
+        ({"local": {"v_s": [".nan", 2]}}, "local.v_s[0]"),
+        ({"local": {"theta_c_deg": [30, 30.0000001]}}, "local.theta_c_deg"),
+    ]:
         c = yaml.safe_load(user_config(tmp_path, store).read_text())
         for k, v in edit.items():
             c[k].update(v)

@@ -5,6 +5,7 @@ a numba swimmer engine (local, guided and swarm strategies) and the analysis beh
 figure of the paper. Importing the package sets up numba's cache directory (keyed on the
 package version) before numba itself is imported.
 """
+
 from importlib.metadata import PackageNotFoundError, version as _version
 
 try:

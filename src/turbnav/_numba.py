@@ -8,6 +8,7 @@ version and a digest of the package's source makes any edit (or release) start a
 cache; stale directories are left behind under ~/.cache/turbnav and may be deleted. Snakemake sets OMP_NUM_THREADS from `threads:` but not
 NUMBA_NUM_THREADS; `set_threads` ties numba to the caller's thread budget.
 """
+
 from __future__ import annotations
 
 import os

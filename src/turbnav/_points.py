@@ -1,4 +1,5 @@
 """Validation shared by the Python-level point evaluators (a leaf module: no turbnav imports)."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -15,6 +16,8 @@ def as_points(t, x, y, z):
         )
     t = np.asarray(t, dtype=np.float64)
     if t.ndim > 1 or (t.ndim == 1 and t.shape != x.shape):
-        raise ValueError(f"t must be a scalar or a 1-D array of length {x.shape[0]}; got shape {t.shape}")
+        raise ValueError(
+            f"t must be a scalar or a 1-D array of length {x.shape[0]}; got shape {t.shape}"
+        )
     t = np.ascontiguousarray(np.broadcast_to(t, x.shape))
     return (t, np.ascontiguousarray(x), np.ascontiguousarray(y), np.ascontiguousarray(z))

@@ -1,4 +1,5 @@
 """Statistics of chi_z, optimal local-strategy parameters, and the target population."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -14,8 +15,12 @@ def chi_stats(chi) -> dict:
     chi = np.asarray(chi, dtype=np.float64)
     n = chi.size
     std = float(chi.std(ddof=1)) if n > 1 else float("nan")
-    return {"mean": float(chi.mean()), "std": std, "se": std / np.sqrt(n) if n > 1 else float("nan"),
-            "n": int(n)}
+    return {
+        "mean": float(chi.mean()),
+        "std": std,
+        "se": std / np.sqrt(n) if n > 1 else float("nan"),
+        "n": int(n),
+    }
 
 
 def summarize_runs(datasets) -> pd.DataFrame:
@@ -23,8 +28,15 @@ def summarize_runs(datasets) -> pd.DataFrame:
     rows = []
     for ds in datasets:
         st = chi_stats(ds["chi_z"].values)
-        rows.append({"v_s": float(ds.attrs["v_s_u_rms"]), "strategy": ds.attrs["strategy"],
-                     "param": float(ds.attrs["param"]), **st, "run_key": ds.attrs["run_key"]})
+        rows.append(
+            {
+                "v_s": float(ds.attrs["v_s_u_rms"]),
+                "strategy": ds.attrs["strategy"],
+                "param": float(ds.attrs["param"]),
+                **st,
+                "run_key": ds.attrs["run_key"],
+            }
+        )
     df = pd.DataFrame(rows)
     return df.sort_values(["v_s", "strategy", "param"], ignore_index=True)
 
@@ -39,17 +51,28 @@ def optimum_table(summary: pd.DataFrame, z: float = 2.0) -> pd.DataFrame:
     optimized strategies (the paper's n^baseline).
     """
     rows = []
-    for (v_s, strat), g in summary[summary.strategy.isin(["cga", "surf"])].groupby(["v_s", "strategy"]):
+    for (v_s, strat), g in summary[summary.strategy.isin(["cga", "surf"])].groupby(
+        ["v_s", "strategy"]
+    ):
         g = g.sort_values("param")
         ib = int(np.argmax(g["mean"].to_numpy()))
         best = g.iloc[ib]
         comb = np.sqrt(g["se"].to_numpy() ** 2 + best["se"] ** 2)
         close = g["mean"].to_numpy() >= best["mean"] - z * comb
-        rows.append({"v_s": v_s, "strategy": strat, "param_opt": best["param"],
-                     "mean": best["mean"], "std": best["std"], "se": best["se"], "n": best["n"],
-                     "param_lo": g["param"].to_numpy()[close].min(),
-                     "param_hi": g["param"].to_numpy()[close].max(),
-                     "at_grid_edge": bool(ib in (0, len(g) - 1))})
+        rows.append(
+            {
+                "v_s": v_s,
+                "strategy": strat,
+                "param_opt": best["param"],
+                "mean": best["mean"],
+                "std": best["std"],
+                "se": best["se"],
+                "n": best["n"],
+                "param_lo": g["param"].to_numpy()[close].min(),
+                "param_hi": g["param"].to_numpy()[close].max(),
+                "at_grid_edge": bool(ib in (0, len(g) - 1)),
+            }
+        )
     opt = pd.DataFrame(rows)
     if opt.empty:
         return opt
@@ -107,20 +130,54 @@ def build_target_population(datasets, n_target: int):
     src = datasets[0]
     ds = xr.Dataset(
         {k: (("target", "time"), v, dict(src[k].attrs)) for k, v in arrays.items()}
-        | {"chi_z": (("target",), chi_all[order], dict(src["chi_z"].attrs)),
-           "source_run": (("target",), src_run.astype(np.int32),
-                          {"long_name": "index into the attribute source_runs"}),
-           "source_trajectory": (("target",), src_traj.astype(np.int64)),
-           "source_strategy": (("target",), np.array([STRATEGY_CODES[datasets[r].attrs["strategy"]] for r in src_run], dtype=np.int16),
-                               {"flag_values": "0 1 2", "flag_meanings": "up cga surf"}),
-           "source_param": (("target",), np.array([float(datasets[r].attrs["param"]) for r in src_run]))},
-        coords={"target": ("target", np.arange(n_target), {"cf_role": "trajectory_id"}),
-                "time": ("time", t_ref, dict(src["time"].attrs))},
-        attrs={k: src.attrs[k] for k in ("v_s", "v_s_u_rms", "u_rms", "tau_eta", "eta", "T",
-                                          "t_start", "dt_ctrl", "substeps", "sampling",
-                                          "turbnav_version", "featureType", "Conventions")}
-        | {"threshold_chi_z": threshold, "n_pool": int(chi_all.size), "n_target": int(n_target),
-           "source_runs": [d.attrs["run_key"] for d in datasets]},
+        | {
+            "chi_z": (("target",), chi_all[order], dict(src["chi_z"].attrs)),
+            "source_run": (
+                ("target",),
+                src_run.astype(np.int32),
+                {"long_name": "index into the attribute source_runs"},
+            ),
+            "source_trajectory": (("target",), src_traj.astype(np.int64)),
+            "source_strategy": (
+                ("target",),
+                np.array(
+                    [STRATEGY_CODES[datasets[r].attrs["strategy"]] for r in src_run], dtype=np.int16
+                ),
+                {"flag_values": "0 1 2", "flag_meanings": "up cga surf"},
+            ),
+            "source_param": (
+                ("target",),
+                np.array([float(datasets[r].attrs["param"]) for r in src_run]),
+            ),
+        },
+        coords={
+            "target": ("target", np.arange(n_target), {"cf_role": "trajectory_id"}),
+            "time": ("time", t_ref, dict(src["time"].attrs)),
+        },
+        attrs={
+            k: src.attrs[k]
+            for k in (
+                "v_s",
+                "v_s_u_rms",
+                "u_rms",
+                "tau_eta",
+                "eta",
+                "T",
+                "t_start",
+                "dt_ctrl",
+                "substeps",
+                "sampling",
+                "turbnav_version",
+                "featureType",
+                "Conventions",
+            )
+        }
+        | {
+            "threshold_chi_z": threshold,
+            "n_pool": int(chi_all.size),
+            "n_target": int(n_target),
+            "source_runs": [d.attrs["run_key"] for d in datasets],
+        },
     )
     return ds
 
@@ -148,21 +205,29 @@ def guided_summary(datasets, optimum: pd.DataFrame) -> pd.DataFrame:
         track = mode == MODE_TRACK
         nz = ds["n_z"].values
         R = ds["R"].values
-        rows.append({
-            "variant": ds.attrs["variant"], "heading": ds.attrs.get("heading", ""),
-            "v_s": v_s, "strategy": ds.attrs["strategy"], **st,
-            "baseline_strategy": ds.attrs["baseline_strategy"],
-            "baseline_param": float(ds.attrs["baseline_param"]),
-            "baseline_mean": bm, "baseline_se": bse,
-            "ratio": st["mean"] / bm if bm else float("nan"),
-            "diff_se": float(np.hypot(st["se"], bse)),
-            "f_track_t0": float(track[:, 0].mean()),
-            "f_track_end": float(track[:, -1].mean()),
-            "f_baseline_end": float((mode[:, -1] == MODE_BASELINE).mean()),
-            "track_nz": float(nz[track].mean()) if track.any() else float("nan"),
-            "track_R_eta": float(R[track].mean() / ds.attrs["eta"]) if track.any() else float("nan"),
-            "run_key": ds.attrs["run_key"],
-        })
+        rows.append(
+            {
+                "variant": ds.attrs["variant"],
+                "heading": ds.attrs.get("heading", ""),
+                "v_s": v_s,
+                "strategy": ds.attrs["strategy"],
+                **st,
+                "baseline_strategy": ds.attrs["baseline_strategy"],
+                "baseline_param": float(ds.attrs["baseline_param"]),
+                "baseline_mean": bm,
+                "baseline_se": bse,
+                "ratio": st["mean"] / bm if bm else float("nan"),
+                "diff_se": float(np.hypot(st["se"], bse)),
+                "f_track_t0": float(track[:, 0].mean()),
+                "f_track_end": float(track[:, -1].mean()),
+                "f_baseline_end": float((mode[:, -1] == MODE_BASELINE).mean()),
+                "track_nz": float(nz[track].mean()) if track.any() else float("nan"),
+                "track_R_eta": float(R[track].mean() / ds.attrs["eta"])
+                if track.any()
+                else float("nan"),
+                "run_key": ds.attrs["run_key"],
+            }
+        )
     if not rows:  # no guided runs configured (guided.strategies: [], e.g. config/paper.yaml)
         return pd.DataFrame(columns=["variant", "heading", "v_s", "strategy"])
     df = pd.DataFrame(rows)
@@ -230,14 +295,22 @@ def swarm_summary(datasets, optimum: pd.DataFrame) -> pd.DataFrame:
         bm = float(b["mean"].iloc[0]) if len(b) else float("nan")
         bse = float(b["se"].iloc[0]) if len(b) else float("nan")
         role = ds["role"].values
-        rows.append({
-            "variant": ds.attrs["variant"], "j_stay": ds.attrs["j_stay"], "v_s": v_s,
-            "p_target": float(ds.attrs["p_target"]), "T_p_T_E": float(ds.attrs["T_p_T_E"]),
-            **st, "baseline_mean": bm, "baseline_se": bse,
-            "diff": st["mean"] - bm, "diff_se": float(np.hypot(st["se"], bse)),
-            "f_target_time": float(role.mean()),
-            "run_key": ds.attrs["run_key"],
-        })
+        rows.append(
+            {
+                "variant": ds.attrs["variant"],
+                "j_stay": ds.attrs["j_stay"],
+                "v_s": v_s,
+                "p_target": float(ds.attrs["p_target"]),
+                "T_p_T_E": float(ds.attrs["T_p_T_E"]),
+                **st,
+                "baseline_mean": bm,
+                "baseline_se": bse,
+                "diff": st["mean"] - bm,
+                "diff_se": float(np.hypot(st["se"], bse)),
+                "f_target_time": float(role.mean()),
+                "run_key": ds.attrs["run_key"],
+            }
+        )
     df = pd.DataFrame(rows)
     if df.empty:
         return df
@@ -253,9 +326,11 @@ def role_vz_series(ds) -> dict:
     vz = ds["v_z"].values.astype(np.float64) / ds.attrs["u_rms"]
     tgt = ds["role"].values == ROLE_TARGET
     with np.errstate(invalid="ignore"):
-        return {"t_tau_eta": t,
-                "targets": np.where(tgt, vz, 0).sum(0) / np.maximum(tgt.sum(0), 1),
-                "pursuers": np.where(~tgt, vz, 0).sum(0) / np.maximum((~tgt).sum(0), 1)}
+        return {
+            "t_tau_eta": t,
+            "targets": np.where(tgt, vz, 0).sum(0) / np.maximum(tgt.sum(0), 1),
+            "pursuers": np.where(~tgt, vz, 0).sum(0) / np.maximum((~tgt).sum(0), 1),
+        }
 
 
 def baseline_split_series(ds) -> dict:
@@ -270,8 +345,11 @@ def baseline_split_series(ds) -> dict:
     top = np.zeros_like(vz, dtype=bool)
     np.put_along_axis(top, order[: n // 2], True, axis=0)
     u = ds.attrs["u_rms"]
-    return {"t_tau_eta": t, "top": np.where(top, vz, 0).sum(0) / top.sum(0) / u,
-            "bottom": np.where(~top, vz, 0).sum(0) / (~top).sum(0) / u}
+    return {
+        "t_tau_eta": t,
+        "top": np.where(top, vz, 0).sum(0) / top.sum(0) / u,
+        "bottom": np.where(~top, vz, 0).sum(0) / (~top).sum(0) / u,
+    }
 
 
 #: the paper's headline numbers (Qiu & Gustavsson): what each row of the headline table
@@ -286,8 +364,14 @@ PAPER_HEADLINES = [
 ]
 
 
-def headline_table(optimum: pd.DataFrame, guided: pd.DataFrame, swarm: pd.DataFrame,
-                   card: dict, variant: str, swarm_label: str | None = None) -> pd.DataFrame:
+def headline_table(
+    optimum: pd.DataFrame,
+    guided: pd.DataFrame,
+    swarm: pd.DataFrame,
+    card: dict,
+    variant: str,
+    swarm_label: str | None = None,
+) -> pd.DataFrame:
     """The paper's headline numbers beside this run's, with standard errors over swimmers
     (not the flow-to-flow scatter; see docs/results.md). ``guided``: the guided summary;
     ``swarm``: the swarm summary (T_p = T_E rows of ``swarm_label`` = "variant-j_stay" are
@@ -300,9 +384,13 @@ def headline_table(optimum: pd.DataFrame, guided: pd.DataFrame, swarm: pd.DataFr
 
     base = optimum[optimum["baseline"]].sort_values("v_s")
     b = base.loc[base["mean"].idxmax()]
-    add(0, float(b["mean"]), float(b["se"]),
+    add(
+        0,
+        float(b["mean"]),
+        float(b["se"]),
         f"at v_s = {b.v_s:g} ({b.strategy}); range over v_s {base['mean'].min():.3f}-"
-        f"{base['mean'].max():.3f}")
+        f"{base['mean'].max():.3f}",
+    )
     g = guided[guided["variant"] == variant]
     if len(g):
         gb = g.loc[g["mean"].idxmax()]
@@ -310,19 +398,28 @@ def headline_table(optimum: pd.DataFrame, guided: pd.DataFrame, swarm: pd.DataFr
         p = g[g.strategy == "pred"]
         if len(p):
             pb = p.loc[p["ratio"].idxmax()]
-            rse = abs(pb["ratio"]) * float(np.hypot(pb["se"] / pb["mean"],
-                                                    pb["baseline_se"] / pb["baseline_mean"]))
+            rse = abs(pb["ratio"]) * float(
+                np.hypot(pb["se"] / pb["mean"], pb["baseline_se"] / pb["baseline_mean"])
+            )
             add(2, float(pb["ratio"]), rse, f"at v_s = {pb.v_s:g}")
         gr = g[g.strategy == "greedy"].sort_values("v_s")
         if len(gr):
             wins = (gr["mean"] >= gr["baseline_mean"]).to_numpy()
             v = gr["v_s"].to_numpy()
             if wins.all():
-                add(3, float(v[0]), float("nan"), f"greedy beats the baseline at every speed "
-                    f"(break-even below v_s = {v[0]:g})")
+                add(
+                    3,
+                    float(v[0]),
+                    float("nan"),
+                    f"greedy beats the baseline at every speed (break-even below v_s = {v[0]:g})",
+                )
             elif not wins[-1]:
-                add(3, float("nan"), float("nan"), "greedy is below the baseline at the "
-                    "largest speed")
+                add(
+                    3,
+                    float("nan"),
+                    float("nan"),
+                    "greedy is below the baseline at the largest speed",
+                )
             else:
                 j = len(wins) - 1
                 while j > 0 and wins[j - 1]:
@@ -332,10 +429,18 @@ def headline_table(optimum: pd.DataFrame, guided: pd.DataFrame, swarm: pd.DataFr
                 # speed, linear in log v_s
                 x0, x1 = np.log(v[j - 1]), np.log(v[j])
                 xc = x0 + (x1 - x0) * (-d[j - 1]) / (d[j] - d[j - 1])
-                add(3, float(np.exp(xc)), float("nan"),
-                    f"interpolated between v_s = {v[j - 1]:g} and {v[j]:g}")
+                add(
+                    3,
+                    float(np.exp(xc)),
+                    float("nan"),
+                    f"interpolated between v_s = {v[j - 1]:g} and {v[j]:g}",
+                )
     if swarm is not None and len(swarm):
-        s = swarm if swarm_label is None else swarm[(swarm["variant"] + "-" + swarm["j_stay"]) == swarm_label]
+        s = (
+            swarm
+            if swarm_label is None
+            else swarm[(swarm["variant"] + "-" + swarm["j_stay"]) == swarm_label]
+        )
         # T_p = T_E, and p_target < 1 (p_target = 1 is the baseline by construction)
         s = s[np.isclose(s["T_p_T_E"], 1.0) & (s["p_target"] < 1.0)]
         for i, v_s in ((4, 4.0), (5, 2.0)):
@@ -349,24 +454,43 @@ def headline_table(optimum: pd.DataFrame, guided: pd.DataFrame, swarm: pd.DataFr
                     gm = gv.loc[gv["mean"].idxmax()]
                     frac = float(sb["mean"] / gm["mean"])
                     fse = abs(frac) * float(np.hypot(sb["se"] / sb["mean"], gm["se"] / gm["mean"]))
-                    add(4, frac, fse, f"swarm {sb['mean']:.3f} at p_target = {sb.p_target:g} vs "
-                        f"{gm.strategy} {gm['mean']:.3f}")
+                    add(
+                        4,
+                        frac,
+                        fse,
+                        f"swarm {sb['mean']:.3f} at p_target = {sb.p_target:g} vs "
+                        f"{gm.strategy} {gm['mean']:.3f}",
+                    )
             else:
-                add(5, float(sb["diff"]), float(sb["diff_se"]),
+                add(
+                    5,
+                    float(sb["diff"]),
+                    float(sb["diff_se"]),
                     f"swarm {sb['mean']:.3f} at p_target = {sb.p_target:g} vs baseline "
-                    f"{sb['baseline_mean']:.3f}")
-    for k, paper, mine in (("Re_lambda", "~433", card.get("Re_lambda")),
-                           ("L_box / eta", "2200", card.get("L_box_over_eta")),
-                           ("T / tau_eta", "~237", card.get("duration_tau_eta")),
-                           ("T / T_L", "~5", card.get("duration_T_L")),
-                           ("u_rms / u_eta", "~18", card["u_rms"] / card["u_eta"])):
-        rows.append({"quantity": f"flow: {k}", "paper": paper, "this_run": float(mine),
-                     "se": float("nan"), "note": ""})
+                    f"{sb['baseline_mean']:.3f}",
+                )
+    for k, paper, mine in (
+        ("Re_lambda", "~433", card.get("Re_lambda")),
+        ("L_box / eta", "2200", card.get("L_box_over_eta")),
+        ("T / tau_eta", "~237", card.get("duration_tau_eta")),
+        ("T / T_L", "~5", card.get("duration_T_L")),
+        ("u_rms / u_eta", "~18", card["u_rms"] / card["u_eta"]),
+    ):
+        rows.append(
+            {
+                "quantity": f"flow: {k}",
+                "paper": paper,
+                "this_run": float(mine),
+                "se": float("nan"),
+                "note": "",
+            }
+        )
     return pd.DataFrame(rows)
 
 
 def table_markdown(df: pd.DataFrame) -> str:
     """A small DataFrame as a Markdown table (numbers to 4 significant digits)."""
+
     def fmt(v):
         if isinstance(v, float):
             return "" if np.isnan(v) else f"{v:.4g}"

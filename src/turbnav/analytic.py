@@ -17,6 +17,7 @@ Kernel level: :func:`modes_eval_point` (numba, no allocation, callable inside ot
 kernels and prange loops). Python level: :func:`turbnav.fields.modes_eval` (parallel over points),
 :func:`sample_on_grid` (frames for :class:`turbnav.fields.GridFlow`).
 """
+
 from __future__ import annotations
 
 import math

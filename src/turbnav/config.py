@@ -5,6 +5,7 @@ tau_eta, horizons in T_E). The flow card (simulation units) converts them. A res
 uses the library directly passes simulation units to the library functions and may use
 :class:`Units` for the conversion.
 """
+
 from __future__ import annotations
 
 import math
@@ -41,8 +42,12 @@ def _allowed(err) -> str:
         bits.append("one of " + ", ".join(repr(v) for v in s["enum"]))
     if "type" in s:
         bits.append(f"type {s['type']}")
-    for k, word in (("minimum", ">="), ("exclusiveMinimum", ">"), ("maximum", "<="),
-                    ("exclusiveMaximum", "<")):
+    for k, word in (
+        ("minimum", ">="),
+        ("exclusiveMinimum", ">"),
+        ("maximum", "<="),
+        ("exclusiveMaximum", "<"),
+    ):
         if k in s:
             bits.append(f"{word} {s[k]}")
     if "multipleOf" in s:
@@ -79,8 +84,10 @@ def validate_config(config: dict, schema: dict) -> dict:
         if err.validator == "type" and isinstance(err.instance, str) and _wants_number(err.schema):
             # numeric text (YAML 1.1 reads 1e6 and 1.0e6 as strings) was converted above
             msg += f" (the text {err.instance!r} is not a number)"
-        problems.append(f"config key {_key(err.absolute_path)}: {msg}"
-                        + (f" (allowed: {allowed})" if allowed else ""))
+        problems.append(
+            f"config key {_key(err.absolute_path)}: {msg}"
+            + (f" (allowed: {allowed})" if allowed else "")
+        )
     if not problems:
         problems.extend(_cross_checks(config))
     if problems:
@@ -132,8 +139,10 @@ def _nonfinite(node, path) -> list[str]:
     if isinstance(node, bool):
         return []
     if isinstance(node, float) and not math.isfinite(node):
-        return [f"config key {_key(path)}: {node!r} is not a finite number "
-                "(NaN and infinities are not allowed anywhere in the config)"]
+        return [
+            f"config key {_key(path)}: {node!r} is not a finite number "
+            "(NaN and infinities are not allowed anywhere in the config)"
+        ]
     if isinstance(node, dict):
         return [m for k, v in node.items() for m in _nonfinite(v, path + (k,))]
     if isinstance(node, list):
@@ -142,9 +151,16 @@ def _nonfinite(node, path) -> list[str]:
 
 
 #: config lists whose values name files through :func:`fmt_value`
-FILE_NAMED_LISTS = (("local", "v_s"), ("local", "theta_c_deg"), ("local", "tau_surf_tau_eta"),
-                    ("local", "distributions_at"), ("guided", "v_s"), ("swarm", "v_s"),
-                    ("swarm", "p_target"), ("swarm", "T_p_T_E"))
+FILE_NAMED_LISTS = (
+    ("local", "v_s"),
+    ("local", "theta_c_deg"),
+    ("local", "tau_surf_tau_eta"),
+    ("local", "distributions_at"),
+    ("guided", "v_s"),
+    ("swarm", "v_s"),
+    ("swarm", "p_target"),
+    ("swarm", "T_p_T_E"),
+)
 
 #: flow checks and the override names that waive them (``flow.checks.override``)
 FLOW_CHECKS = {
@@ -166,19 +182,27 @@ def _cross_checks(cfg: dict) -> list[str]:
     if flow["source"] == "dns" and "dns" not in flow:
         out.append("config key flow.dns: required when flow.source is 'dns'")
     if flow["source"] == "store" and not (flow.get("store") or {}).get("path"):
-        out.append("config key flow.store.path: required when flow.source is 'store' "
-                   "(path of a turbnav flow store)")
+        out.append(
+            "config key flow.store.path: required when flow.source is 'store' "
+            "(path of a turbnav flow store)"
+        )
     loc = cfg["local"]
-    pool = cfg["swimmers"]["n_swimmers"] * (1 + len(loc["theta_c_deg"]) + len(loc["tau_surf_tau_eta"]))
+    pool = cfg["swimmers"]["n_swimmers"] * (
+        1 + len(loc["theta_c_deg"]) + len(loc["tau_surf_tau_eta"])
+    )
     if cfg["targets"]["n_target"] > pool:
-        out.append(f"config key targets.n_target: {cfg['targets']['n_target']} is larger than the "
-                   f"pool of baseline trajectories per v_s ({pool} = swimmers.n_swimmers x "
-                   "(1 + len(theta_c_deg) + len(tau_surf_tau_eta)); allowed: 1..pool)")
+        out.append(
+            f"config key targets.n_target: {cfg['targets']['n_target']} is larger than the "
+            f"pool of baseline trajectories per v_s ({pool} = swimmers.n_swimmers x "
+            "(1 + len(theta_c_deg) + len(tau_surf_tau_eta)); allowed: 1..pool)"
+        )
     out.extend(_guided_checks(cfg))
     for v in loc.get("distributions_at", []):
         if not any(math.isclose(v, w, rel_tol=1e-9) for w in loc["v_s"]):
-            out.append(f"config key local.distributions_at: {v} is not in local.v_s "
-                       f"(allowed: {loc['v_s']})")
+            out.append(
+                f"config key local.distributions_at: {v} is not in local.v_s "
+                f"(allowed: {loc['v_s']})"
+            )
     for keys in FILE_NAMED_LISTS:
         values = (cfg.get(keys[0]) or {}).get(keys[1]) or []
         seen = {}
@@ -186,28 +210,37 @@ def _cross_checks(cfg: dict) -> list[str]:
             name = fmt_value(v)
             if name in seen:
                 j = seen[name]
-                out.append(f"config key {'.'.join(keys)}: values [{j}] = {values[j]!r} and "
-                           f"[{i}] = {v!r} both map to the file name '{name}' (6 significant "
-                           "digits); make them differ in the first 6 digits or drop one")
+                out.append(
+                    f"config key {'.'.join(keys)}: values [{j}] = {values[j]!r} and "
+                    f"[{i}] = {v!r} both map to the file name '{name}' (6 significant "
+                    "digits); make them differ in the first 6 digits or drop one"
+                )
             else:
                 seen[name] = i
     checks = flow_checks_config(cfg)
-    if (flow["source"] == "dns" and "dns" in flow and "short_flow" not in checks["override"]
-            and flow["dns"]["duration_T_L"] < checks["min_duration_T_L"]):
-        out.append(f"config key flow.dns.duration_T_L: {flow['dns']['duration_T_L']} is shorter "
-                   f"than flow.checks.min_duration_T_L = {checks['min_duration_T_L']} (allowed: "
-                   ">= the minimum, or add 'short_flow' to flow.checks.override)")
-    if (flow["source"] == "dns" and "dns" in flow
-            and "under_resolved" not in checks["override"]):
+    if (
+        flow["source"] == "dns"
+        and "dns" in flow
+        and "short_flow" not in checks["override"]
+        and flow["dns"]["duration_T_L"] < checks["min_duration_T_L"]
+    ):
+        out.append(
+            f"config key flow.dns.duration_T_L: {flow['dns']['duration_T_L']} is shorter "
+            f"than flow.checks.min_duration_T_L = {checks['min_duration_T_L']} (allowed: "
+            ">= the minimum, or add 'short_flow' to flow.checks.override)"
+        )
+    if flow["source"] == "dns" and "dns" in flow and "under_resolved" not in checks["override"]:
         kme = predicted_k_max_eta(flow["dns"])
         if kme < checks["min_k_max_eta"]:
-            out.append(f"config key flow.dns.nu: with n = {flow['dns']['n']}, nu = "
-                       f"{flow['dns']['nu']} and power = {flow['dns']['power']} the DNS will "
-                       f"have k_max eta = {kme:.3g} (eta = (nu^3/power)^(1/4): the stationary "
-                       f"dissipation equals the injected power), below "
-                       f"flow.checks.min_k_max_eta = {checks['min_k_max_eta']} (allowed: raise "
-                       "flow.dns.nu or flow.dns.n, or add 'under_resolved' to "
-                       "flow.checks.override)")
+            out.append(
+                f"config key flow.dns.nu: with n = {flow['dns']['n']}, nu = "
+                f"{flow['dns']['nu']} and power = {flow['dns']['power']} the DNS will "
+                f"have k_max eta = {kme:.3g} (eta = (nu^3/power)^(1/4): the stationary "
+                f"dissipation equals the injected power), below "
+                f"flow.checks.min_k_max_eta = {checks['min_k_max_eta']} (allowed: raise "
+                "flow.dns.nu or flow.dns.n, or add 'under_resolved' to "
+                "flow.checks.override)"
+            )
     return out
 
 
@@ -234,41 +267,71 @@ def check_flow(card: dict, cfg: dict) -> dict:
     res, problems, waived = {}, [], []
 
     def one(name, key, value, threshold, ok, what):
-        res[name] = {"key": key, "value": value, "threshold": threshold, "passed": bool(ok),
-                     "overridden": (not ok) and name in override}
+        res[name] = {
+            "key": key,
+            "value": value,
+            "threshold": threshold,
+            "passed": bool(ok),
+            "overridden": (not ok) and name in override,
+        }
         if ok:
             return
         if name in override:
             waived.append(name)
         else:
-            problems.append(f"config key {key}: {what} (allowed: fix the flow or add "
-                            f"'{name}' to flow.checks.override)")
+            problems.append(
+                f"config key {key}: {what} (allowed: fix the flow or add "
+                f"'{name}' to flow.checks.override)"
+            )
 
     dur = _finite_or_nan(card.get("duration_T_L"))
-    one("short_flow", "flow.checks.min_duration_T_L", dur, checks["min_duration_T_L"],
+    one(
+        "short_flow",
+        "flow.checks.min_duration_T_L",
+        dur,
+        checks["min_duration_T_L"],
         dur >= checks["min_duration_T_L"],
         f"the flow lasts {dur:.3g} T_L, less than the minimum {checks['min_duration_T_L']} T_L "
-        "(statistics over less than a large-eddy time are not stationary averages)")
+        "(statistics over less than a large-eddy time are not stationary averages)",
+    )
     kme = _finite_or_nan(card.get("k_max_eta"))
-    one("under_resolved", "flow.checks.min_k_max_eta", kme, checks["min_k_max_eta"],
+    one(
+        "under_resolved",
+        "flow.checks.min_k_max_eta",
+        kme,
+        checks["min_k_max_eta"],
         kme >= checks["min_k_max_eta"],
         f"k_max eta = {kme:.3g} is below {checks['min_k_max_eta']}: the grid does not resolve "
-        "the dissipative scales (raise flow.dns.n or flow.dns.nu)")
+        "the dissipative scales (raise flow.dns.n or flow.dns.nu)",
+    )
     conv = card.get("spinup_converged")
     if conv is not None:
-        one("spinup_not_converged", "flow.dns", bool(conv), True, bool(conv),
+        one(
+            "spinup_not_converged",
+            "flow.dns",
+            bool(conv),
+            True,
+            bool(conv),
             "the DNS spin-up did not converge to a stationary state (see the flow log; "
-            "raise the viscosity or the resolution)")
+            "raise the viscosity or the resolution)",
+        )
     dur_sw = (cfg.get("swimmers") or {}).get("duration_tau_eta")
     flow_tau = _finite_or_nan(card.get("duration_tau_eta"))
     if dur_sw is not None:
         ok = dur_sw <= flow_tau * (1 + 1e-9)
-        res["swimmer_duration"] = {"key": "swimmers.duration_tau_eta", "value": dur_sw,
-                                   "threshold": flow_tau, "passed": ok, "overridden": False}
+        res["swimmer_duration"] = {
+            "key": "swimmers.duration_tau_eta",
+            "value": dur_sw,
+            "threshold": flow_tau,
+            "passed": ok,
+            "overridden": False,
+        }
         if not ok:
-            problems.append(f"config key swimmers.duration_tau_eta: {dur_sw} tau_eta is longer "
-                            f"than the flow ({flow_tau:.4g} tau_eta) (allowed: <= the flow "
-                            "duration, or null for the whole flow)")
+            problems.append(
+                f"config key swimmers.duration_tau_eta: {dur_sw} tau_eta is longer "
+                f"than the flow ({flow_tau:.4g} tau_eta) (allowed: <= the flow "
+                "duration, or null for the whole flow)"
+            )
     if problems:
         raise ConfigError("the flow does not pass its checks:\n  " + "\n  ".join(problems))
     return {"checks": res, "overrides": waived}
@@ -283,8 +346,12 @@ def _finite_or_nan(v) -> float:
 
 
 #: unit suffixes allowed for each guided parameter (see turbnav.guidance.GuidedParams)
-GUIDED_UNIT_KEYS = {"r_track": ("eta", "L", "L_box"), "image_dz": ("eta", "L", "L_box"),
-                    "aim_margin": ("eta", "L", "L_box"), "smoothing": ("tau_eta", "T_E", "T_L")}
+GUIDED_UNIT_KEYS = {
+    "r_track": ("eta", "L", "L_box"),
+    "image_dz": ("eta", "L", "L_box"),
+    "aim_margin": ("eta", "L", "L_box"),
+    "smoothing": ("tau_eta", "T_E", "T_L"),
+}
 
 
 def _guided_checks(cfg: dict) -> list[str]:
@@ -295,34 +362,46 @@ def _guided_checks(cfg: dict) -> list[str]:
     local = cfg["local"]["v_s"]
     for v in g.get("v_s") or []:
         if not any(math.isclose(v, w, rel_tol=1e-9) for w in local):
-            out.append(f"config key guided.v_s: {v} is not in local.v_s (targets exist only "
-                       f"there; allowed: {local})")
+            out.append(
+                f"config key guided.v_s: {v} is not in local.v_s (targets exist only "
+                f"there; allowed: {local})"
+            )
     for name, var in g["variants"].items():
         for stem, units in GUIDED_UNIT_KEYS.items():
             given = [f"{stem}_{u}" for u in units if f"{stem}_{u}" in var]
             if len(given) != 1:
-                out.append(f"config key guided.variants.{name}: give exactly one of "
-                           + ", ".join(f"{stem}_{u}" for u in units)
-                           + f" (got {given or 'none'})")
+                out.append(
+                    f"config key guided.variants.{name}: give exactly one of "
+                    + ", ".join(f"{stem}_{u}" for u in units)
+                    + f" (got {given or 'none'})"
+                )
     sw = cfg.get("swarm")
     if sw:
         if sw.get("variant", "paper") not in g["variants"]:
-            out.append(f"config key swarm.variant: {sw.get('variant', 'paper')!r} is not a "
-                       f"guided variant (allowed: {', '.join(g['variants'])})")
+            out.append(
+                f"config key swarm.variant: {sw.get('variant', 'paper')!r} is not a "
+                f"guided variant (allowed: {', '.join(g['variants'])})"
+            )
         for v in sw["v_s"]:
             if not any(math.isclose(v, w, rel_tol=1e-9) for w in local):
-                out.append(f"config key swarm.v_s: {v} is not in local.v_s (the baseline of "
-                           f"a speed comes from there; allowed: {local})")
+                out.append(
+                    f"config key swarm.v_s: {v} is not in local.v_s (the baseline of "
+                    f"a speed comes from there; allowed: {local})"
+                )
         f5 = sw.get("fig5b")
         if f5 and sw["v_s"]:
             for key, lst in (("v_s", "v_s"), ("p_target", "p_target"), ("T_p_T_E", "T_p_T_E")):
                 if not any(math.isclose(f5[key], w, rel_tol=1e-9) for w in sw[lst]):
-                    out.append(f"config key swarm.fig5b.{key}: {f5[key]} is not in swarm.{lst} "
-                               f"(allowed: {sw[lst]})")
+                    out.append(
+                        f"config key swarm.fig5b.{key}: {f5[key]} is not in swarm.{lst} "
+                        f"(allowed: {sw[lst]})"
+                    )
     fig = g.get("figures", {})
     if fig.get("variant") is not None and fig["variant"] not in g["variants"]:
-        out.append(f"config key guided.figures.variant: {fig['variant']!r} is not a variant "
-                   f"(allowed: {', '.join(g['variants'])})")
+        out.append(
+            f"config key guided.figures.variant: {fig['variant']!r} is not a variant "
+            f"(allowed: {', '.join(g['variants'])})"
+        )
     return out
 
 
@@ -344,8 +423,14 @@ class Units:
 
     @classmethod
     def from_card(cls, card: dict) -> "Units":
-        return cls(u_rms=card["u_rms"], eta=card["eta"], tau_eta=card["tau_eta"],
-                   u_eta=card["u_eta"], T_E=card["T_E"], box_size=card["box_size"])
+        return cls(
+            u_rms=card["u_rms"],
+            eta=card["eta"],
+            tau_eta=card["tau_eta"],
+            u_eta=card["u_eta"],
+            T_E=card["T_E"],
+            box_size=card["box_size"],
+        )
 
     def speed(self, v_in_u_rms: float) -> float:
         return float(v_in_u_rms) * self.u_rms

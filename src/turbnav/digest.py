@@ -6,6 +6,7 @@ import statements (read from the source, anywhere in a file, so imports inside f
 count too). Editing ``figures.py`` therefore changes only the digest of the scripts that
 import it; a change anywhere in the package changes every digest that can reach it.
 """
+
 from __future__ import annotations
 
 import ast
@@ -44,17 +45,17 @@ def _imports(path: Path, own: str | None) -> set[str]:
         if isinstance(node, ast.Import):
             for a in node.names:
                 if a.name == PACKAGE or a.name.startswith(PACKAGE + "."):
-                    found.add(a.name[len(PACKAGE) + 1:])
+                    found.add(a.name[len(PACKAGE) + 1 :])
         elif isinstance(node, ast.ImportFrom):
             if node.level == 0:
                 mod = node.module or ""
                 if not (mod == PACKAGE or mod.startswith(PACKAGE + ".")):
                     continue
-                parent = mod[len(PACKAGE) + 1:]
+                parent = mod[len(PACKAGE) + 1 :]
             else:
                 if base is None:
                     continue
-                up = base[:len(base) - (node.level - 1)] if node.level > 1 else base
+                up = base[: len(base) - (node.level - 1)] if node.level > 1 else base
                 parent = ".".join(up + ([node.module] if node.module else []))
             found.add(parent)
             for a in node.names:  # "from turbnav import figures" imports a module

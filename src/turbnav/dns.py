@@ -71,6 +71,7 @@ Initial field, spin-up, recording
   step is computed at the start of the interval and shrunk to ``dt_store / ceil(...)``.
   Recorded times start at 0.
 """
+
 from __future__ import annotations
 
 import math
@@ -139,14 +140,25 @@ class DNSParams:
     def validate(self) -> None:
         if self.n < 8 or self.n % 2:
             raise ValueError(f"DNSParams.n must be even and >= 8, got {self.n}")
-        for name in ("nu", "power", "k_force", "cfl", "dt_store_tau_eta", "duration",
-                     "spinup_window_T_L", "spinup_tol", "spinup_tol_power", "init_energy",
-                     "init_k0"):
+        for name in (
+            "nu",
+            "power",
+            "k_force",
+            "cfl",
+            "dt_store_tau_eta",
+            "duration",
+            "spinup_window_T_L",
+            "spinup_tol",
+            "spinup_tol_power",
+            "init_energy",
+            "init_k0",
+        ):
             if not float(getattr(self, name)) > 0:
                 raise ValueError(f"DNSParams.{name} must be > 0, got {getattr(self, name)}")
         if self.duration_unit not in ("T_L", "tau_eta"):
-            raise ValueError(f"DNSParams.duration_unit must be 'T_L' or 'tau_eta', "
-                             f"got {self.duration_unit!r}")
+            raise ValueError(
+                f"DNSParams.duration_unit must be 'T_L' or 'tau_eta', got {self.duration_unit!r}"
+            )
         if self.spinup_max_T_L < self.spinup_min_T_L:
             raise ValueError("DNSParams.spinup_max_T_L must be >= spinup_min_T_L")
         if self.dt_store is not None and not self.dt_store > 0:
@@ -154,8 +166,9 @@ class DNSParams:
         if self.k_force >= self.n / 3:
             raise ValueError("DNSParams.k_force must lie below the dealiasing cutoff n/3")
         if self.fft_backend not in ("auto", "pyfftw", "scipy"):
-            raise ValueError(f"DNSParams.fft_backend must be auto, pyfftw or scipy, "
-                             f"got {self.fft_backend!r}")
+            raise ValueError(
+                f"DNSParams.fft_backend must be auto, pyfftw or scipy, got {self.fft_backend!r}"
+            )
 
 
 def dealias_k_max(n: int, box_size: float = TWO_PI) -> float:
@@ -166,6 +179,7 @@ def dealias_k_max(n: int, box_size: float = TWO_PI) -> float:
 # ---------------------------------------------------------------------------------------
 # numba kernels (element-wise work fused; no reductions across threads)
 # ---------------------------------------------------------------------------------------
+
 
 @njit(cache=True)
 def _prep_inverse(uh, kz, ky, kx, buf):
@@ -218,8 +232,9 @@ def _expfac(kz, ky, kx, nu, h, e1):
     for a in range(kz.size):
         for b in range(ky.size):
             for c in range(kx.size):
-                e1[a, b, c] = math.exp(-0.5 * nu * h * (kz[a] * kz[a] + ky[b] * ky[b]
-                                                         + kx[c] * kx[c]))
+                e1[a, b, c] = math.exp(
+                    -0.5 * nu * h * (kz[a] * kz[a] + ky[b] * ky[b] + kx[c] * kx[c])
+                )
 
 
 @njit(cache=True)
@@ -367,6 +382,7 @@ def _band_energy(uh, band):
 # FFT backends
 # ---------------------------------------------------------------------------------------
 
+
 def _have_pyfftw() -> bool:
     try:
         import pyfftw  # noqa: F401
@@ -423,12 +439,23 @@ class _FFT:
             kw = dict(axes=(1, 2, 3), threads=self.threads)
             # FFTW_ESTIMATE: the plan (hence every bit of the result) does not depend on
             # timing measurements, which FFTW_MEASURE plans do.
-            self._p_inv6 = pyfftw.FFTW(self.spec6, self._phys6, direction="FFTW_BACKWARD",
-                                       flags=("FFTW_ESTIMATE", "FFTW_DESTROY_INPUT"), **kw)
-            self._p_fwd3 = pyfftw.FFTW(self.phys3, self._spec3, direction="FFTW_FORWARD",
-                                       flags=("FFTW_ESTIMATE",), **kw)
-            self._p_inv3 = pyfftw.FFTW(self._spec3b, self._phys3b, direction="FFTW_BACKWARD",
-                                       flags=("FFTW_ESTIMATE", "FFTW_DESTROY_INPUT"), **kw)
+            self._p_inv6 = pyfftw.FFTW(
+                self.spec6,
+                self._phys6,
+                direction="FFTW_BACKWARD",
+                flags=("FFTW_ESTIMATE", "FFTW_DESTROY_INPUT"),
+                **kw,
+            )
+            self._p_fwd3 = pyfftw.FFTW(
+                self.phys3, self._spec3, direction="FFTW_FORWARD", flags=("FFTW_ESTIMATE",), **kw
+            )
+            self._p_inv3 = pyfftw.FFTW(
+                self._spec3b,
+                self._phys3b,
+                direction="FFTW_BACKWARD",
+                flags=("FFTW_ESTIMATE", "FFTW_DESTROY_INPUT"),
+                **kw,
+            )
         elif backend == "scipy":
             self.spec6 = _alloc(6, sp6[1:], np.complex128)
             self.phys3 = _alloc(3, ph3[1:], np.float64)
@@ -441,8 +468,9 @@ class _FFT:
             return self._phys6
         import scipy.fft as sf
 
-        return sf.irfftn(self.spec6, s=(self.n,) * 3, axes=(1, 2, 3), norm="forward",
-                         workers=self.threads)
+        return sf.irfftn(
+            self.spec6, s=(self.n,) * 3, axes=(1, 2, 3), norm="forward", workers=self.threads
+        )
 
     def fwd3(self) -> np.ndarray:
         if self.backend == "pyfftw":
@@ -454,7 +482,7 @@ class _FFT:
 
     def inv3(self, uh: np.ndarray) -> np.ndarray:
         """Physical velocity (3, n, n, n) float64 of the spectral state (a new array)."""
-        scale = 1.0 / self.n ** 3
+        scale = 1.0 / self.n**3
         if self.backend == "pyfftw":
             self._spec3b[...] = uh
             self._p_inv3.execute()
@@ -468,6 +496,7 @@ class _FFT:
 # Solver
 # ---------------------------------------------------------------------------------------
 
+
 class SpectralNS:
     """The spectral Navier-Stokes state and its RK4 integrator (box 2*pi).
 
@@ -476,8 +505,15 @@ class SpectralNS:
     given ``h`` or :meth:`cfl_dt` to choose one.
     """
 
-    def __init__(self, n: int, nu: float, power: float, k_force: float = 2.0,
-                 threads: int | None = None, fft_backend: str = "auto"):
+    def __init__(
+        self,
+        n: int,
+        nu: float,
+        power: float,
+        k_force: float = 2.0,
+        threads: int | None = None,
+        fft_backend: str = "auto",
+    ):
         if n % 2:
             raise ValueError("n must be even")
         self.n, self.nu, self.power, self.k_force = int(n), float(nu), float(power), float(k_force)
@@ -489,7 +525,7 @@ class SpectralNS:
         self.ky = self.kz.copy()
         self.kx = np.arange(nh, dtype=np.float64)
         self.kcut2 = (n / 3.0) ** 2
-        self.kf2 = self.k_force ** 2 * (1.0 + 1e-12)
+        self.kf2 = self.k_force**2 * (1.0 + 1e-12)
         self.dx = TWO_PI / n
         # forced band as (a, b, c, rfft weight), a handful of modes
         kk = int(math.floor(self.k_force))
@@ -514,8 +550,7 @@ class SpectralNS:
         self._prepped = False  # spec6 holds the current state and its vorticity
         self._e1 = np.zeros((n, n, nh), dtype=np.float64)
         self._h_exp = None
-        k2 = (self.kz[:, None, None] ** 2 + self.ky[None, :, None] ** 2
-              + self.kx[None, None, :] ** 2)
+        k2 = self.kz[:, None, None] ** 2 + self.ky[None, :, None] ** 2 + self.kx[None, None, :] ** 2
         self._trunc = (k2 == 0) | (k2 >= self.kcut2)  # modes kept at zero
 
     # --- state ---------------------------------------------------------------------------
@@ -528,16 +563,18 @@ class SpectralNS:
         white = rng.standard_normal((3, n, n, n))
         uh = np.fft.rfftn(white, axes=(1, 2, 3))
         KZ, KY, KX = np.meshgrid(self.kz, self.ky, self.kx, indexing="ij")
-        k2 = KZ ** 2 + KY ** 2 + KX ** 2
+        k2 = KZ**2 + KY**2 + KX**2
         kmag = np.sqrt(k2)
         uh = self._project(uh, KZ, KY, KX, k2)
         uh[:, (k2 == 0) | (k2 >= self.kcut2)] = 0.0
         shell = np.rint(kmag).astype(np.int64)
-        w = np.where((self.kx == 0) | (self.kx == n // 2), 1.0, 2.0)[None, None, :] * np.ones_like(k2)
+        w = np.where((self.kx == 0) | (self.kx == n // 2), 1.0, 2.0)[None, None, :] * np.ones_like(
+            k2
+        )
         e_mode = 0.5 * w * np.sum(np.abs(uh) ** 2, axis=0)
         e_shell = np.bincount(shell.ravel(), weights=e_mode.ravel())
         ks = np.arange(e_shell.size, dtype=np.float64)
-        target = ks ** 4 * np.exp(-2.0 * (ks / k0) ** 2)
+        target = ks**4 * np.exp(-2.0 * (ks / k0) ** 2)
         fac = np.zeros_like(e_shell)
         ok = e_shell > 0
         fac[ok] = np.sqrt(target[ok] / e_shell[ok])
@@ -566,7 +603,7 @@ class SpectralNS:
         s = np.zeros(4)
         for a in range(self.n):  # fixed-order sum: independent of the thread count
             s += self._part[a]
-        norm = 0.5 / self.N ** 2
+        norm = 0.5 / self.N**2
         E = s[0] * norm
         eps = 2.0 * self.nu * s[1] * norm
         e_over_k = s[2] * norm
@@ -576,9 +613,15 @@ class SpectralNS:
         up2 = 2.0 * E / 3.0
         L_int = math.pi / (2.0 * up2) * e_over_k if up2 > 0 else float("nan")
         up = math.sqrt(up2)
-        return {"energy": E, "dissipation": eps, "injection": inj, "u_prime": up,
-                "integral_length": L_int, "T_L": L_int / up if up > 0 else float("nan"),
-                "band_energy": e_band}
+        return {
+            "energy": E,
+            "dissipation": eps,
+            "injection": inj,
+            "u_prime": up,
+            "integral_length": L_int,
+            "T_L": L_int / up if up > 0 else float("nan"),
+            "band_energy": e_band,
+        }
 
     # --- time stepping ---------------------------------------------------------------------
     def invalidate(self) -> None:
@@ -595,12 +638,12 @@ class SpectralNS:
         if not prepped:
             _prep_inverse(us, self.kz, self.ky, self.kx, self.fft.spec6)
         phys6 = self.fft.inv6()
-        _cross(phys6, self.fft.phys3, 1.0 / self.N ** 2, self._planemax)
+        _cross(phys6, self.fft.phys3, 1.0 / self.N**2, self._planemax)
         umax = self._planemax.max() / self.N
         return self.fft.fwd3(), umax
 
     def _fcoef(self, us):
-        e_band = 0.5 * _band_energy(us, self._band) / self.N ** 2
+        e_band = 0.5 * _band_energy(us, self._band) / self.N**2
         return self.power / (2.0 * e_band) if e_band > 0 else 0.0
 
     def _first_nl(self):
@@ -656,6 +699,7 @@ class SpectralNS:
 # Driver
 # ---------------------------------------------------------------------------------------
 
+
 def _window_mean(t, y, t0, t1):
     """Time-mean of the step series y(t) over [t0, t1] (trapezoid on the samples inside)."""
     t = np.asarray(t)
@@ -667,8 +711,11 @@ def _window_mean(t, y, t0, t1):
     return float(np.trapezoid(ys, ts) / (ts[-1] - ts[0]))
 
 
-def run_dns(params: DNSParams, on_frame: Callable[[int, float, np.ndarray], None],
-            progress: Callable[[str], None] | None = print) -> dict:
+def run_dns(
+    params: DNSParams,
+    on_frame: Callable[[int, float, np.ndarray], None],
+    progress: Callable[[str], None] | None = print,
+) -> dict:
     """Spin up a forced DNS to stationarity, then record velocity frames.
 
     ``on_frame(index, time, u)`` receives each frame: ``u`` float32 (3, n, n, n) in
@@ -689,11 +736,14 @@ def run_dns(params: DNSParams, on_frame: Callable[[int, float, np.ndarray], None
     params.validate()
     log = progress or (lambda s: None)
     wall0 = _time.perf_counter()
-    ns = SpectralNS(params.n, params.nu, params.power, params.k_force, params.threads,
-                    params.fft_backend)
+    ns = SpectralNS(
+        params.n, params.nu, params.power, params.k_force, params.threads, params.fft_backend
+    )
     ns.set_random_initial(params.seed, params.init_energy, params.init_k0)
-    log(f"[dns] n={params.n}^3 nu={params.nu} P={params.power} cfl={params.cfl} "
-        f"fft={ns.fft.backend} threads={ns.threads} seed={params.seed}")
+    log(
+        f"[dns] n={params.n}^3 nu={params.nu} P={params.power} cfl={params.cfl} "
+        f"fft={ns.fft.backend} threads={ns.threads} seed={params.seed}"
+    )
 
     ts, Es, eps_s, inj_s, TLs = [], [], [], [], []
 
@@ -728,21 +778,28 @@ def run_dns(params: DNSParams, on_frame: Callable[[int, float, np.ndarray], None
             me0 = _window_mean(ts, eps_s, t - 2 * w, t - w)
             tol = params.spinup_tol
             me = 0.5 * (me0 + me1)
-            if (abs(mE1 - mE0) < tol * mE1 and abs(me1 - me0) < tol * me1
-                    and abs(me - params.power) < params.spinup_tol_power * params.power):
+            if (
+                abs(mE1 - mE0) < tol * mE1
+                and abs(me1 - me0) < tol * me1
+                and abs(me - params.power) < params.spinup_tol_power * params.power
+            ):
                 converged = True
                 break
             if turnovers >= params.spinup_max_T_L:
-                log(f"[dns] WARNING: not stationary by the criterion after "
-                    f"{turnovers:.1f} T_L; recording anyway")
+                log(
+                    f"[dns] WARNING: not stationary by the criterion after "
+                    f"{turnovers:.1f} T_L; recording anyway"
+                )
                 break
         now = _time.perf_counter()
         if now - last_log >= params.log_interval_s:
             last_log = now
-            log(f"[dns] spin-up t={ns.time:.3f} ({turnovers:.2f} T_L, min "
+            log(
+                f"[dns] spin-up t={ns.time:.3f} ({turnovers:.2f} T_L, min "
                 f"{params.spinup_min_T_L:g}) steps={steps} "
                 f"{steps / (now - wall0):.1f} steps/s E={d['energy']:.4f} "
-                f"eps={d['dissipation']:.4f} dt={h:.4g}")
+                f"eps={d['dissipation']:.4f} dt={h:.4g}"
+            )
     spin_wall = _time.perf_counter() - wall0
     t_rec0 = ns.time
     w = W * d["T_L"]
@@ -750,16 +807,20 @@ def run_dns(params: DNSParams, on_frame: Callable[[int, float, np.ndarray], None
     E_m = _window_mean(ts, Es, t_rec0 - w, t_rec0)
     TL_m = _window_mean(ts, TLs, t_rec0 - w, t_rec0)
     tau_eta = math.sqrt(params.nu / eps_m)
-    eta = (params.nu ** 3 / eps_m) ** 0.25
-    dt_store = float(params.dt_store) if params.dt_store is not None else params.dt_store_tau_eta * tau_eta
+    eta = (params.nu**3 / eps_m) ** 0.25
+    dt_store = (
+        float(params.dt_store) if params.dt_store is not None else params.dt_store_tau_eta * tau_eta
+    )
     unit = TL_m if params.duration_unit == "T_L" else tau_eta
     n_frames = int(round(params.duration * unit / dt_store)) + 1
     n_frames = max(n_frames, 2)
-    log(f"[dns] spin-up done ({'stationary' if converged else 'NOT converged'}): "
+    log(
+        f"[dns] spin-up done ({'stationary' if converged else 'NOT converged'}): "
         f"t={t_rec0:.3f} = {turnovers:.2f} T_L, {steps} steps, {spin_wall:.1f} s wall; "
         f"eps={eps_m:.4f} E={E_m:.4f} T_L={TL_m:.3f} tau_eta={tau_eta:.4f} "
         f"k_max*eta={dealias_k_max(params.n) * eta:.3f}; recording {n_frames} frames "
-        f"every {dt_store:.4g} ({dt_store / tau_eta:.3g} tau_eta)")
+        f"every {dt_store:.4g} ({dt_store / tau_eta:.3g} tau_eta)"
+    )
 
     # ---- recording ----------------------------------------------------------------------
     wall1 = _time.perf_counter()
@@ -788,47 +849,55 @@ def run_dns(params: DNSParams, on_frame: Callable[[int, float, np.ndarray], None
             last_log = now
             el = now - wall1
             eta_s = el / max(i, 1) * (n_frames - 1 - i)
-            log(f"[dns] recording frame {i + 1}/{n_frames} t={t_frame:.3f} "
+            log(
+                f"[dns] recording frame {i + 1}/{n_frames} t={t_frame:.3f} "
                 f"steps={rec_steps} {rec_steps / max(el, 1e-9):.1f} steps/s "
-                f"E={Es[-1]:.4f} eps={eps_s[-1]:.4f} ETA {eta_s:.0f} s")
+                f"E={Es[-1]:.4f} eps={eps_s[-1]:.4f} ETA {eta_s:.0f} s"
+            )
     rec_wall = _time.perf_counter() - wall1
 
     meta = asdict(params)
-    meta.update({
-        "box_size": TWO_PI,
-        "dealiasing": "spherical 2/3 truncation: modes with |k| >= n/3 zeroed",
-        "k_max": dealias_k_max(params.n),
-        "time_stepping": "RK4 with viscous integrating factor",
-        "forcing": f"constant power P={params.power} on 0<|k|<={params.k_force}",
-        "fft_backend": ns.fft.backend,
-        "threads": ns.threads,
-        "spinup_time": t_rec0,
-        "spinup_T_L": turnovers,
-        "spinup_converged": converged,
-        "n_steps_spinup": steps,
-        "n_steps_recording": rec_steps,
-        "eps_spinup": eps_m,
-        "energy_spinup": E_m,
-        "tau_eta_spinup": tau_eta,
-        "T_L_spinup": TL_m,
-        "dt_store": dt_store,
-        "n_frames": n_frames,
-        "dt": float(np.mean(dts)) if dts else float("nan"),
-        "dt_min": float(np.min(dts)) if dts else float("nan"),
-        "dt_max": float(np.max(dts)) if dts else float("nan"),
-        "wall_time_spinup_s": spin_wall,
-        "wall_time_recording_s": rec_wall,
-        "recording_start_time": t_rec0,
-        "provenance": {"generator": "turbnav.dns", "seed": params.seed,
-                       "turbnav_version": __version__, "fft_backend": ns.fft.backend,
-                       "threads": ns.threads},
-        "frame_times": frame_times,
-        "steps_per_frame": steps_per_frame,
-        "series_time": list(ts),
-        "series_energy": list(Es),
-        "series_dissipation": list(eps_s),
-        "series_injection": list(inj_s),
-    })
+    meta.update(
+        {
+            "box_size": TWO_PI,
+            "dealiasing": "spherical 2/3 truncation: modes with |k| >= n/3 zeroed",
+            "k_max": dealias_k_max(params.n),
+            "time_stepping": "RK4 with viscous integrating factor",
+            "forcing": f"constant power P={params.power} on 0<|k|<={params.k_force}",
+            "fft_backend": ns.fft.backend,
+            "threads": ns.threads,
+            "spinup_time": t_rec0,
+            "spinup_T_L": turnovers,
+            "spinup_converged": converged,
+            "n_steps_spinup": steps,
+            "n_steps_recording": rec_steps,
+            "eps_spinup": eps_m,
+            "energy_spinup": E_m,
+            "tau_eta_spinup": tau_eta,
+            "T_L_spinup": TL_m,
+            "dt_store": dt_store,
+            "n_frames": n_frames,
+            "dt": float(np.mean(dts)) if dts else float("nan"),
+            "dt_min": float(np.min(dts)) if dts else float("nan"),
+            "dt_max": float(np.max(dts)) if dts else float("nan"),
+            "wall_time_spinup_s": spin_wall,
+            "wall_time_recording_s": rec_wall,
+            "recording_start_time": t_rec0,
+            "provenance": {
+                "generator": "turbnav.dns",
+                "seed": params.seed,
+                "turbnav_version": __version__,
+                "fft_backend": ns.fft.backend,
+                "threads": ns.threads,
+            },
+            "frame_times": frame_times,
+            "steps_per_frame": steps_per_frame,
+            "series_time": list(ts),
+            "series_energy": list(Es),
+            "series_dissipation": list(eps_s),
+            "series_injection": list(inj_s),
+        }
+    )
     return meta
 
 

@@ -20,6 +20,7 @@ Module layering (no import cycles): :mod:`turbnav.interp` (grid kernel) and
 ``_points``; this module dispatches between them and holds the many-point evaluators
 :func:`grid_eval` and :func:`modes_eval`.
 """
+
 from __future__ import annotations
 
 import abc
@@ -168,8 +169,6 @@ def grid_eval(frames, t_first, dt_frame, L, t, x, y, z, want_grad=True, sort=Tru
     return u, (A if want_grad else None)
 
 
-
-
 def modes_eval(modes, t, x, y, z, want_grad=True):
     """Exact u and A of a mode flow at N points (parallel over points).
 
@@ -204,8 +203,9 @@ def _time_error(t, lo, hi, what="time", range_name="the flow's time range"):
     return ValueError(f"{what} {t!r} is outside {range_name} [{lo!r}, {hi!r}]")
 
 
-def frame_window(t_start: float, t_end: float, t_first: float, dt_frame: float,
-                 n_frames: int) -> tuple[int, int]:
+def frame_window(
+    t_start: float, t_end: float, t_first: float, dt_frame: float, n_frames: int
+) -> tuple[int, int]:
     """Indices ``(j0, j1)`` of the first and last of ``n_frames`` uniform frames (frame j at
     ``t_first + j dt_frame``) bracketing ``[t_start, t_end]``; times must be checked first."""
     # the snap tolerance keeps a time at (or a rounding error off) a frame time from
@@ -245,21 +245,17 @@ class Flow(abc.ABC):
 
     @property
     @abc.abstractmethod
-    def box_size(self) -> float:
-        ...
+    def box_size(self) -> float: ...
 
     @property
     @abc.abstractmethod
-    def t_range(self) -> tuple[float, float]:
-        ...
+    def t_range(self) -> tuple[float, float]: ...
 
     @abc.abstractmethod
-    def evaluate(self, t, x, y, z, want_grad: bool = True):
-        ...
+    def evaluate(self, t, x, y, z, want_grad: bool = True): ...
 
     @abc.abstractmethod
-    def kernel_args(self, t_start: float, t_end: float):
-        ...
+    def kernel_args(self, t_start: float, t_end: float): ...
 
     def check_times(self, t_start: float, t_end: float | None = None) -> None:
         """Raise ValueError unless ``[t_start, t_end]`` lies in ``t_range`` (and is ordered)."""
@@ -351,18 +347,24 @@ class GridFlow(Flow):
         Box length L (length units).
     """
 
-    def __init__(self, frames, times_or_t0, dt_frame: float | None = None, box_size: float = 2 * np.pi):
+    def __init__(
+        self, frames, times_or_t0, dt_frame: float | None = None, box_size: float = 2 * np.pi
+    ):
         self._frames = check_frames(frames)
         m = self._frames.shape[0]
         tt = np.asarray(times_or_t0, dtype=np.float64)
         if tt.ndim == 0:
             t0 = float(tt)
             if m > 1 and dt_frame is None:
-                raise ValueError("dt_frame is required when only t0 is given and there are several frames")
+                raise ValueError(
+                    "dt_frame is required when only t0 is given and there are several frames"
+                )
             dt = float(dt_frame) if dt_frame is not None else 1.0
         else:
             if tt.shape != (m,):
-                raise ValueError(f"times must have shape ({m},) to match the frames; got {tt.shape}")
+                raise ValueError(
+                    f"times must have shape ({m},) to match the frames; got {tt.shape}"
+                )
             t0 = float(tt[0])
             if m > 1:
                 dt = float((tt[-1] - tt[0]) / (m - 1))
@@ -372,7 +374,9 @@ class GridFlow(Flow):
                 if dev > 1e-6 * dt:
                     raise ValueError(f"frame times are not uniformly spaced (deviation {dev:g})")
                 if dt_frame is not None and abs(float(dt_frame) - dt) > 1e-6 * dt:
-                    raise ValueError(f"dt_frame {dt_frame} disagrees with the frame times (interval {dt})")
+                    raise ValueError(
+                        f"dt_frame {dt_frame} disagrees with the frame times (interval {dt})"
+                    )
             else:
                 dt = float(dt_frame) if dt_frame is not None else 1.0
         if not (math.isfinite(t0) and math.isfinite(dt) and dt > 0):
@@ -428,8 +432,9 @@ class GridFlow(Flow):
     def kernel_args(self, t_start: float, t_end: float):
         """Window of frames bracketing ``[t_start, t_end]`` (a view, no copy) and its metadata."""
         j0, j1 = self.frame_window(t_start, t_end)
-        return grid_bundle(self._frames[j0 : j1 + 1], self._t0 + j0 * self._dt, self._dt,
-                           self.n / self._L)
+        return grid_bundle(
+            self._frames[j0 : j1 + 1], self._t0 + j0 * self._dt, self._dt, self.n / self._L
+        )
 
     def __repr__(self) -> str:
         lo, hi = self.t_range

@@ -3,6 +3,7 @@
 Colours and markers follow the paper's captions (up: green squares, CGA: teal stars,
 surf: red circles, greedy: magenta triangles, predictive: blue diamonds).
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -80,8 +81,17 @@ def figure1(summary, optimum, distributions, thresholds, stem, card=None):
     offsets = {"up": 0.97, "cga": 1.0, "surf": 1.03}  # multiplicative: v_s axis is log
     for s, (v, m, sd) in curves.items():
         st = STYLE[s]
-        ax.errorbar(v * offsets[s], m, yerr=sd, color=st["color"], marker=st["marker"],
-                    label=st["label"], capsize=2, lw=1, ms=5)
+        ax.errorbar(
+            v * offsets[s],
+            m,
+            yerr=sd,
+            color=st["color"],
+            marker=st["marker"],
+            label=st["label"],
+            capsize=2,
+            lw=1,
+            ms=5,
+        )
     ax.axhline(0, ls="--", color="k", lw=0.8)
     _speed_axis(ax, summary.v_s)
     ax.set_ylabel(r"$\langle\chi_z\rangle$ (units of $u_{\rm rms}$)")
@@ -91,14 +101,29 @@ def figure1(summary, optimum, distributions, thresholds, stem, card=None):
     ax = axes[0, 1]
     # bars: the range of parameters within 2 standard errors of the best mean
     o = optimum[optimum.strategy == "cga"].sort_values("v_s")
-    ax.errorbar(o.v_s * 0.985, o.param_opt, yerr=[o.param_opt - o.param_lo, o.param_hi - o.param_opt],
-                color=STYLE["cga"]["color"], marker="*", ms=8, capsize=2, label=r"$\theta_{\rm c}$ (CGA)")
+    ax.errorbar(
+        o.v_s * 0.985,
+        o.param_opt,
+        yerr=[o.param_opt - o.param_lo, o.param_hi - o.param_opt],
+        color=STYLE["cga"]["color"],
+        marker="*",
+        ms=8,
+        capsize=2,
+        label=r"$\theta_{\rm c}$ (CGA)",
+    )
     _speed_axis(ax, summary.v_s)
     ax.set_ylabel(r"optimal $\theta_{\rm c}$ (degrees)", color=STYLE["cga"]["color"])
     ax2 = ax.twinx()
     o = optimum[optimum.strategy == "surf"].sort_values("v_s")
-    ax2.errorbar(o.v_s * 1.015, o.param_opt, yerr=[o.param_opt - o.param_lo, o.param_hi - o.param_opt],
-                 color=STYLE["surf"]["color"], marker="o", capsize=2, label=r"$\tau^{\rm surf}$")
+    ax2.errorbar(
+        o.v_s * 1.015,
+        o.param_opt,
+        yerr=[o.param_opt - o.param_lo, o.param_hi - o.param_opt],
+        color=STYLE["surf"]["color"],
+        marker="o",
+        capsize=2,
+        label=r"$\tau^{\rm surf}$",
+    )
     ax2.set_ylabel(r"optimal $\tau^{\rm surf}$ ($\tau_\eta$)", color=STYLE["surf"]["color"])
     ax.set_title("(b)", loc="left")
     h1, l1 = ax.get_legend_handles_labels()
@@ -120,10 +145,12 @@ def figure1(summary, optimum, distributions, thresholds, stem, card=None):
     if card:
         from .flowcard import override_note
 
-        fig.suptitle(f"Local strategies; flow: $Re_\\lambda={card['Re_lambda']:.0f}$, "
-                     f"$L_{{\\rm box}}={card['L_box_over_eta']:.0f}\\eta$, "
-                     f"$T={card['duration_tau_eta']:.0f}\\tau_\\eta$" + override_note(card),
-                     fontsize=10)
+        fig.suptitle(
+            f"Local strategies; flow: $Re_\\lambda={card['Re_lambda']:.0f}$, "
+            f"$L_{{\\rm box}}={card['L_box_over_eta']:.0f}\\eta$, "
+            f"$T={card['duration_tau_eta']:.0f}\\tau_\\eta$" + override_note(card),
+            fontsize=10,
+        )
     fig.tight_layout()
     paths = save_figure(fig, stem)
     plt.close(fig)
@@ -151,16 +178,26 @@ def figure2(stem):
     r = 0.22
     ax.add_patch(Circle((tx[k], tz[k]), r, fill=False, ls=":", color="tab:blue"))
     ax.annotate(r"$10\eta$", (tx[k] + r * 0.75, tz[k] + r * 0.7), color="tab:blue", fontsize=9)
-    ax.plot(tx[168:k] + 0.05 + 0.03 * np.cos(40 * s[168:k]), tz[168:k] - 0.1, color="tab:blue",
-            lw=2, label="tracking")
+    ax.plot(
+        tx[168:k] + 0.05 + 0.03 * np.cos(40 * s[168:k]),
+        tz[168:k] - 0.1,
+        color="tab:blue",
+        lw=2,
+        label="tracking",
+    )
     j, ji = 40, 95
     x0, z0 = 1.05, 0.25
     aim = (tx[ji], tz[ji] + 0.2)
     ax.plot([x0, aim[0]], [z0, aim[1]], color="tab:orange", lw=2, label="interception")
     ax.plot(*aim, marker="x", color="tab:orange", ms=9, mew=2)
     ax.plot(tx[ji], tz[ji], "o", mfc="none", mec="k", ms=7)
-    ax.annotate("aim above the\npredicted target\nposition", aim, xytext=(0.45, 1.55),
-                fontsize=8, arrowprops=dict(arrowstyle="->", lw=0.8))
+    ax.annotate(
+        "aim above the\npredicted target\nposition",
+        aim,
+        xytext=(0.45, 1.55),
+        fontsize=8,
+        arrowprops=dict(arrowstyle="->", lw=0.8),
+    )
     ax.plot(tx[j], tz[j], "ko", ms=4)
     ax.plot(x0, z0, "o", color="tab:orange", ms=6)
     bx = -0.95 + 0.12 * np.sin(14 * s[:120]) + 0.25 * s[:120]
@@ -180,8 +217,7 @@ def figure2(stem):
     return paths
 
 
-def figure3(guided, optimum, distributions, vz_series, stem, card=None, missing=(),
-            variant=""):
+def figure3(guided, optimum, distributions, vz_series, stem, card=None, missing=(), variant=""):
     """Fig. 3: guided strategies.
 
     guided: DataFrame of :func:`turbnav.analysis.guided_summary` for one variant;
@@ -195,16 +231,35 @@ def figure3(guided, optimum, distributions, vz_series, stem, card=None, missing=
     fig, axes = plt.subplots(2, 2, figsize=(9, 7))
     ax = axes[0, 0]
     base = optimum[optimum.baseline].sort_values("v_s")
-    ax.errorbar(base.v_s, base["mean"], yerr=base["std"], color="tab:red", marker="o",
-                mfc="none", capsize=2, lw=1, ms=5, label="baseline (Fig. 1)")
+    ax.errorbar(
+        base.v_s,
+        base["mean"],
+        yerr=base["std"],
+        color="tab:red",
+        marker="o",
+        mfc="none",
+        capsize=2,
+        lw=1,
+        ms=5,
+        label="baseline (Fig. 1)",
+    )
     offsets = {"greedy": 0.97, "pred": 1.03}
     for s in ("greedy", "pred"):
         g = guided[guided.strategy == s].sort_values("v_s")
         if g.empty:
             continue
         st = STYLE[s]
-        ax.errorbar(g.v_s * offsets[s], g["mean"], yerr=g["std"], color=st["color"],
-                    marker=st["marker"], label=st["label"], capsize=2, lw=1, ms=5)
+        ax.errorbar(
+            g.v_s * offsets[s],
+            g["mean"],
+            yerr=g["std"],
+            color=st["color"],
+            marker=st["marker"],
+            label=st["label"],
+            capsize=2,
+            lw=1,
+            ms=5,
+        )
     ax.axhline(0, ls="--", color="k", lw=0.8)
     _speed_axis(ax, base.v_s)
     ax.set_ylabel(r"$\langle\chi_z\rangle$ (units of $u_{\rm rms}$)")
@@ -217,8 +272,14 @@ def figure3(guided, optimum, distributions, vz_series, stem, card=None, missing=
         allchi = np.concatenate([np.asarray(c) for c in dist.values()])
         bins = np.linspace(allchi.min(), allchi.max(), 41)
         for s, chi in dist.items():
-            _hist(ax, chi, bins, color=colors[s], lw=1.2,
-                  label=STYLE[s]["label"] if s in STYLE else "baseline")
+            _hist(
+                ax,
+                chi,
+                bins,
+                color=colors[s],
+                lw=1.2,
+                label=STYLE[s]["label"] if s in STYLE else "baseline",
+            )
         ax.set_title(f"(b) $v_{{\\rm s}}/u_{{\\rm rms}}={v_s:g}$", loc="left")
     ax.set_xlabel(r"$\chi_z$ (units of $u_{\rm rms}$)")
     ax.set_ylabel(r"$P(\chi_z)$")
@@ -227,16 +288,28 @@ def figure3(guided, optimum, distributions, vz_series, stem, card=None, missing=
     speeds = sorted(vz_series)
     for ax, tag, v_s in zip(axes[1], ("(c)", "(d)"), speeds + [None] * 2):
         if v_s is None:
-            ax.text(0.5, 0.5, "speed not simulated: " + ", ".join(f"{m:g}" for m in missing),
-                    ha="center", va="center", transform=ax.transAxes, fontsize=9)
+            ax.text(
+                0.5,
+                0.5,
+                "speed not simulated: " + ", ".join(f"{m:g}" for m in missing),
+                ha="center",
+                va="center",
+                transform=ax.transAxes,
+                fontsize=9,
+            )
             ax.set_title(tag, loc="left")
             continue
         for s, (t, vz) in vz_series[v_s].items():
             if s == "targets":
                 ax.plot(t, vz, color="k", lw=1.2, label="targets")
             else:
-                ax.plot(t, vz, color=colors[s], lw=1.0,
-                        label=STYLE[s]["label"] if s in STYLE else "baseline")
+                ax.plot(
+                    t,
+                    vz,
+                    color=colors[s],
+                    lw=1.0,
+                    label=STYLE[s]["label"] if s in STYLE else "baseline",
+                )
         ax.axhline(v_s, ls="--", color="k", lw=0.8, label=r"$v_{\rm s}$")
         ax.set_xlabel(r"$t/\tau_\eta$")
         ax.set_ylabel(r"$\langle v_z\rangle/u_{\rm rms}$")
@@ -246,8 +319,10 @@ def figure3(guided, optimum, distributions, vz_series, stem, card=None, missing=
     if card:
         from .flowcard import override_note
 
-        title += (f"; flow: $Re_\\lambda={card['Re_lambda']:.0f}$, "
-                  f"$L_{{\\rm box}}={card['L_box_over_eta']:.0f}\\eta$") + override_note(card)
+        title += (
+            f"; flow: $Re_\\lambda={card['Re_lambda']:.0f}$, "
+            f"$L_{{\\rm box}}={card['L_box_over_eta']:.0f}\\eta$"
+        ) + override_note(card)
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     paths = save_figure(fig, stem)
@@ -272,17 +347,41 @@ def figure4(series, v_s, stem, smooth_samples=1, variant=""):
     for s, d in series.items():
         c = colors[s]
         t = d["t_tau_eta"]
-        axes[0].plot(t, d["f_track"], color=c, lw=1.2, label=STYLE[s]["label"] + r" $f_{\rm track}$")
+        axes[0].plot(
+            t, d["f_track"], color=c, lw=1.2, label=STYLE[s]["label"] + r" $f_{\rm track}$"
+        )
         if s == "pred":
-            axes[0].plot(t, d["f_baseline"], color=c, ls="--", lw=1.2,
-                         label=STYLE[s]["label"] + r" $f_{\rm baseline}$")
-        axes[1].plot(t, running_mean(d["R_int_eta"], smooth_samples), color=c, lw=1.2,
-                     label=STYLE[s]["label"])
-        axes[2].plot(t, running_mean(d["nz_int"], smooth_samples), color=c, lw=1.2,
-                     label=STYLE[s]["label"] + r" $\langle n_z\rangle$")
+            axes[0].plot(
+                t,
+                d["f_baseline"],
+                color=c,
+                ls="--",
+                lw=1.2,
+                label=STYLE[s]["label"] + r" $f_{\rm baseline}$",
+            )
+        axes[1].plot(
+            t,
+            running_mean(d["R_int_eta"], smooth_samples),
+            color=c,
+            lw=1.2,
+            label=STYLE[s]["label"],
+        )
+        axes[2].plot(
+            t,
+            running_mean(d["nz_int"], smooth_samples),
+            color=c,
+            lw=1.2,
+            label=STYLE[s]["label"] + r" $\langle n_z\rangle$",
+        )
         if s == "pred":
-            axes[2].plot(t, running_mean(d["Rz_over_R_int"], smooth_samples), color=c, ls="--",
-                         lw=1.2, label=STYLE[s]["label"] + r" $\langle R_z/R\rangle$")
+            axes[2].plot(
+                t,
+                running_mean(d["Rz_over_R_int"], smooth_samples),
+                color=c,
+                ls="--",
+                lw=1.2,
+                label=STYLE[s]["label"] + r" $\langle R_z/R\rangle$",
+            )
     axes[0].set_ylabel("fraction of swimmers")
     axes[1].set_ylabel(r"$\langle R\rangle/\eta$ (interception mode)")
     axes[2].set_ylabel("interception mode")
@@ -291,8 +390,11 @@ def figure4(series, v_s, stem, smooth_samples=1, variant=""):
         ax.set_xlabel(r"$t/\tau_\eta$")
         ax.set_title(tag, loc="left")
         ax.legend(frameon=False, fontsize=7)
-    fig.suptitle(f"Interception and tracking at $v_{{\\rm s}}/u_{{\\rm rms}}={v_s:g}$"
-                 + (f" (variant {variant})" if variant else ""), fontsize=10)
+    fig.suptitle(
+        f"Interception and tracking at $v_{{\\rm s}}/u_{{\\rm rms}}={v_s:g}$"
+        + (f" (variant {variant})" if variant else ""),
+        fontsize=10,
+    )
     fig.tight_layout()
     paths = save_figure(fig, stem)
     plt.close(fig)
@@ -321,9 +423,18 @@ def figure5(swarm, optimum, guided, roles, split, stem, fig5b_label="", variant=
         for tp, g in swarm[swarm.v_s == v_s].groupby("T_p_T_E"):
             g = g.sort_values("p_target")
             mk = markers.get(tp, ("x", "x"))[0 if v_s < 3 else 1]
-            ax.errorbar(g.p_target, g["mean"], yerr=g["se"], color=c, marker=mk, capsize=2,
-                        lw=1, ls="-" if tp == 1.0 else "--", mfc="none" if tp != 1.0 else c,
-                        label=f"$v_{{\\rm s}}={v_s:g}$, $T_{{\\rm p}}={tp:g}T_{{\\rm E}}$")
+            ax.errorbar(
+                g.p_target,
+                g["mean"],
+                yerr=g["se"],
+                color=c,
+                marker=mk,
+                capsize=2,
+                lw=1,
+                ls="-" if tp == 1.0 else "--",
+                mfc="none" if tp != 1.0 else c,
+                label=f"$v_{{\\rm s}}={v_s:g}$, $T_{{\\rm p}}={tp:g}T_{{\\rm E}}$",
+            )
         b = optimum[(optimum.baseline) & np.isclose(optimum.v_s, v_s)]
         if len(b):
             ax.axhline(float(b["mean"].iloc[0]), color=c, ls=":", lw=1)
@@ -341,16 +452,29 @@ def figure5(swarm, optimum, guided, roles, split, stem, fig5b_label="", variant=
         ax.plot(roles["t_tau_eta"], roles["targets"], color="tab:blue", ls="--", label="targets")
         ax.plot(roles["t_tau_eta"], roles["pursuers"], color="tab:blue", label="pursuers")
     if split is not None:
-        ax.plot(split["t_tau_eta"], split["top"], color="tab:red", ls="--",
-                label="baseline, top 50 % by $u_z$")
-        ax.plot(split["t_tau_eta"], split["bottom"], color="tab:red",
-                label="baseline, bottom 50 % by $u_z$")
+        ax.plot(
+            split["t_tau_eta"],
+            split["top"],
+            color="tab:red",
+            ls="--",
+            label="baseline, top 50 % by $u_z$",
+        )
+        ax.plot(
+            split["t_tau_eta"],
+            split["bottom"],
+            color="tab:red",
+            label="baseline, bottom 50 % by $u_z$",
+        )
     ax.set_xlabel(r"$t/\tau_\eta$")
     ax.set_ylabel(r"$\langle v_z\rangle/u_{\rm rms}$")
     ax.set_title(f"(b) {fig5b_label}", loc="left", fontsize=9)
     ax.legend(frameon=False, fontsize=7)
-    fig.suptitle("Swarm navigation" + (f" (variant {variant})" if variant else "")
-                 + "; bars: SE over swimmers of one flow", fontsize=10)
+    fig.suptitle(
+        "Swarm navigation"
+        + (f" (variant {variant})" if variant else "")
+        + "; bars: SE over swimmers of one flow",
+        fontsize=10,
+    )
     fig.tight_layout()
     paths = save_figure(fig, stem)
     plt.close(fig)

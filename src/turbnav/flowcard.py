@@ -27,6 +27,7 @@ Estimators (time-means over the frames, each frame read once, one at a time):
   2/3 truncation of :mod:`turbnav.dns` (pass ``k_max`` for other data, e.g.
   ``sqrt(2) n/3`` for JHTDB's phase-shifted dealiasing).
 """
+
 from __future__ import annotations
 
 import json
@@ -41,9 +42,15 @@ from .spectral import frame_statistics
 
 TWO_PI = 2.0 * math.pi
 
-__all__ = ["compute_flow_card", "check_card", "override_note", "plot_spectrum",
-           "write_flow_card_json",
-           "temporal_autocorrelation", "integral_time"]
+__all__ = [
+    "compute_flow_card",
+    "check_card",
+    "override_note",
+    "plot_spectrum",
+    "write_flow_card_json",
+    "temporal_autocorrelation",
+    "integral_time",
+]
 
 
 def _frame(velocity, it) -> np.ndarray:
@@ -61,8 +68,8 @@ def temporal_autocorrelation(series: np.ndarray) -> np.ndarray:
     nt = x.shape[0]
     nfft = 1 << int(math.ceil(math.log2(2 * nt)))
     X = np.fft.rfft(x, n=nfft, axis=0)
-    c = np.fft.irfft(np.sum(X.real ** 2 + X.imag ** 2, axis=1), n=nfft)[:nt]
-    c /= (nt - np.arange(nt))  # unbiased: mean over the available pairs
+    c = np.fft.irfft(np.sum(X.real**2 + X.imag**2, axis=1), n=nfft)[:nt]
+    c /= nt - np.arange(nt)  # unbiased: mean over the available pairs
     return c / c[0]
 
 
@@ -79,8 +86,16 @@ def integral_time(R: np.ndarray, dt: float) -> tuple[float, float, bool]:
     return float(np.trapezoid(R, dx=dt)), (R.size - 1) * dt, False
 
 
-def compute_flow_card(velocity, times, L: float, nu: float, *, k_max: float | None = None,
-                      max_points: int = 8192, progress=None) -> dict:
+def compute_flow_card(
+    velocity,
+    times,
+    L: float,
+    nu: float,
+    *,
+    k_max: float | None = None,
+    max_points: int = 8192,
+    progress=None,
+) -> dict:
     """The flow card of a velocity series.
 
     ``velocity``: anything with ``velocity[it] -> (3, n, n, n)`` (numpy array, zarr array,
@@ -106,21 +121,22 @@ def compute_flow_card(velocity, times, L: float, nu: float, *, k_max: float | No
 
     first = _frame(velocity, 0)
     n = first.shape[1]
-    stride = max(1, math.ceil((n ** 3 / max_points) ** (1.0 / 3.0) - 1e-12))
+    stride = max(1, math.ceil((n**3 / max_points) ** (1.0 / 3.0) - 1e-12))
     sub_shape = first[:, ::stride, ::stride, ::stride].shape
     series = np.empty((nt, int(np.prod(sub_shape))), dtype=np.float32)
 
-    sums = {"mean_u2": 0.0, "epsilon": 0.0, "sum_E_over_k": 0.0, "skewness": 0.0,
-            "column_uz2": 0.0}
+    sums = {"mean_u2": 0.0, "epsilon": 0.0, "sum_E_over_k": 0.0, "skewness": 0.0, "column_uz2": 0.0}
     E_sum = None
     for it in range(nt):
         u = first if it == 0 else _frame(velocity, it)
         if u.shape != first.shape:
             raise ValueError(f"frame {it} has shape {u.shape}, expected {first.shape}")
         if not np.all(np.isfinite(u)):
-            raise ValueError(f"frame {it} (t = {times[it]:.6g}) holds "
-                             f"{int(np.count_nonzero(~np.isfinite(u)))} non-finite values: "
-                             "no flow card of non-finite data")
+            raise ValueError(
+                f"frame {it} (t = {times[it]:.6g}) holds "
+                f"{int(np.count_nonzero(~np.isfinite(u)))} non-finite values: "
+                "no flow card of non-finite data"
+            )
         st = frame_statistics(u, nu, L)
         # Vertical-column average of u_z (the k_z = 0 part): in a periodic box a swimmer
         # moving up through one column samples it again every box height, so its strength
@@ -140,17 +156,19 @@ def compute_flow_card(velocity, times, L: float, nu: float, *, k_max: float | No
     E_mean = E_sum / nt
 
     if not (m["mean_u2"] > 0 and m["epsilon"] > 0):
-        raise ValueError(f"flow card: u_rms^2 = {m['mean_u2']!r}, epsilon = {m['epsilon']!r}; "
-                         "a flow card needs a moving flow (both > 0)")
+        raise ValueError(
+            f"flow card: u_rms^2 = {m['mean_u2']!r}, epsilon = {m['epsilon']!r}; "
+            "a flow card needs a moving flow (both > 0)"
+        )
     u_rms = math.sqrt(m["mean_u2"])
     u_prime = u_rms / math.sqrt(3.0)
     eps = m["epsilon"]
-    eta = (nu ** 3 / eps) ** 0.25
+    eta = (nu**3 / eps) ** 0.25
     tau_eta = math.sqrt(nu / eps)
     u_eta = (nu * eps) ** 0.25
-    lam = math.sqrt(15.0 * nu * u_prime ** 2 / eps)
+    lam = math.sqrt(15.0 * nu * u_prime**2 / eps)
     re_lam = u_prime * lam / nu
-    L_int = math.pi / (2.0 * u_prime ** 2) * m["sum_E_over_k"]
+    L_int = math.pi / (2.0 * u_prime**2) * m["sum_E_over_k"]
     T_L = L_int / u_prime
     if k_max is None:
         k_max = (n / 3.0) * TWO_PI / L
@@ -203,16 +221,17 @@ def compute_flow_card(velocity, times, L: float, nu: float, *, k_max: float | No
 
 
 #: card entries every downstream stage divides by or converts with
-ESSENTIAL = ("u_rms", "epsilon", "eta", "tau_eta", "u_eta", "T_L", "k_max_eta",
-             "box_size", "nu")
+ESSENTIAL = ("u_rms", "epsilon", "eta", "tau_eta", "u_eta", "T_L", "k_max_eta", "box_size", "nu")
 
 
 def check_card(card: dict, source: str = "the flow") -> None:
     """Raise ValueError unless every :data:`ESSENTIAL` entry of ``card`` is finite and > 0
     (a zero or non-finite u_rms, epsilon, ... would turn every result into NaN or inf)."""
-    bad = {k: card.get(k) for k in ESSENTIAL
-           if not (isinstance(card.get(k), (int, float)) and math.isfinite(card[k])
-                   and card[k] > 0)}
+    bad = {
+        k: card.get(k)
+        for k in ESSENTIAL
+        if not (isinstance(card.get(k), (int, float)) and math.isfinite(card[k]) and card[k] > 0)
+    }
     if bad:
         raise ValueError(f"flow card of {source}: entries not finite and > 0: {bad}")
 
@@ -233,7 +252,7 @@ def plot_spectrum(card: dict, path_stem) -> list[str]:
     sel = (k > 0) & (E > 0) & (k <= card.get("k_max", np.inf) * (1 + 1e-9))
     k, E = k[sel], E[sel]
     keta = k * eta
-    Ek = E / (eps * nu ** 5) ** 0.25
+    Ek = E / (eps * nu**5) ** 0.25
     comp = E * eps ** (-2.0 / 3.0) * k ** (5.0 / 3.0)
 
     fig = Figure(figsize=(9.0, 3.8), constrained_layout=True)
@@ -242,14 +261,21 @@ def plot_spectrum(card: dict, path_stem) -> list[str]:
     # -5/3 reference line, anchored a factor 1.5 above the spectrum at k eta ~ 0.1
     j = int(np.argmin(np.abs(np.log(keta / 0.1))))
     kr = np.array([keta[0], max(keta[0] * 1.01, min(keta[-1], 0.5))])
-    ax1.loglog(kr, 1.5 * Ek[j] * (kr / keta[j]) ** (-5.0 / 3.0), "k--", lw=1,
-               label=r"$\propto (k\eta)^{-5/3}$")
+    ax1.loglog(
+        kr,
+        1.5 * Ek[j] * (kr / keta[j]) ** (-5.0 / 3.0),
+        "k--",
+        lw=1,
+        label=r"$\propto (k\eta)^{-5/3}$",
+    )
     ax1.set_xlabel(r"$k\eta$")
     ax1.set_ylabel(r"$E(k)/(\epsilon\nu^5)^{1/4}$")
     ax1.legend(frameon=False)
-    ax1.set_title(rf"$Re_\lambda$ = {card['Re_lambda']:.0f}, $k_{{max}}\eta$ = "
-                  f"{card['k_max_eta']:.2f}, n = {card.get('grid_n', '?')}"
-                  + override_note(card), fontsize=10)
+    ax1.set_title(
+        rf"$Re_\lambda$ = {card['Re_lambda']:.0f}, $k_{{max}}\eta$ = "
+        f"{card['k_max_eta']:.2f}, n = {card.get('grid_n', '?')}" + override_note(card),
+        fontsize=10,
+    )
     ax2.loglog(keta, comp, "o-", ms=3, lw=1.2)
     ax2.axhline(1.6, color="k", ls="--", lw=1, label=r"$C_K = 1.6$")
     ax2.set_xlabel(r"$k\eta$")
@@ -267,8 +293,7 @@ def plot_spectrum(card: dict, path_stem) -> list[str]:
 def override_note(card: dict | None) -> str:
     """Text for figure titles naming the waived flow checks (``flow.checks.override``)."""
     waived = (card or {}).get("overrides") or []
-    return ("" if not waived else
-            "\nOVERRIDDEN flow checks: " + ", ".join(waived))
+    return "" if not waived else "\nOVERRIDDEN flow checks: " + ", ".join(waived)
 
 
 def _jsonable(o):

@@ -10,6 +10,7 @@ Every frame that enters a card is checked on read (finite, and equal to the chec
 recorded when it was written; :class:`turbnav.store.VerifiedFrames`). A user's store is only
 read: its card goes to ``card_json``, never into the store.
 """
+
 from __future__ import annotations
 
 from dataclasses import asdict
@@ -31,21 +32,32 @@ def make_dns_flow(store_path, params, card_json=None, spectrum_stem=None, progre
     from .dns import TWO_PI, run_dns
     from .flowcard import compute_flow_card
 
-    provenance = {"generator": "turbnav.dns", "turbnav_version": __version__,
-                  "params": asdict(params)}
-    writer = FlowStoreWriter(store_path, n=params.n, box_size=TWO_PI,
-                             viscosity=params.nu, source="dns", provenance=provenance)
+    provenance = {
+        "generator": "turbnav.dns",
+        "turbnav_version": __version__,
+        "params": asdict(params),
+    }
+    writer = FlowStoreWriter(
+        store_path,
+        n=params.n,
+        box_size=TWO_PI,
+        viscosity=params.nu,
+        source="dns",
+        provenance=provenance,
+    )
     with writer as w:
         meta = run_dns(params, on_frame=lambda i, t, u: w.write_frame(i, t, u), progress=progress)
-        provenance["dns"] = {k: v for k, v in meta.items()
-                             if not isinstance(v, (list, tuple)) or len(v) < 50}
+        provenance["dns"] = {
+            k: v for k, v in meta.items() if not isinstance(v, (list, tuple)) or len(v) < 50
+        }
         if progress:
             progress(f"[flow] computing the flow card from {len(w.times)} frames")
         # The card is computed from the frames just written, before the store is renamed
         # into place, so a complete-looking store always carries its card; reading them back
         # through the checksum check proves the bytes on disk are the ones computed.
-        frames = VerifiedFrames(w._tmp, times=w.times,
-                                crcs=[w._crc[i] for i in range(len(w.times))])
+        frames = VerifiedFrames(
+            w._tmp, times=w.times, crcs=[w._crc[i] for i in range(len(w.times))]
+        )
         card = compute_flow_card(frames, w.times, w.box_size, params.nu)
         card["spinup_converged"] = bool(meta.get("spinup_converged", True))
         card["integrity"] = {"frames_verified": frames.checked, "checksums": True}
@@ -54,8 +66,9 @@ def make_dns_flow(store_path, params, card_json=None, spectrum_stem=None, progre
     return card
 
 
-def card_for_store(store_path, card_json=None, spectrum_stem=None, fingerprint_cache=None,
-                   progress=print) -> dict:
+def card_for_store(
+    store_path, card_json=None, spectrum_stem=None, fingerprint_cache=None, progress=print
+) -> dict:
     """Flow card of an existing store, computed from its frames (each verified on read).
 
     The store is only read (it may be read-only). The card records the store's path and
@@ -72,13 +85,14 @@ def card_for_store(store_path, card_json=None, spectrum_stem=None, fingerprint_c
     times = np.asarray(ds["time"].values)
     frames = VerifiedFrames(store_path, times=times, crcs=ds.attrs.get("frame_crc32"))
     if progress:
-        progress(f"[flow] flow card of {store_path}: {len(frames)} frames"
-                 + ("" if frames.crcs is not None else " (no recorded checksums: finiteness only)"))
+        progress(
+            f"[flow] flow card of {store_path}: {len(frames)} frames"
+            + ("" if frames.crcs is not None else " (no recorded checksums: finiteness only)")
+        )
     card = compute_flow_card(frames, times, ds.attrs["box_size"], ds.attrs["viscosity"])
     card["store_path"] = str(Path(store_path).resolve())
     card["store_fingerprint"] = store_fingerprint(store_path, cache=fingerprint_cache)
-    card["integrity"] = {"frames_verified": frames.checked,
-                         "checksums": frames.crcs is not None}
+    card["integrity"] = {"frames_verified": frames.checked, "checksums": frames.crcs is not None}
     try:
         dns = json.loads(ds.attrs.get("provenance", "{}")).get("dns", {})
     except ValueError:

@@ -27,6 +27,7 @@ Readings of the paper's terse points are in ``docs/readings.md`` ("Guided strate
 Units: everything here is in simulation units (lengths in box units, times in the flow's
 time unit); :class:`GuidedParams` converts from the config's paper units with the flow card.
 """
+
 from __future__ import annotations
 
 import math
@@ -41,11 +42,29 @@ from .fields import eval_point
 from .integrate import swimmer_interval
 
 __all__ = [
-    "GREEDY", "PRED", "GUIDED_NAMES", "MODE_TRACK", "MODE_INTERCEPT", "MODE_BASELINE",
-    "MODE_NAMES", "J_PRECALC", "J_SWARM", "STAY_REMAINING", "STAY_HORIZON",
-    "KernelParams", "GuidedParams", "TargetPaths", "separation", "target_distances",
-    "select_nearest", "nearest_targets",
-    "intercept", "smooth_update", "smooth_series", "decide", "advance_guided",
+    "GREEDY",
+    "PRED",
+    "GUIDED_NAMES",
+    "MODE_TRACK",
+    "MODE_INTERCEPT",
+    "MODE_BASELINE",
+    "MODE_NAMES",
+    "J_PRECALC",
+    "J_SWARM",
+    "STAY_REMAINING",
+    "STAY_HORIZON",
+    "KernelParams",
+    "GuidedParams",
+    "TargetPaths",
+    "separation",
+    "target_distances",
+    "select_nearest",
+    "nearest_targets",
+    "intercept",
+    "smooth_update",
+    "smooth_series",
+    "decide",
+    "advance_guided",
     "simulate_guided",
 ]
 
@@ -74,15 +93,33 @@ STAY_HORIZON = 1
 #: ``T_p``, ``stay``: ranking and J_stay (see the constants); ``baseline_code``,
 #: ``baseline_param``: the local strategy of the baseline mode; ``reaim``: 1 to re-aim
 #: tracking (and greedy) headings at every integration step, 0 to hold them.
-KernelParams = namedtuple("KernelParams", [
-    "strategy", "v_s", "box_size", "r_track", "image_dz", "aim_margin", "n_candidates",
-    "alpha", "T_E", "T_end", "j_kind", "T_p", "stay", "baseline_code", "baseline_param",
-    "reaim"])
+KernelParams = namedtuple(
+    "KernelParams",
+    [
+        "strategy",
+        "v_s",
+        "box_size",
+        "r_track",
+        "image_dz",
+        "aim_margin",
+        "n_candidates",
+        "alpha",
+        "T_E",
+        "T_end",
+        "j_kind",
+        "T_p",
+        "stay",
+        "baseline_code",
+        "baseline_param",
+        "reaim",
+    ],
+)
 
 
 # ----------------------------------------------------------------------------------------
 # kernel-level building blocks
 # ----------------------------------------------------------------------------------------
+
 
 @njit(cache=True, inline="always")
 def _wrap_delta(d, L, half):
@@ -314,8 +351,9 @@ def _target_z_at(tz, m, t, t_origin, dt_ctrl):
 
 
 @njit(cache=True)
-def decide(x, y, z, u, A, ub, t, tw, tv, tvb, tz, t_origin, dt_ctrl, gp, idx, d2, out_n,
-           out_aim, out_rec):
+def decide(
+    x, y, z, u, A, ub, t, tw, tv, tvb, tz, t_origin, dt_ctrl, gp, idx, d2, out_n, out_aim, out_rec
+):
     """Guided control of one swimmer at time ``t``; returns the mode code.
 
     Inputs: unwrapped position ``x, y, z``; flow sample ``u`` (3,), ``A`` (9,) (for the
@@ -385,8 +423,12 @@ def decide(x, y, z, u, A, ub, t, tw, tv, tvb, tz, t_origin, dt_ctrl, gp, idx, d2
             if gp.j_kind == J_PRECALC:
                 if t + tau > gp.T_end:
                     continue
-                J = (ub[2] * min(tau, gp.T_E) + v_s * nz * tau
-                     + tz[tz.shape[0] - 1, m] - _target_z_at(tz, m, t + tau, t_origin, dt_ctrl))
+                J = (
+                    ub[2] * min(tau, gp.T_E)
+                    + v_s * nz * tau
+                    + tz[tz.shape[0] - 1, m]
+                    - _target_z_at(tz, m, t + tau, t_origin, dt_ctrl)
+                )
             else:
                 if tau > gp.T_p:
                     continue
@@ -401,8 +443,7 @@ def decide(x, y, z, u, A, ub, t, tw, tv, tvb, tz, t_origin, dt_ctrl, gp, idx, d2
             j_stay = ub[2] * min(gp.T_E, horizon) + v_s * horizon
             if best_j > j_stay:
                 m = idx[best_c]
-                rx, ry, rz = separation(sx, sy, sz, tw[0, m], tw[1, m], tw[2, m], L,
-                                        gp.image_dz)
+                rx, ry, rz = separation(sx, sy, sz, tw[0, m], tw[1, m], tw[2, m], L, gp.image_dz)
                 tau = best_tau
                 px = rx + (tvb[0, m] - ub[0]) * tau
                 py = ry + (tvb[1, m] - ub[1]) * tau
@@ -439,8 +480,28 @@ def record_guided(i, k, pos, u, v_s, n, mode, rec4, ub, rec):
 
 
 @njit(parallel=True, cache=True)
-def advance_guided(fb, pos, hist, n_hist, t_origin, k0, n_ctrl, dt_ctrl, substeps, sampling,
-                   ctrl, hd, aim, ubar, targets, gp, scratch_idx, scratch_d2, rec, move):
+def advance_guided(
+    fb,
+    pos,
+    hist,
+    n_hist,
+    t_origin,
+    k0,
+    n_ctrl,
+    dt_ctrl,
+    substeps,
+    sampling,
+    ctrl,
+    hd,
+    aim,
+    ubar,
+    targets,
+    gp,
+    scratch_idx,
+    scratch_d2,
+    rec,
+    move,
+):
     """Guided swimmers over ``n_ctrl`` control intervals from global control index ``k0``.
 
     At each control time ``t_k = t_origin + k dt_ctrl``, per swimmer (independently, in
@@ -472,34 +533,55 @@ def advance_guided(fb, pos, hist, n_hist, t_origin, k0, n_ctrl, dt_ctrl, substep
                     ubar[c, i] = smooth_update(ubar[c, i], row[c], gp.alpha)
             nb = row[12:15]
             rec4 = rec4_all[i]
-            mode = decide(pos[0, i], pos[1, i], pos[2, i], row[0:3], row[3:12], ubar[:, i], t_k,
-                          tw, tv, tvb, tz, t_origin, dt_ctrl, gp, scratch_idx[i], scratch_d2[i],
-                          nb, aim[i], rec4)
+            mode = decide(
+                pos[0, i],
+                pos[1, i],
+                pos[2, i],
+                row[0:3],
+                row[3:12],
+                ubar[:, i],
+                t_k,
+                tw,
+                tv,
+                tvb,
+                tz,
+                t_origin,
+                dt_ctrl,
+                gp,
+                scratch_idx[i],
+                scratch_d2[i],
+                nb,
+                aim[i],
+                rec4,
+            )
             hd[0, i] = nb[0]
             hd[1, i] = nb[1]
             hd[2, i] = nb[2]
             record_guided(i, kk, pos, row, gp.v_s, nb, mode, rec4, ubar[:, i], rec)
             if move:
-                swimmer_interval(fb, pos, hist, n_hist, i, t_k, t_k1, substeps, gp.v_s, hd, aim,
-                                 sampling, ctrl)
+                swimmer_interval(
+                    fb, pos, hist, n_hist, i, t_k, t_k1, substeps, gp.v_s, hd, aim, sampling, ctrl
+                )
 
 
 # ----------------------------------------------------------------------------------------
 # Python level
 # ----------------------------------------------------------------------------------------
 
+
 def _one_of(cfg: dict, stem: str, units: dict, where: str):
     """The value of exactly one of ``stem_<unit>`` keys in ``cfg`` converted by ``units``."""
     found = [(u, cfg[f"{stem}_{u}"]) for u in units if f"{stem}_{u}" in cfg]
     if len(found) != 1:
         allowed = ", ".join(f"{stem}_{u}" for u in units)
-        raise ValueError(f"config key {where}: give exactly one of {allowed}"
-                         f" (got {[f'{stem}_{u}' for u, _ in found] or 'none'})")
+        raise ValueError(
+            f"config key {where}: give exactly one of {allowed}"
+            f" (got {[f'{stem}_{u}' for u, _ in found] or 'none'})"
+        )
     unit, value = found[0]
     value = float(value)
     if not (math.isfinite(value) and value >= 0):
-        raise ValueError(f"config key {where}.{stem}_{unit}: must be finite and >= 0, got "
-                         f"{value}")
+        raise ValueError(f"config key {where}.{stem}_{unit}: must be finite and >= 0, got {value}")
     return value * units[unit], unit, value
 
 
@@ -521,7 +603,9 @@ class GuidedParams:
     describe: str = ""
 
     @classmethod
-    def from_config(cls, variant: dict, card: dict, where: str = "guided.variants") -> "GuidedParams":
+    def from_config(
+        cls, variant: dict, card: dict, where: str = "guided.variants"
+    ) -> "GuidedParams":
         lengths = {"eta": card["eta"], "L": card["integral_length"], "L_box": card["box_size"]}
         times = {"tau_eta": card["tau_eta"], "T_E": card["T_E"], "T_L": card["T_L"]}
         r_track, u1, v1 = _one_of(variant, "r_track", lengths, where)
@@ -534,24 +618,52 @@ class GuidedParams:
         heading = variant.get("heading", "reaim")
         if heading not in ("reaim", "held"):
             raise ValueError(f"config key {where}.heading: {heading!r} (allowed: reaim, held)")
-        desc = (f"r_track {v1:g} {u1}, image rule {v2:g} {u2}, aim margin {v3:g} {u3}, "
-                f"smoothing {v4:g} {u4}, {k} candidates, heading {heading}")
-        return cls(r_track=r_track, image_dz=image_dz, aim_margin=margin,
-                   smoothing_time=tau_s, n_candidates=k, reaim=heading == "reaim",
-                   describe=desc)
+        desc = (
+            f"r_track {v1:g} {u1}, image rule {v2:g} {u2}, aim margin {v3:g} {u3}, "
+            f"smoothing {v4:g} {u4}, {k} candidates, heading {heading}"
+        )
+        return cls(
+            r_track=r_track,
+            image_dz=image_dz,
+            aim_margin=margin,
+            smoothing_time=tau_s,
+            n_candidates=k,
+            reaim=heading == "reaim",
+            describe=desc,
+        )
 
-    def kernel_params(self, strategy: int, v_s: float, box_size: float, dt_ctrl: float,
-                      T_E: float, T_end: float, baseline_code: int, baseline_param: float,
-                      j_kind: int = J_PRECALC, T_p: float = math.inf,
-                      stay: int = STAY_REMAINING) -> KernelParams:
+    def kernel_params(
+        self,
+        strategy: int,
+        v_s: float,
+        box_size: float,
+        dt_ctrl: float,
+        T_E: float,
+        T_end: float,
+        baseline_code: int,
+        baseline_param: float,
+        j_kind: int = J_PRECALC,
+        T_p: float = math.inf,
+        stay: int = STAY_REMAINING,
+    ) -> KernelParams:
         return KernelParams(
-            strategy=int(strategy), v_s=float(v_s), box_size=float(box_size),
-            r_track=float(self.r_track), image_dz=float(self.image_dz),
-            aim_margin=float(self.aim_margin), n_candidates=int(self.n_candidates),
-            alpha=smoothing_alpha(dt_ctrl, self.smoothing_time), T_E=float(T_E),
-            T_end=float(T_end), j_kind=int(j_kind), T_p=float(T_p), stay=int(stay),
-            baseline_code=int(baseline_code), baseline_param=float(baseline_param),
-            reaim=1 if self.reaim else 0)
+            strategy=int(strategy),
+            v_s=float(v_s),
+            box_size=float(box_size),
+            r_track=float(self.r_track),
+            image_dz=float(self.image_dz),
+            aim_margin=float(self.aim_margin),
+            n_candidates=int(self.n_candidates),
+            alpha=smoothing_alpha(dt_ctrl, self.smoothing_time),
+            T_E=float(T_E),
+            T_end=float(T_end),
+            j_kind=int(j_kind),
+            T_p=float(T_p),
+            stay=int(stay),
+            baseline_code=int(baseline_code),
+            baseline_param=float(baseline_param),
+            reaim=1 if self.reaim else 0,
+        )
 
 
 @dataclass
@@ -571,11 +683,14 @@ class TargetPaths:
     @classmethod
     def from_dataset(cls, ds) -> "TargetPaths":
         pos = np.stack([ds[c].values.T for c in ("x", "y", "z")], axis=1)
-        vel = np.stack([ds[c].values.T.astype(np.float64) for c in ("v_x", "v_y", "v_z")],
-                       axis=1)
+        vel = np.stack([ds[c].values.T.astype(np.float64) for c in ("v_x", "v_y", "v_z")], axis=1)
         chi = ds["chi_z"].values if "chi_z" in ds else None
-        return cls(times=np.asarray(ds["time"].values, dtype=np.float64),
-                   pos=np.ascontiguousarray(pos), vel=np.ascontiguousarray(vel), chi_z=chi)
+        return cls(
+            times=np.asarray(ds["time"].values, dtype=np.float64),
+            pos=np.ascontiguousarray(pos),
+            vel=np.ascontiguousarray(vel),
+            chi_z=chi,
+        )
 
     @property
     def n_targets(self) -> int:
@@ -593,25 +708,33 @@ def check_time_axes(target_times, t_start: float, dt_ctrl: float, n_ctrl: int) -
     """The targets must be sampled at exactly the guided control times (no interpolation)."""
     tt = np.asarray(target_times, dtype=np.float64)
     want = t_start + dt_ctrl * np.arange(n_ctrl + 1)
-    if tt.size < want.size or not np.allclose(tt[:want.size], want, rtol=0,
-                                              atol=1e-9 * max(1.0, abs(want[-1]))):
+    if tt.size < want.size or not np.allclose(
+        tt[: want.size], want, rtol=0, atol=1e-9 * max(1.0, abs(want[-1]))
+    ):
         raise ValueError(
             "targets are not sampled at the guided control times: targets have "
             f"{tt.size} times from {tt[0] if tt.size else None} every "
             f"{np.diff(tt[:2])[0] if tt.size > 1 else None}, guided swimmers need {want.size} "
             f"from {t_start} every {dt_ctrl} (same swimmers.dt_ctrl_tau_eta and duration for "
-            "the local and the guided stages)")
+            "the local and the guided stages)"
+        )
 
 
 GUIDED_RECORD = ("pos", "vel", "n", "mode", "target", "R", "Rz_over_R", "tau", "ubar")
 
 
 def _record_arrays(n_rec: int, n: int):
-    return (np.empty((n_rec, 3, n)), np.empty((n_rec, 3, n), np.float32),
-            np.empty((n_rec, 3, n), np.float32), np.empty((n_rec, n), np.int8),
-            np.empty((n_rec, n), np.int32), np.empty((n_rec, n), np.float32),
-            np.empty((n_rec, n), np.float32), np.empty((n_rec, n), np.float32),
-            np.empty((n_rec, 3, n), np.float32))
+    return (
+        np.empty((n_rec, 3, n)),
+        np.empty((n_rec, 3, n), np.float32),
+        np.empty((n_rec, 3, n), np.float32),
+        np.empty((n_rec, n), np.int8),
+        np.empty((n_rec, n), np.int32),
+        np.empty((n_rec, n), np.float32),
+        np.empty((n_rec, n), np.float32),
+        np.empty((n_rec, n), np.float32),
+        np.empty((n_rec, 3, n), np.float32),
+    )
 
 
 @dataclass
@@ -629,8 +752,9 @@ class RunFrame:
     sampling_code: int
 
 
-def prepare_run(flow, pos0, v_s, T, dt_ctrl, sampling, baseline_code, baseline_param,
-                t_start=None) -> RunFrame:
+def prepare_run(
+    flow, pos0, v_s, T, dt_ctrl, sampling, baseline_code, baseline_param, t_start=None
+) -> RunFrame:
     """Check the arguments of a guided or swarm run (messages name the argument)."""
     from .integrate import SAMPLING_MODES, _flow_range, _positive_float
 
@@ -652,8 +776,17 @@ def prepare_run(flow, pos0, v_s, T, dt_ctrl, sampling, baseline_code, baseline_p
     pos = np.ascontiguousarray(np.array(pos0, dtype=np.float64, copy=True))
     if pos.ndim != 2 or pos.shape[0] != 3 or pos.shape[1] < 1 or not np.all(np.isfinite(pos)):
         raise ValueError("pos0 must be a finite (3, N) array with N >= 1")
-    return RunFrame(pos=pos, v_s=v_s, dt_ctrl=dt_ctrl, n_ctrl=n_ctrl, t_start=t_start,
-                    t_end=t_end, t_lo=lo, t_hi=hi, sampling_code=SAMPLING_MODES[sampling])
+    return RunFrame(
+        pos=pos,
+        v_s=v_s,
+        dt_ctrl=dt_ctrl,
+        n_ctrl=n_ctrl,
+        t_start=t_start,
+        t_end=t_end,
+        t_lo=lo,
+        t_hi=hi,
+        sampling_code=SAMPLING_MODES[sampling],
+    )
 
 
 def drive_windows(flow, rf: RunFrame, step, rec, threads=None, progress=None) -> None:
@@ -683,8 +816,9 @@ def drive_windows(flow, rf: RunFrame, step, rec, threads=None, progress=None) ->
             w_b = min(rf.t_start + (k + (m if move else 0)) * rf.dt_ctrl, hi)
             pos_before = rf.pos.copy()
             step(flow.kernel_args(max(min(w_a, hi), lo), max(w_b, lo)), k, m, move)
-            _check_finite(flow, times, k, m, pos_before, rf.pos, rec[0][k:k + m],
-                          rec[1][k:k + m], True)
+            _check_finite(
+                flow, times, k, m, pos_before, rf.pos, rec[0][k : k + m], rec[1][k : k + m], True
+            )
             k += m if move else 1
             if report is not None:
                 report(min(k, rf.n_ctrl) * rf.dt_ctrl)
@@ -694,10 +828,24 @@ def drive_windows(flow, rf: RunFrame, step, rec, threads=None, progress=None) ->
         _numba.set_threads(old)
 
 
-def simulate_guided(flow, pos0, v_s, T, dt_ctrl, targets: TargetPaths, params: GuidedParams,
-                    strategy: int, T_E: float, baseline_code: int, baseline_param: float,
-                    substeps: int = 10, sampling: str = "every_step", t_start=None,
-                    threads=None, progress=None):
+def simulate_guided(
+    flow,
+    pos0,
+    v_s,
+    T,
+    dt_ctrl,
+    targets: TargetPaths,
+    params: GuidedParams,
+    strategy: int,
+    T_E: float,
+    baseline_code: int,
+    baseline_param: float,
+    substeps: int = 10,
+    sampling: str = "every_step",
+    t_start=None,
+    threads=None,
+    progress=None,
+):
     """Integrate guided swimmers (greedy or predictive) against precalculated targets.
 
     Simulation units throughout. ``strategy``: :data:`GREEDY` or :data:`PRED`;
@@ -712,13 +860,13 @@ def simulate_guided(flow, pos0, v_s, T, dt_ctrl, targets: TargetPaths, params: G
 
     if strategy not in (GREEDY, PRED):
         raise ValueError(f"strategy must be guidance.GREEDY or guidance.PRED, got {strategy!r}")
-    rf = prepare_run(flow, pos0, v_s, T, dt_ctrl, sampling, baseline_code, baseline_param,
-                     t_start)
+    rf = prepare_run(flow, pos0, v_s, T, dt_ctrl, sampling, baseline_code, baseline_param, t_start)
     check_time_axes(targets.times, rf.t_start, rf.dt_ctrl, rf.n_ctrl)
     pos, n = rf.pos, rf.pos.shape[1]
     L = float(flow.box_size)
-    gp = params.kernel_params(strategy, rf.v_s, L, rf.dt_ctrl, T_E, rf.t_end, baseline_code,
-                              baseline_param)
+    gp = params.kernel_params(
+        strategy, rf.v_s, L, rf.dt_ctrl, T_E, rf.t_end, baseline_code, baseline_param
+    )
     tgt = targets.kernel_arrays(L, gp.alpha)
     K = 1 if strategy == GREEDY else params.n_candidates
     hist = np.zeros((2, 3, n))
@@ -732,9 +880,28 @@ def simulate_guided(flow, pos0, v_s, T, dt_ctrl, targets: TargetPaths, params: G
     rec = _record_arrays(rf.n_ctrl + 1, n)
 
     def step(fb, k, m, move):
-        advance_guided(fb, pos, hist, n_hist, rf.t_start, k, m, rf.dt_ctrl, substeps,
-                       rf.sampling_code, ctrl, hd, aim, ubar, tgt, gp, sidx, sd2,
-                       tuple(r[k:k + m] for r in rec), move)
+        advance_guided(
+            fb,
+            pos,
+            hist,
+            n_hist,
+            rf.t_start,
+            k,
+            m,
+            rf.dt_ctrl,
+            substeps,
+            rf.sampling_code,
+            ctrl,
+            hd,
+            aim,
+            ubar,
+            tgt,
+            gp,
+            sidx,
+            sd2,
+            tuple(r[k : k + m] for r in rec),
+            move,
+        )
 
     drive_windows(flow, rf, step, rec, threads=threads, progress=progress)
     return _result(rec, rf, substeps, sampling)
@@ -742,7 +909,13 @@ def simulate_guided(flow, pos0, v_s, T, dt_ctrl, targets: TargetPaths, params: G
 
 def _result(rec, rf: RunFrame, substeps: int, sampling: str) -> dict:
     out = dict(zip(GUIDED_RECORD, rec))
-    out.update(times=rf.t_start + rf.dt_ctrl * np.arange(rf.n_ctrl + 1),
-               T=rf.n_ctrl * rf.dt_ctrl, dt_ctrl=rf.dt_ctrl, v_s=rf.v_s, n_ctrl=rf.n_ctrl,
-               substeps=substeps, sampling=sampling)
+    out.update(
+        times=rf.t_start + rf.dt_ctrl * np.arange(rf.n_ctrl + 1),
+        T=rf.n_ctrl * rf.dt_ctrl,
+        dt_ctrl=rf.dt_ctrl,
+        v_s=rf.v_s,
+        n_ctrl=rf.n_ctrl,
+        substeps=substeps,
+        sampling=sampling,
+    )
     return out

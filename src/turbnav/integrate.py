@@ -75,6 +75,7 @@ Measured (tests/test_integrate.py, benchmarks/bench_swimmers.py, 2-core shared b
 * One swimmer step (every_step, 64^3 grid) costs ~0.8-0.9x one bare u+A kernel evaluation
   (u alone is evaluated at the non-control steps).
 """
+
 from __future__ import annotations
 
 import math
@@ -96,16 +97,29 @@ SAMPLING_MODES = {"every_step": SAMPLING_EVERY_STEP, "paper": SAMPLING_PAPER}
 SCRATCH_COLS = 24
 
 __all__ = [
-    "SAMPLING_EVERY_STEP", "SAMPLING_PAPER", "SAMPLING_MODES", "SCRATCH_COLS",
-    "swimmer_control", "swimmer_interval", "record_row", "advance_local", "sample_swimmers",
-    "advance_interval", "record_control", "SwimmerState", "SimulationResult", "simulate",
-    "chi_z", "chi_z_from_velocity",
+    "SAMPLING_EVERY_STEP",
+    "SAMPLING_PAPER",
+    "SAMPLING_MODES",
+    "SCRATCH_COLS",
+    "swimmer_control",
+    "swimmer_interval",
+    "record_row",
+    "advance_local",
+    "sample_swimmers",
+    "advance_interval",
+    "record_control",
+    "SwimmerState",
+    "SimulationResult",
+    "simulate",
+    "chi_z",
+    "chi_z_from_velocity",
 ]
 
 
 # ----------------------------------------------------------------------------------------
 # kernel level
 # ----------------------------------------------------------------------------------------
+
 
 @njit(cache=True)
 def _flow_u(fb, sampling, ctrl, xk, yk, zk, t, x, y, z, buf):
@@ -114,16 +128,19 @@ def _flow_u(fb, sampling, ctrl, xk, yk, zk, t, x, y, z, buf):
         dx = x - xk
         dy = y - yk
         dz = z - zk
-        return (ctrl[0] + ctrl[3] * dx + ctrl[4] * dy + ctrl[5] * dz,
-                ctrl[1] + ctrl[6] * dx + ctrl[7] * dy + ctrl[8] * dz,
-                ctrl[2] + ctrl[9] * dx + ctrl[10] * dy + ctrl[11] * dz)
+        return (
+            ctrl[0] + ctrl[3] * dx + ctrl[4] * dy + ctrl[5] * dz,
+            ctrl[1] + ctrl[6] * dx + ctrl[7] * dy + ctrl[8] * dz,
+            ctrl[2] + ctrl[9] * dx + ctrl[10] * dy + ctrl[11] * dz,
+        )
     eval_point(fb, t, x, y, z, False, buf)
     return buf[0], buf[1], buf[2]
 
 
 @njit(cache=True)
-def swimmer_control(fb, pos, i, t, code, param, v_s, sampling, ctrl, hd, record, rec_pos,
-                    rec_vel, rec_nz, k):
+def swimmer_control(
+    fb, pos, i, t, code, param, v_s, sampling, ctrl, hd, record, rec_pos, rec_vel, rec_nz, k
+):
     """Control time for swimmer ``i`` at time ``t``: sample, local heading, record row ``k``.
 
     Writes the flow sample (u, and A when the strategy or the sampling mode needs it) into
@@ -152,8 +169,7 @@ def record_row(pos, i, v_s, ctrl, hd, rec_pos, rec_vel, rec_nz, k):
 
 
 @njit(cache=True)
-def swimmer_interval(fb, pos, hist, n_hist, i, t_k, t_k1, substeps, v_s, hd, aim, sampling,
-                     ctrl):
+def swimmer_interval(fb, pos, hist, n_hist, i, t_k, t_k1, substeps, v_s, hd, aim, sampling, ctrl):
     """Advance swimmer ``i`` from ``t_k`` to ``t_k1`` with the heading ``hd[:, i]``.
 
     ``ctrl[i, 0:3]`` must hold u(x_k, t_k) (and ``ctrl[i, 3:12]`` A_k in paper mode), as
@@ -208,12 +224,45 @@ def swimmer_interval(fb, pos, hist, n_hist, i, t_k, t_k1, substeps, v_s, hd, aim
         if n_hist[i] < 2:
             # classical RK4 start-up on u + c (c = v_s n constant over the step)
             th = t + half
-            a0, a1, a2 = _flow_u(fb, sampling, row, xk, yk, zk, th, x + half * (f0 + c0), y + half * (f1 + c1),
-                                 z + half * (f2 + c2), buf)
-            b0, b1, b2 = _flow_u(fb, sampling, row, xk, yk, zk, th, x + half * (a0 + c0), y + half * (a1 + c1),
-                                 z + half * (a2 + c2), buf)
-            d0, d1, d2 = _flow_u(fb, sampling, row, xk, yk, zk, t_next, x + h * (b0 + c0), y + h * (b1 + c1),
-                                 z + h * (b2 + c2), buf)
+            a0, a1, a2 = _flow_u(
+                fb,
+                sampling,
+                row,
+                xk,
+                yk,
+                zk,
+                th,
+                x + half * (f0 + c0),
+                y + half * (f1 + c1),
+                z + half * (f2 + c2),
+                buf,
+            )
+            b0, b1, b2 = _flow_u(
+                fb,
+                sampling,
+                row,
+                xk,
+                yk,
+                zk,
+                th,
+                x + half * (a0 + c0),
+                y + half * (a1 + c1),
+                z + half * (a2 + c2),
+                buf,
+            )
+            d0, d1, d2 = _flow_u(
+                fb,
+                sampling,
+                row,
+                xk,
+                yk,
+                zk,
+                t_next,
+                x + h * (b0 + c0),
+                y + h * (b1 + c1),
+                z + h * (b2 + c2),
+                buf,
+            )
             s = h / 6.0
             dx = s * (f0 + 2.0 * a0 + 2.0 * b0 + d0)
             dy = s * (f1 + 2.0 * a1 + 2.0 * b1 + d1)
@@ -245,8 +294,9 @@ def _paper_interval(pos, i, h, substeps, row, c0, c1, c2, v_s, reaim, aim, t_k):
     exact step per integration step (``c`` changes only where re-aimed; with a held
     heading the result does not depend on ``substeps``)."""
     a = row[3:12]
-    e, f = expm_phi3(a[0] * h, a[1] * h, a[2] * h, a[3] * h, a[4] * h, a[5] * h, a[6] * h,
-                     a[7] * h, a[8] * h)
+    e, f = expm_phi3(
+        a[0] * h, a[1] * h, a[2] * h, a[3] * h, a[4] * h, a[5] * h, a[6] * h, a[7] * h, a[8] * h
+    )
     xk = pos[0, i]
     yk = pos[1, i]
     zk = pos[2, i]
@@ -279,9 +329,27 @@ def _paper_interval(pos, i, h, substeps, row, c0, c1, c2, v_s, reaim, aim, t_k):
 
 
 @njit(parallel=True, cache=True)
-def advance_local(fb, pos, hist, n_hist, t_origin, k0, n_ctrl, dt_ctrl, substeps, v_s,
-                  strategy_code, strategy_param, sampling, ctrl, hd, record, rec_pos, rec_vel,
-                  rec_nz):
+def advance_local(
+    fb,
+    pos,
+    hist,
+    n_hist,
+    t_origin,
+    k0,
+    n_ctrl,
+    dt_ctrl,
+    substeps,
+    v_s,
+    strategy_code,
+    strategy_param,
+    sampling,
+    ctrl,
+    hd,
+    record,
+    rec_pos,
+    rec_vel,
+    rec_nz,
+):
     """Advance all swimmers by ``n_ctrl`` control intervals (local strategies only).
 
     Control times are ``t_k = t_origin + k dt_ctrl`` for ``k = k0 .. k0 + n_ctrl - 1``
@@ -301,10 +369,26 @@ def advance_local(fb, pos, hist, n_hist, t_origin, k0, n_ctrl, dt_ctrl, substeps
         t_k = t_origin + (k0 + kk) * dt_ctrl
         t_k1 = t_origin + (k0 + kk + 1) * dt_ctrl
         for i in prange(n):
-            swimmer_control(fb, pos, i, t_k, strategy_code[i], strategy_param[i], v_s, sampling,
-                            ctrl, hd, record, rec_pos, rec_vel, rec_nz, kk)
-            swimmer_interval(fb, pos, hist, n_hist, i, t_k, t_k1, substeps, v_s, hd, no_aim,
-                             sampling, ctrl)
+            swimmer_control(
+                fb,
+                pos,
+                i,
+                t_k,
+                strategy_code[i],
+                strategy_param[i],
+                v_s,
+                sampling,
+                ctrl,
+                hd,
+                record,
+                rec_pos,
+                rec_vel,
+                rec_nz,
+                kk,
+            )
+            swimmer_interval(
+                fb, pos, hist, n_hist, i, t_k, t_k1, substeps, v_s, hd, no_aim, sampling, ctrl
+            )
 
 
 @njit(parallel=True, cache=True)
@@ -315,8 +399,25 @@ def sample_swimmers(fb, pos, t, ctrl):
 
 
 @njit(parallel=True, cache=True)
-def advance_interval(fb, pos, hist, n_hist, t_k, t_k1, substeps, v_s, hd, aim, sampling, ctrl,
-                     record, rec_pos, rec_vel, rec_nz, k):
+def advance_interval(
+    fb,
+    pos,
+    hist,
+    n_hist,
+    t_k,
+    t_k1,
+    substeps,
+    v_s,
+    hd,
+    aim,
+    sampling,
+    ctrl,
+    record,
+    rec_pos,
+    rec_vel,
+    rec_nz,
+    k,
+):
     """One control interval with caller-supplied headings ``hd (3, N)`` (unit vectors).
 
     For guided strategies: call ``sample_swimmers`` at ``t_k`` first (``ctrl`` must hold
@@ -327,22 +428,40 @@ def advance_interval(fb, pos, hist, n_hist, t_k, t_k1, substeps, v_s, hd, aim, s
     for i in prange(pos.shape[1]):
         if record:
             record_row(pos, i, v_s, ctrl, hd, rec_pos, rec_vel, rec_nz, k)
-        swimmer_interval(fb, pos, hist, n_hist, i, t_k, t_k1, substeps, v_s, hd, aim, sampling,
-                         ctrl)
+        swimmer_interval(
+            fb, pos, hist, n_hist, i, t_k, t_k1, substeps, v_s, hd, aim, sampling, ctrl
+        )
 
 
 @njit(parallel=True, cache=True)
-def record_control(fb, pos, t, strategy_code, strategy_param, v_s, sampling, ctrl, hd, rec_pos,
-                   rec_vel, rec_nz, k):
+def record_control(
+    fb, pos, t, strategy_code, strategy_param, v_s, sampling, ctrl, hd, rec_pos, rec_vel, rec_nz, k
+):
     """Control-time sample, heading and record at ``t`` without stepping (the final row)."""
     for i in prange(pos.shape[1]):
-        swimmer_control(fb, pos, i, t, strategy_code[i], strategy_param[i], v_s, sampling, ctrl,
-                        hd, True, rec_pos, rec_vel, rec_nz, k)
+        swimmer_control(
+            fb,
+            pos,
+            i,
+            t,
+            strategy_code[i],
+            strategy_param[i],
+            v_s,
+            sampling,
+            ctrl,
+            hd,
+            True,
+            rec_pos,
+            rec_vel,
+            rec_nz,
+            k,
+        )
 
 
 # ----------------------------------------------------------------------------------------
 # Python level
 # ----------------------------------------------------------------------------------------
+
 
 @dataclass
 class SwimmerState:
@@ -396,8 +515,20 @@ class SimulationResult:
         return getattr(self, key)
 
     def keys(self):
-        return ("times", "pos", "vel", "nz", "final_pos", "state", "T", "dt_ctrl", "substeps",
-                "sampling", "v_s", "info")
+        return (
+            "times",
+            "pos",
+            "vel",
+            "nz",
+            "final_pos",
+            "state",
+            "T",
+            "dt_ctrl",
+            "substeps",
+            "sampling",
+            "v_s",
+            "info",
+        )
 
 
 def _positive_float(name, v, allow_zero=False):
@@ -442,9 +573,22 @@ def _make_progress(progress, total):
     raise ValueError("progress must be None, a bool, a callable(done, total) or have .update")
 
 
-def simulate(flow, pos0, v_s, T, dt_ctrl, substeps=10, strategy_code=0, strategy_param=0.0,
-             sampling="every_step", record=True, threads=None, progress=None, t_start=None,
-             resume=None):
+def simulate(
+    flow,
+    pos0,
+    v_s,
+    T,
+    dt_ctrl,
+    substeps=10,
+    strategy_code=0,
+    strategy_param=0.0,
+    sampling="every_step",
+    record=True,
+    threads=None,
+    progress=None,
+    t_start=None,
+    resume=None,
+):
     """Integrate swimmers with local strategies over ``flow`` (paper Eq. 1).
 
     Parameters
@@ -490,11 +634,12 @@ def simulate(flow, pos0, v_s, T, dt_ctrl, substeps=10, strategy_code=0, strategy
     if resume is not None:
         if not isinstance(resume, SwimmerState):
             raise ValueError("resume must be a SwimmerState (result.state)")
-        if (resume.dt_ctrl != dt_ctrl or resume.substeps != substeps
-                or resume.sampling != sampling):
-            raise ValueError("resume: dt_ctrl, substeps and sampling must equal those of the "
-                             f"resumed run ({resume.dt_ctrl}, {resume.substeps}, "
-                             f"{resume.sampling!r})")
+        if resume.dt_ctrl != dt_ctrl or resume.substeps != substeps or resume.sampling != sampling:
+            raise ValueError(
+                "resume: dt_ctrl, substeps and sampling must equal those of the "
+                f"resumed run ({resume.dt_ctrl}, {resume.substeps}, "
+                f"{resume.sampling!r})"
+            )
         pos = resume.pos.copy()
         hist = resume.hist.copy()
         n_hist = resume.n_hist.copy()
@@ -525,8 +670,9 @@ def simulate(flow, pos0, v_s, T, dt_ctrl, substeps=10, strategy_code=0, strategy
     lo, hi = _flow_range(flow)
     slack = 1e-9 * max(1.0, abs(lo), abs(hi))
     if t_a < lo - slack or t_b > hi + slack:
-        raise ValueError(f"T (with t_start): the run [{t_a}, {t_b}] leaves the flow time range "
-                         f"[{lo}, {hi}]")
+        raise ValueError(
+            f"T (with t_start): the run [{t_a}, {t_b}] leaves the flow time range [{lo}, {hi}]"
+        )
 
     n_rec = n_ctrl + 1 if record else 2
     times = t_origin + (k_begin + np.arange(n_ctrl + 1)) * dt_ctrl
@@ -553,7 +699,7 @@ def simulate(flow, pos0, v_s, T, dt_ctrl, substeps=10, strategy_code=0, strategy
             w_b = min(t_origin + (kg + m) * dt_ctrl, hi)
             args = flow.kernel_args(max(w_a, lo), w_b)
             if record:
-                rp, rv, rn, do_rec = rec_pos[k:k + m], rec_vel[k:k + m], rec_nz[k:k + m], True
+                rp, rv, rn, do_rec = rec_pos[k : k + m], rec_vel[k : k + m], rec_nz[k : k + m], True
             elif k == 0:
                 # only the first control time: a one-interval call that records row 0
                 m = 1
@@ -561,32 +707,70 @@ def simulate(flow, pos0, v_s, T, dt_ctrl, substeps=10, strategy_code=0, strategy
             else:
                 rp, rv, rn, do_rec = no_pos, no_vel, no_nz, False
             pos_before = pos.copy()
-            advance_local(args, pos, hist, n_hist, t_origin, kg, m, dt_ctrl, substeps, v_s,
-                          code, param, mode, ctrl, hd, do_rec, rp, rv, rn)
+            advance_local(
+                args,
+                pos,
+                hist,
+                n_hist,
+                t_origin,
+                kg,
+                m,
+                dt_ctrl,
+                substeps,
+                v_s,
+                code,
+                param,
+                mode,
+                ctrl,
+                hd,
+                do_rec,
+                rp,
+                rv,
+                rn,
+            )
             _check_finite(flow, times, k, m, pos_before, pos, rp, rv, do_rec)
             k += m
             if report is not None:
                 report(k * dt_ctrl)
         t_end = t_origin + (k_begin + n_ctrl) * dt_ctrl
         args = flow.kernel_args(max(min(t_end, hi), lo), min(t_end, hi))
-        record_control(args, pos, t_end, code, param, v_s, mode, ctrl, hd, rec_pos, rec_vel,
-                       rec_nz, n_rec - 1)
-        _check_finite(flow, times, n_ctrl, 0, pos, pos, rec_pos[n_rec - 1:], rec_vel[n_rec - 1:],
-                      True)
+        record_control(
+            args, pos, t_end, code, param, v_s, mode, ctrl, hd, rec_pos, rec_vel, rec_nz, n_rec - 1
+        )
+        _check_finite(
+            flow, times, n_ctrl, 0, pos, pos, rec_pos[n_rec - 1 :], rec_vel[n_rec - 1 :], True
+        )
         if finish is not None:
             finish()
     finally:
         _numba.set_threads(old_threads)
 
-    state = SwimmerState(pos=pos.copy(), hist=hist, n_hist=n_hist, t_origin=t_origin,
-                         k=k_begin + n_ctrl, dt_ctrl=dt_ctrl, substeps=substeps,
-                         sampling=sampling)
+    state = SwimmerState(
+        pos=pos.copy(),
+        hist=hist,
+        n_hist=n_hist,
+        t_origin=t_origin,
+        k=k_begin + n_ctrl,
+        dt_ctrl=dt_ctrl,
+        substeps=substeps,
+        sampling=sampling,
+    )
     if not record:
         times = times[[0, -1]]
-    return SimulationResult(times=times, pos=rec_pos, vel=rec_vel, nz=rec_nz, final_pos=pos,
-                            state=state, T=n_ctrl * dt_ctrl, dt_ctrl=dt_ctrl,
-                            substeps=substeps, sampling=sampling, v_s=v_s,
-                            info={"n_ctrl": n_ctrl, "chunk": chunk, "t_start": t_a})
+    return SimulationResult(
+        times=times,
+        pos=rec_pos,
+        vel=rec_vel,
+        nz=rec_nz,
+        final_pos=pos,
+        state=state,
+        T=n_ctrl * dt_ctrl,
+        dt_ctrl=dt_ctrl,
+        substeps=substeps,
+        sampling=sampling,
+        v_s=v_s,
+        info={"n_ctrl": n_ctrl, "chunk": chunk, "t_start": t_a},
+    )
 
 
 class NonFiniteFlowError(ValueError):
@@ -599,8 +783,9 @@ def _check_finite(flow, times, k, m, pos_before, pos, rp, rv, recorded):
     corrupt frames, or a position the flow cannot evaluate). ``times[k + r]`` is the time of
     recorded row ``r``; without a record the interval ``[times[k], times[k + m]]`` is named.
     Costs one pass over the positions and the recorded rows."""
-    if np.isfinite(pos).all() and (not recorded or (np.isfinite(rp).all()
-                                                    and np.isfinite(rv).all())):
+    if np.isfinite(pos).all() and (
+        not recorded or (np.isfinite(rp).all() and np.isfinite(rv).all())
+    ):
         return
     src = getattr(getattr(flow, "ds", None), "encoding", {}).get("source") or repr(flow)
     if recorded:
@@ -608,11 +793,15 @@ def _check_finite(flow, times, k, m, pos_before, pos, rp, rv, recorded):
         if bad_rows.any():
             r = int(np.argmax(bad_rows.any(axis=1)))
             i = int(np.argmax(bad_rows[r]))
-            x = rp[r, :, i] if np.isfinite(rp[r, :, i]).all() else (
-                rp[r - 1, :, i] if r > 0 else pos_before[:, i])
+            x = (
+                rp[r, :, i]
+                if np.isfinite(rp[r, :, i]).all()
+                else (rp[r - 1, :, i] if r > 0 else pos_before[:, i])
+            )
             raise NonFiniteFlowError(
                 f"flow sample not finite at t = {times[k + r]:.9g} (simulation time) for swimmer "
-                f"{i} at position ({x[0]:.9g}, {x[1]:.9g}, {x[2]:.9g}); flow: {src}")
+                f"{i} at position ({x[0]:.9g}, {x[1]:.9g}, {x[2]:.9g}); flow: {src}"
+            )
         last = rp[-1] if len(rp) else pos_before
         t_lo = times[k + max(len(rp) - 1, 0)]
     else:
@@ -622,14 +811,16 @@ def _check_finite(flow, times, k, m, pos_before, pos, rp, rv, recorded):
     raise NonFiniteFlowError(
         f"flow sample not finite between t = {t_lo:.9g} and {times[min(k + m, len(times) - 1)]:.9g} "
         f"(simulation time) for swimmer {i}, last finite position ({x[0]:.9g}, {x[1]:.9g}, "
-        f"{x[2]:.9g}); flow: {src}")
+        f"{x[2]:.9g}); flow: {src}"
+    )
 
 
 def chi_z(z0, zT, v_s, T, u_rms):
     """Vertical velocity enhancement (paper Eq. 5) from the displacement (exact form):
     ``chi_z = (z(T) - z(0) - v_s T) / (u_rms T)``. Any array shapes that broadcast."""
-    return (np.asarray(zT, dtype=np.float64) - np.asarray(z0, dtype=np.float64)
-            - v_s * T) / (u_rms * T)
+    return (np.asarray(zT, dtype=np.float64) - np.asarray(z0, dtype=np.float64) - v_s * T) / (
+        u_rms * T
+    )
 
 
 def chi_z_from_velocity(times, v_z, v_s, u_rms):

@@ -52,6 +52,7 @@ Numerical choices
   flags (LLVM may still inline it; the flags are per instruction), and a test checks that
   the result is bit-identical inside a user's ``prange`` kernel.
 """
+
 from __future__ import annotations
 
 import math
@@ -187,8 +188,9 @@ def _fma4(typingctx, acc, w, r):
 
     def codegen(context, builder, signature, args):
         acc_, w_, r_ = args
-        fma = cgutils.get_or_insert_function(builder.module, ir.FunctionType(_V4, [_V4] * 3),
-                                             "llvm.fma.v4f64")
+        fma = cgutils.get_or_insert_function(
+            builder.module, ir.FunctionType(_V4, [_V4] * 3), "llvm.fma.v4f64"
+        )
         v = builder.call(fma, [_splat(builder, w_), _to_vec(builder, r_), _to_vec(builder, acc_)])
         return _to_tuple(context, builder, v)
 
@@ -214,11 +216,14 @@ def _dot4(typingctx, w, v):
 
     def codegen(context, builder, signature, args):
         fma = cgutils.get_or_insert_function(
-            builder.module, ir.FunctionType(ir.DoubleType(), [ir.DoubleType()] * 3), "llvm.fma.f64")
+            builder.module, ir.FunctionType(ir.DoubleType(), [ir.DoubleType()] * 3), "llvm.fma.f64"
+        )
         w_, v_ = args
         acc = builder.fmul(builder.extract_value(w_, 0), builder.extract_value(v_, 0))
         for q in range(1, 4):
-            acc = builder.call(fma, [builder.extract_value(w_, q), builder.extract_value(v_, q), acc])
+            acc = builder.call(
+                fma, [builder.extract_value(w_, q), builder.extract_value(v_, q), acc]
+            )
         return acc
 
     return sig, codegen
@@ -481,6 +486,7 @@ def grid_eval_point(frames, t_first, dt_frame, inv_dx, t, x, y, z, want_grad, ou
 # Kept unchanged as the test and benchmark reference for grid_eval_point.
 # ------------------------------------------------------------------------------------------
 
+
 @njit(cache=True, inline="always")
 def _ref_row_grad(frames, j0, j1, b0, a, c, iz, iy, ix0, ix1, ix2, ix3, wx, dwx):
     """One stencil row: blend the 2 frames in time, then contract with x weights and their
@@ -570,10 +576,18 @@ def grid_eval_point_reference(frames, t_first, dt_frame, inv_dx, t, x, y, z, wan
             adz = 0.0
             iz = iz0
             for kz in range(4):
-                r0, d0 = _ref_row_grad(frames, j0, j1, b0, a, c, iz, iy0, ix0, ix1, ix2, ix3, wx, dwx)
-                r1, d1 = _ref_row_grad(frames, j0, j1, b0, a, c, iz, iy1, ix0, ix1, ix2, ix3, wx, dwx)
-                r2, d2 = _ref_row_grad(frames, j0, j1, b0, a, c, iz, iy2, ix0, ix1, ix2, ix3, wx, dwx)
-                r3, d3 = _ref_row_grad(frames, j0, j1, b0, a, c, iz, iy3, ix0, ix1, ix2, ix3, wx, dwx)
+                r0, d0 = _ref_row_grad(
+                    frames, j0, j1, b0, a, c, iz, iy0, ix0, ix1, ix2, ix3, wx, dwx
+                )
+                r1, d1 = _ref_row_grad(
+                    frames, j0, j1, b0, a, c, iz, iy1, ix0, ix1, ix2, ix3, wx, dwx
+                )
+                r2, d2 = _ref_row_grad(
+                    frames, j0, j1, b0, a, c, iz, iy2, ix0, ix1, ix2, ix3, wx, dwx
+                )
+                r3, d3 = _ref_row_grad(
+                    frames, j0, j1, b0, a, c, iz, iy3, ix0, ix1, ix2, ix3, wx, dwx
+                )
                 pu = wy[0] * r0 + wy[1] * r1 + wy[2] * r2 + wy[3] * r3
                 pdx = wy[0] * d0 + wy[1] * d1 + wy[2] * d2 + wy[3] * d3
                 pdy = dwy[0] * r0 + dwy[1] * r1 + dwy[2] * r2 + dwy[3] * r3
@@ -604,7 +618,6 @@ def grid_eval_point_reference(frames, t_first, dt_frame, inv_dx, t, x, y, z, wan
                 if iz >= nz:
                     iz -= nz
             out[c] = au
-
 
 
 #: below this many points sorting by cell does not pay
@@ -709,9 +722,11 @@ def _prepare(frames, t_first, dt_frame, L, t, x, y, z):
         far = max(float(np.max(np.abs(x))), float(np.max(np.abs(y))), float(np.max(np.abs(z))))
         if far * frames.shape[4] / L >= _BIG:
             # the kernel returns NaN there; at the Python level that is an error, not data
-            raise ValueError(f"position {far:.6g} is too far from the origin: allowed "
-                             f"|x|, |y|, |z| < 2^50 grid spacings = {_BIG * L / frames.shape[4]:.6g} "
-                             "(beyond, a float64 cannot resolve a grid cell)")
+            raise ValueError(
+                f"position {far:.6g} is too far from the origin: allowed "
+                f"|x|, |y|, |z| < 2^50 grid spacings = {_BIG * L / frames.shape[4]:.6g} "
+                "(beyond, a float64 cannot resolve a grid cell)"
+            )
     m = frames.shape[0]
     lo, hi = window_time_range(t_first, dt_frame, m)
     if t.size:
@@ -733,11 +748,21 @@ def _np_weights(f, inv_dx):
     fm1 = f - 1.0
     fm2 = f - 2.0
     fp1 = f + 1.0
-    w = np.stack([-f * fm1 * fm2 / 6.0, fp1 * fm1 * fm2 / 2.0, -fp1 * f * fm2 / 2.0, fp1 * f * fm1 / 6.0])
+    w = np.stack(
+        [-f * fm1 * fm2 / 6.0, fp1 * fm1 * fm2 / 2.0, -fp1 * f * fm2 / 2.0, fp1 * f * fm1 / 6.0]
+    )
     f3 = 3.0 * f * f
-    dw = np.stack(
-        [-(f3 - 6.0 * f + 2.0) / 6.0, (f3 - 4.0 * f - 1.0) / 2.0, -(f3 - 2.0 * f - 2.0) / 2.0, (f3 - 1.0) / 6.0]
-    ) * inv_dx
+    dw = (
+        np.stack(
+            [
+                -(f3 - 6.0 * f + 2.0) / 6.0,
+                (f3 - 4.0 * f - 1.0) / 2.0,
+                -(f3 - 2.0 * f - 2.0) / 2.0,
+                (f3 - 1.0) / 6.0,
+            ]
+        )
+        * inv_dx
+    )
     return w, dw
 
 
@@ -782,6 +807,7 @@ def grid_eval_numpy(frames, t_first, dt_frame, L, t, x, y, z, want_grad=True, bl
             ws.append(w)
             dws.append(dw)
         ix, iy, iz = idx
+
         def gather(j, ix=ix, iy=iy, iz=iz):  # (3, 4z, 4y, 4x, Nb)
             return frames[
                 j[None, None, None, None, :],
@@ -790,6 +816,7 @@ def grid_eval_numpy(frames, t_first, dt_frame, L, t, x, y, z, want_grad=True, bl
                 iy[None, None, :, None, :],
                 ix[None, None, None, :, :],
             ].astype(np.float64)
+
         v = (1.0 - a) * gather(j0) + a * gather(j1)
         wx, wy, wz = ws
         u[:, sl] = np.einsum("czyxn,zn,yn,xn->cn", v, wz, wy, wx)

@@ -24,6 +24,7 @@ Algorithm: scaling and squaring with a truncated Taylor series.
 
 Non-finite input gives an all-NaN result (callers test for it and fall back).
 """
+
 from __future__ import annotations
 
 import math
@@ -37,7 +38,7 @@ __all__ = ["expm3", "expm3_tuple", "expm3_col", "expm_AT_tau_z", "expm_phi3"]
 _INV_FACT = np.array([1.0 / math.factorial(k) for k in range(20)])
 _THETA = 0.5
 _M_MAX = 18
-_TOL = 2.0 ** -56
+_TOL = 2.0**-56
 
 
 @njit(cache=True, inline="always")
@@ -119,8 +120,7 @@ def expm3(M, out):
     of ``1e-16 * max(1, ||M||)`` for normal matrices (see module docstring). ``out`` may be
     ``M`` itself. No allocation.
     """
-    p = expm3_tuple(M[0, 0], M[0, 1], M[0, 2], M[1, 0], M[1, 1], M[1, 2],
-                    M[2, 0], M[2, 1], M[2, 2])
+    p = expm3_tuple(M[0, 0], M[0, 1], M[0, 2], M[1, 0], M[1, 1], M[1, 2], M[2, 0], M[2, 1], M[2, 2])
     for i in range(3):
         for j in range(3):
             out[i, j] = p[3 * i + j]
@@ -141,9 +141,11 @@ def expm3_col(m00, m01, m02, m10, m11, m12, m20, m21, m22, j):
     c2 = p[6 + j]
     if s >= 1:
         # exp(M) e_j = P (P e_j)
-        return (p[0] * c0 + p[1] * c1 + p[2] * c2,
-                p[3] * c0 + p[4] * c1 + p[5] * c2,
-                p[6] * c0 + p[7] * c1 + p[8] * c2)
+        return (
+            p[0] * c0 + p[1] * c1 + p[2] * c2,
+            p[3] * c0 + p[4] * c1 + p[5] * c2,
+            p[6] * c0 + p[7] * c1 + p[8] * c2,
+        )
     return (c0, c1, c2)
 
 
@@ -154,9 +156,18 @@ def expm_AT_tau_z(A, tau):
     ``A`` in 1/time, ``tau`` in time (simulation units). The third column of
     ``exp(A^T tau)``: (A^T)_{ij} = A_{ji}.
     """
-    return expm3_col(A[0] * tau, A[3] * tau, A[6] * tau,
-                     A[1] * tau, A[4] * tau, A[7] * tau,
-                     A[2] * tau, A[5] * tau, A[8] * tau, 2)
+    return expm3_col(
+        A[0] * tau,
+        A[3] * tau,
+        A[6] * tau,
+        A[1] * tau,
+        A[4] * tau,
+        A[7] * tau,
+        A[2] * tau,
+        A[5] * tau,
+        A[8] * tau,
+        2,
+    )
 
 
 @njit(cache=True)
@@ -196,7 +207,16 @@ def expm_phi3(m00, m01, m02, m10, m11, m12, m20, m21, m22):
     for _ in range(s):
         ep = (e[0] + 1.0, e[1], e[2], e[3], e[4] + 1.0, e[5], e[6], e[7], e[8] + 1.0)
         g = _mm(ep, f)
-        f = (0.5 * g[0], 0.5 * g[1], 0.5 * g[2], 0.5 * g[3], 0.5 * g[4], 0.5 * g[5],
-             0.5 * g[6], 0.5 * g[7], 0.5 * g[8])
+        f = (
+            0.5 * g[0],
+            0.5 * g[1],
+            0.5 * g[2],
+            0.5 * g[3],
+            0.5 * g[4],
+            0.5 * g[5],
+            0.5 * g[6],
+            0.5 * g[7],
+            0.5 * g[8],
+        )
         e = _mm(e, e)
     return e, f

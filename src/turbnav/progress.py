@@ -3,6 +3,7 @@
 Plain log lines rather than a terminal progress bar, because most long work runs inside
 Snakemake jobs whose output goes to log files, where carriage-return bars turn into noise.
 """
+
 from __future__ import annotations
 
 import sys
@@ -25,9 +26,21 @@ class Progress:
     ``sink`` is a callable taking a string (default: print to stderr); ``None`` silences it.
     """
 
-    def __init__(self, total: float, label: str, unit: str = "it", every_s: float = 5.0,
-                 sink=lambda s: print(s, file=sys.stderr, flush=True)):
-        self.total, self.label, self.unit, self.every_s, self.sink = total, label, unit, every_s, sink
+    def __init__(
+        self,
+        total: float,
+        label: str,
+        unit: str = "it",
+        every_s: float = 5.0,
+        sink=lambda s: print(s, file=sys.stderr, flush=True),
+    ):
+        self.total, self.label, self.unit, self.every_s, self.sink = (
+            total,
+            label,
+            unit,
+            every_s,
+            sink,
+        )
         self.t0 = time.perf_counter()
         self._last = self.t0
         self.done = 0.0
@@ -42,8 +55,10 @@ class Progress:
         rate = done / el if el > 0 else float("nan")
         eta = (self.total - done) / rate if rate and rate > 0 else float("inf")
         pct = 100.0 * done / self.total if self.total else 100.0
-        self.sink(f"[{self.label}] {done:.6g}/{self.total:.6g} {self.unit} ({pct:5.1f}%), "
-                  f"{rate:.3g} {self.unit}/s, elapsed {_fmt_seconds(el)}, ETA {_fmt_seconds(eta)}")
+        self.sink(
+            f"[{self.label}] {done:.6g}/{self.total:.6g} {self.unit} ({pct:5.1f}%), "
+            f"{rate:.3g} {self.unit}/s, elapsed {_fmt_seconds(el)}, ETA {_fmt_seconds(eta)}"
+        )
 
     def finish(self) -> None:
         self.update(self.total, force=True)

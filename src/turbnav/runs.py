@@ -8,6 +8,7 @@ Disk per run: 8 bytes x 3 positions + 4 bytes x 4 velocity/heading fields per sw
 control time, i.e. 40 bytes x N x n_times: 1000 swimmers x 653 times is 26 MB raw and 24 MB
 in Zarr (measured on the default flow; zstd gains little on chaotic trajectories).
 """
+
 from __future__ import annotations
 
 import zlib
@@ -33,8 +34,8 @@ class RunSpec:
     """
 
     strategy: str
-    v_s: float                       # u_rms
-    param: float = 0.0               # degrees (cga) or tau_eta (surf)
+    v_s: float  # u_rms
+    param: float = 0.0  # degrees (cga) or tau_eta (surf)
     n_swimmers: int = 1000
     seed: int = 0
     dt_ctrl_tau_eta: float = 0.05
@@ -49,8 +50,9 @@ class RunSpec:
 
     def validate(self) -> None:
         if self.strategy not in STRATEGY_NAMES:
-            raise ValueError(f"strategy {self.strategy!r} unknown (allowed: "
-                             f"{', '.join(STRATEGY_NAMES)})")
+            raise ValueError(
+                f"strategy {self.strategy!r} unknown (allowed: {', '.join(STRATEGY_NAMES)})"
+            )
         if not self.v_s >= 0:
             raise ValueError(f"v_s = {self.v_s}: must be >= 0 (units of u_rms)")
         if self.strategy == "cga" and not 0 <= self.param <= 90:
@@ -97,8 +99,10 @@ def run_window(flow, spec, units: Units) -> tuple[float, float]:
     t0, t1 = (float(v) for v in flow.t_range)
     if spec.duration_tau_eta is None:
         if not (_m.isfinite(t0) and _m.isfinite(t1)):
-            raise ValueError("duration_tau_eta is required for a flow without a time range "
-                             "(an analytic flow): the run would never end")
+            raise ValueError(
+                "duration_tau_eta is required for a flow without a time range "
+                "(an analytic flow): the run would never end"
+            )
         return t0, t1 - t0
     return (t0 if _m.isfinite(t0) else 0.0), units.time(spec.duration_tau_eta)
 
@@ -117,9 +121,20 @@ def run_ensemble(flow, card: dict, spec: RunSpec, threads=None, progress=True):
     pos0 = initial_positions(spec.n_swimmers, flow.box_size, seq)
     code, param = strategy_arrays(spec, units, spec.n_swimmers)
     t0, T = run_window(flow, spec, units)
-    res = simulate(flow, pos0, units.speed(spec.v_s), T, units.time(spec.dt_ctrl_tau_eta),
-                   substeps=spec.substeps, strategy_code=code, strategy_param=param,
-                   sampling=spec.sampling, t_start=t0, threads=threads, progress=progress)
+    res = simulate(
+        flow,
+        pos0,
+        units.speed(spec.v_s),
+        T,
+        units.time(spec.dt_ctrl_tau_eta),
+        substeps=spec.substeps,
+        strategy_code=code,
+        strategy_param=param,
+        sampling=spec.sampling,
+        t_start=t0,
+        threads=threads,
+        progress=progress,
+    )
     return trajectory_dataset(res, spec, units, card, seed_entropy=seq.entropy)
 
 
@@ -129,10 +144,10 @@ def trajectory_dataset(res, spec: RunSpec, units: Units, card: dict, seed_entrop
 
     v_s, dt_ctrl, T, t_start = res.v_s, res.dt_ctrl, res.T, float(res.times[0])
 
-    times = np.asarray(res["times"])            # (n_rec,) including t_start and t_start + T
-    pos = np.asarray(res["pos"])                # (n_rec, 3, N)
-    vel = np.asarray(res["vel"])                # (n_rec, 3, N)
-    nz = np.asarray(res["nz"])                  # (n_rec, N)
+    times = np.asarray(res["times"])  # (n_rec,) including t_start and t_start + T
+    pos = np.asarray(res["pos"])  # (n_rec, 3, N)
+    vel = np.asarray(res["vel"])  # (n_rec, 3, N)
+    nz = np.asarray(res["nz"])  # (n_rec, N)
     n = pos.shape[-1]
     chi = chi_z(pos[0, 2], pos[-1, 2], v_s, T, units.u_rms)
     uz = vel[:, 2, :] - v_s * nz
@@ -142,13 +157,41 @@ def trajectory_dataset(res, spec: RunSpec, units: Units, card: dict, seed_entrop
         "x": (("trajectory", "time"), pos[:, 0].T, {**length, "long_name": "swimmer x"}),
         "y": (("trajectory", "time"), pos[:, 1].T, {**length, "long_name": "swimmer y"}),
         "z": (("trajectory", "time"), pos[:, 2].T, {**length, "long_name": "swimmer z (up)"}),
-        "v_x": (("trajectory", "time"), vel[:, 0].T.astype(np.float32), {**speed, "long_name": "swimmer velocity u + v_s n, x"}),
-        "v_y": (("trajectory", "time"), vel[:, 1].T.astype(np.float32), {**speed, "long_name": "swimmer velocity, y"}),
-        "v_z": (("trajectory", "time"), vel[:, 2].T.astype(np.float32), {**speed, "long_name": "swimmer velocity, z"}),
-        "n_z": (("trajectory", "time"), nz.T.astype(np.float32), {"units": "1", "long_name": "heading z component"}),
-        "chi_z": (("trajectory",), chi, {"units": "1", "long_name": "vertical velocity enhancement (paper Eq. 5)"}),
-        "mean_v_z": (("time",), vel[:, 2].mean(axis=1), {**speed, "long_name": "ensemble mean v_z"}),
-        "mean_u_z": (("time",), uz.mean(axis=1), {**speed, "long_name": "ensemble mean flow u_z at swimmers"}),
+        "v_x": (
+            ("trajectory", "time"),
+            vel[:, 0].T.astype(np.float32),
+            {**speed, "long_name": "swimmer velocity u + v_s n, x"},
+        ),
+        "v_y": (
+            ("trajectory", "time"),
+            vel[:, 1].T.astype(np.float32),
+            {**speed, "long_name": "swimmer velocity, y"},
+        ),
+        "v_z": (
+            ("trajectory", "time"),
+            vel[:, 2].T.astype(np.float32),
+            {**speed, "long_name": "swimmer velocity, z"},
+        ),
+        "n_z": (
+            ("trajectory", "time"),
+            nz.T.astype(np.float32),
+            {"units": "1", "long_name": "heading z component"},
+        ),
+        "chi_z": (
+            ("trajectory",),
+            chi,
+            {"units": "1", "long_name": "vertical velocity enhancement (paper Eq. 5)"},
+        ),
+        "mean_v_z": (
+            ("time",),
+            vel[:, 2].mean(axis=1),
+            {**speed, "long_name": "ensemble mean v_z"},
+        ),
+        "mean_u_z": (
+            ("time",),
+            uz.mean(axis=1),
+            {**speed, "long_name": "ensemble mean flow u_z at swimmers"},
+        ),
         "strategy_code": (("trajectory",), np.full(n, STRATEGY_NAMES[spec.strategy], np.int16), {}),
     }
     coords = {
@@ -161,7 +204,9 @@ def trajectory_dataset(res, spec: RunSpec, units: Units, card: dict, seed_entrop
         "turbnav_version": __version__,
         "strategy": spec.strategy,
         "param": float(spec.param),
-        "param_units": {"cga": "degree (theta_c)", "surf": "tau_eta (tau_surf)", "up": "none"}[spec.strategy],
+        "param_units": {"cga": "degree (theta_c)", "surf": "tau_eta (tau_surf)", "up": "none"}[
+            spec.strategy
+        ],
         "v_s_u_rms": float(spec.v_s),
         "v_s": float(v_s),
         "u_rms": units.u_rms,
@@ -190,6 +235,7 @@ def spec_dict(spec: RunSpec) -> dict:
 # ----------------------------------------------------------------------------------------
 # guided runs (greedy / predictive against precalculated targets)
 # ----------------------------------------------------------------------------------------
+
 
 @dataclass
 class GuidedRunSpec:
@@ -226,10 +272,14 @@ def baseline_of(optimum, v_s: float, units: Units):
     ``v_s`` from an optimum table (``turbnav.analysis.optimum_table``), not re-chosen."""
     import math as _m
 
-    rows = optimum[(optimum["baseline"]) & optimum["v_s"].map(lambda v: _m.isclose(v, v_s, rel_tol=1e-9))]
+    rows = optimum[
+        (optimum["baseline"]) & optimum["v_s"].map(lambda v: _m.isclose(v, v_s, rel_tol=1e-9))
+    ]
     if len(rows) != 1:
-        raise ValueError(f"optimum table has no baseline for v_s = {v_s} u_rms "
-                         f"(speeds: {sorted(set(optimum['v_s']))})")
+        raise ValueError(
+            f"optimum table has no baseline for v_s = {v_s} u_rms "
+            f"(speeds: {sorted(set(optimum['v_s']))})"
+        )
     row = rows.iloc[0]
     name = str(row["strategy"])
     code = STRATEGY_NAMES[name]
@@ -237,17 +287,20 @@ def baseline_of(optimum, v_s: float, units: Units):
     return code, (np.deg2rad(p) if name == "cga" else units.time(p)), name, p
 
 
-def run_guided(flow, card: dict, spec: GuidedRunSpec, targets_ds, optimum, threads=None,
-               progress=True):
+def run_guided(
+    flow, card: dict, spec: GuidedRunSpec, targets_ds, optimum, threads=None, progress=True
+):
     """Integrate one guided ensemble and return its trajectory ``xarray.Dataset``."""
     from .guidance import GUIDED_NAMES, GuidedParams, TargetPaths, simulate_guided
 
     if spec.strategy not in GUIDED_NAMES:
-        raise ValueError(f"guided strategy {spec.strategy!r} unknown (allowed: "
-                         f"{', '.join(GUIDED_NAMES)})")
+        raise ValueError(
+            f"guided strategy {spec.strategy!r} unknown (allowed: {', '.join(GUIDED_NAMES)})"
+        )
     units = Units.from_card(card)
-    params = GuidedParams.from_config(spec.variant_params, card,
-                                      where=f"guided.variants.{spec.variant}")
+    params = GuidedParams.from_config(
+        spec.variant_params, card, where=f"guided.variants.{spec.variant}"
+    )
     targets = TargetPaths.from_dataset(targets_ds)
     tv = float(targets_ds.attrs["v_s_u_rms"])
     if not np.isclose(tv, spec.v_s, rtol=1e-9):
@@ -256,24 +309,47 @@ def run_guided(flow, card: dict, spec: GuidedRunSpec, targets_ds, optimum, threa
     seq = run_seed(spec.seed, spec.seed_key())
     pos0 = initial_positions(spec.n_swimmers, flow.box_size, seq)
     t0, T = run_window(flow, spec, units)
-    res = simulate_guided(flow, pos0, units.speed(spec.v_s), T,
-                          units.time(spec.dt_ctrl_tau_eta), targets, params,
-                          GUIDED_NAMES[spec.strategy], T_E=units.T_E, baseline_code=code,
-                          baseline_param=param, substeps=spec.substeps, sampling=spec.sampling,
-                          t_start=t0, threads=threads, progress=progress)
+    res = simulate_guided(
+        flow,
+        pos0,
+        units.speed(spec.v_s),
+        T,
+        units.time(spec.dt_ctrl_tau_eta),
+        targets,
+        params,
+        GUIDED_NAMES[spec.strategy],
+        T_E=units.T_E,
+        baseline_code=code,
+        baseline_param=param,
+        substeps=spec.substeps,
+        sampling=spec.sampling,
+        t_start=t0,
+        threads=threads,
+        progress=progress,
+    )
     ds = guided_dataset(res, units, card)
-    ds.attrs.update({
-        "strategy": spec.strategy, "variant": spec.variant,
-        "guided_params": params.describe, "v_s_u_rms": float(spec.v_s),
-        "baseline_strategy": base_name, "baseline_param": base_param,
-        "n_targets": int(targets.n_targets),
-        "targets_threshold_chi_z": float(targets_ds.attrs.get("threshold_chi_z", np.nan)),
-        "run_key": spec.key(), "seed": int(spec.seed), "seed_entropy": str(seq.entropy),
-        "dt_ctrl_tau_eta": float(spec.dt_ctrl_tau_eta),
-        "r_track": params.r_track, "image_dz": params.image_dz,
-        "aim_margin": params.aim_margin, "smoothing_time": params.smoothing_time,
-        "n_candidates": int(params.n_candidates), "heading": "reaim" if params.reaim else "held",
-    })
+    ds.attrs.update(
+        {
+            "strategy": spec.strategy,
+            "variant": spec.variant,
+            "guided_params": params.describe,
+            "v_s_u_rms": float(spec.v_s),
+            "baseline_strategy": base_name,
+            "baseline_param": base_param,
+            "n_targets": int(targets.n_targets),
+            "targets_threshold_chi_z": float(targets_ds.attrs.get("threshold_chi_z", np.nan)),
+            "run_key": spec.key(),
+            "seed": int(spec.seed),
+            "seed_entropy": str(seq.entropy),
+            "dt_ctrl_tau_eta": float(spec.dt_ctrl_tau_eta),
+            "r_track": params.r_track,
+            "image_dz": params.image_dz,
+            "aim_margin": params.aim_margin,
+            "smoothing_time": params.smoothing_time,
+            "n_candidates": int(params.n_candidates),
+            "heading": "reaim" if params.reaim else "held",
+        }
+    )
     return ds
 
 
@@ -300,22 +376,59 @@ def guided_dataset(res: dict, units: Units, card: dict, extra_vars: dict | None 
         "v_x": (tt, vel[:, 0].T, {**speed, "long_name": "swimmer velocity u + v_s n, x"}),
         "v_y": (tt, vel[:, 1].T, {**speed, "long_name": "swimmer velocity, y"}),
         "v_z": (tt, vel[:, 2].T, {**speed, "long_name": "swimmer velocity, z"}),
-        "n_x": (tt, nh[:, 0].T, {"units": "1", "long_name": "heading chosen at this control time, x"}),
+        "n_x": (
+            tt,
+            nh[:, 0].T,
+            {"units": "1", "long_name": "heading chosen at this control time, x"},
+        ),
         "n_y": (tt, nh[:, 1].T, {"units": "1", "long_name": "heading, y"}),
         "n_z": (tt, nh[:, 2].T, {"units": "1", "long_name": "heading, z"}),
-        "mode": (tt, res["mode"].T, {"flag_values": " ".join(str(k) for k in MODE_NAMES),
-                                      "flag_meanings": " ".join(MODE_NAMES.values()),
-                                      "long_name": "control mode"}),
+        "mode": (
+            tt,
+            res["mode"].T,
+            {
+                "flag_values": " ".join(str(k) for k in MODE_NAMES),
+                "flag_meanings": " ".join(MODE_NAMES.values()),
+                "long_name": "control mode",
+            },
+        ),
         "target": (tt, res["target"].T, {"long_name": "index of the chosen target (-1: none)"}),
         "R": (tt, res["R"].T, {**length, "long_name": "|R| to the chosen target (NaN: none)"}),
-        "Rz_over_R": (tt, res["Rz_over_R"].T, {"units": "1", "long_name": "R_z/|R| to the chosen target"}),
-        "tau": (tt, res["tau"].T, {"units": "simulation time unit", "long_name": "predicted interception time (intercept mode)"}),
-        "ubar_x": (tt, res["ubar"][:, 0].T, {**speed, "long_name": "smoothed flow velocity at the swimmer, x"}),
+        "Rz_over_R": (
+            tt,
+            res["Rz_over_R"].T,
+            {"units": "1", "long_name": "R_z/|R| to the chosen target"},
+        ),
+        "tau": (
+            tt,
+            res["tau"].T,
+            {
+                "units": "simulation time unit",
+                "long_name": "predicted interception time (intercept mode)",
+            },
+        ),
+        "ubar_x": (
+            tt,
+            res["ubar"][:, 0].T,
+            {**speed, "long_name": "smoothed flow velocity at the swimmer, x"},
+        ),
         "ubar_y": (tt, res["ubar"][:, 1].T, {**speed, "long_name": "smoothed flow velocity, y"}),
         "ubar_z": (tt, res["ubar"][:, 2].T, {**speed, "long_name": "smoothed flow velocity, z"}),
-        "chi_z": (("trajectory",), chi, {"units": "1", "long_name": "vertical velocity enhancement (paper Eq. 5)"}),
-        "mean_v_z": (("time",), vel[:, 2].astype(np.float64).mean(axis=1), {**speed, "long_name": "ensemble mean v_z"}),
-        "mean_u_z": (("time",), uz.astype(np.float64).mean(axis=1), {**speed, "long_name": "ensemble mean flow u_z at swimmers"}),
+        "chi_z": (
+            ("trajectory",),
+            chi,
+            {"units": "1", "long_name": "vertical velocity enhancement (paper Eq. 5)"},
+        ),
+        "mean_v_z": (
+            ("time",),
+            vel[:, 2].astype(np.float64).mean(axis=1),
+            {**speed, "long_name": "ensemble mean v_z"},
+        ),
+        "mean_u_z": (
+            ("time",),
+            uz.astype(np.float64).mean(axis=1),
+            {**speed, "long_name": "ensemble mean flow u_z at swimmers"},
+        ),
     }
     for k, v in (extra_vars or {}).items():
         data_vars[k] = v
@@ -324,11 +437,21 @@ def guided_dataset(res: dict, units: Units, card: dict, extra_vars: dict | None 
         "time": ("time", times, {"units": "simulation time unit", "standard_name": "time"}),
     }
     attrs = {
-        "featureType": "trajectory", "Conventions": "CF-1.10", "turbnav_version": __version__,
-        "v_s": v_s, "u_rms": units.u_rms, "tau_eta": units.tau_eta, "eta": units.eta,
-        "T_E": units.T_E, "T": T, "T_tau_eta": T / units.tau_eta, "t_start": float(times[0]),
-        "dt_ctrl": float(res["dt_ctrl"]), "substeps": int(res["substeps"]),
-        "sampling": res["sampling"], "n_swimmers": int(n),
+        "featureType": "trajectory",
+        "Conventions": "CF-1.10",
+        "turbnav_version": __version__,
+        "v_s": v_s,
+        "u_rms": units.u_rms,
+        "tau_eta": units.tau_eta,
+        "eta": units.eta,
+        "T_E": units.T_E,
+        "T": T,
+        "T_tau_eta": T / units.tau_eta,
+        "t_start": float(times[0]),
+        "dt_ctrl": float(res["dt_ctrl"]),
+        "substeps": int(res["substeps"]),
+        "sampling": res["sampling"],
+        "n_swimmers": int(n),
         "flow_Re_lambda": float(card.get("Re_lambda", float("nan"))),
     }
     return xr.Dataset(data_vars, coords=coords, attrs=attrs)
@@ -337,6 +460,7 @@ def guided_dataset(res: dict, units: Units, card: dict, extra_vars: dict | None 
 # ----------------------------------------------------------------------------------------
 # swarm runs
 # ----------------------------------------------------------------------------------------
+
 
 @dataclass
 class SwarmRunSpec:
@@ -360,8 +484,10 @@ class SwarmRunSpec:
     duration_tau_eta: float | None = None
 
     def key(self) -> str:
-        return (f"{self.variant}-{self.j_stay}/vs{fmt_value(self.v_s)}/"
-                f"p{fmt_value(self.p_target)}-Tp{fmt_value(self.T_p_T_E)}")
+        return (
+            f"{self.variant}-{self.j_stay}/vs{fmt_value(self.v_s)}/"
+            f"p{fmt_value(self.p_target)}-Tp{fmt_value(self.T_p_T_E)}"
+        )
 
 
 def run_swarm(flow, card: dict, spec: SwarmRunSpec, optimum, threads=None, progress=True):
@@ -371,29 +497,63 @@ def run_swarm(flow, card: dict, spec: SwarmRunSpec, optimum, threads=None, progr
     from .swarm import ROLE_PURSUER, ROLE_TARGET, simulate_swarm
 
     units = Units.from_card(card)
-    params = GuidedParams.from_config(spec.variant_params, card,
-                                      where=f"guided.variants.{spec.variant}")
+    params = GuidedParams.from_config(
+        spec.variant_params, card, where=f"guided.variants.{spec.variant}"
+    )
     code, param, base_name, base_param = baseline_of(optimum, spec.v_s, units)
     seq = run_seed(spec.seed, f"vs{fmt_value(spec.v_s)}/swarm")
     pos0 = initial_positions(spec.n_swimmers, flow.box_size, seq)
     t0, T = run_window(flow, spec, units)
-    res = simulate_swarm(flow, pos0, units.speed(spec.v_s), T,
-                         units.time(spec.dt_ctrl_tau_eta), params, spec.p_target,
-                         spec.T_p_T_E * units.T_E, units.T_E, code, param, stay=spec.j_stay,
-                         substeps=spec.substeps, sampling=spec.sampling, t_start=t0,
-                         threads=threads, progress=progress)
-    role = ("role", (("trajectory", "time"), res["role"].T,
-                     {"flag_values": f"{ROLE_PURSUER} {ROLE_TARGET}",
-                      "flag_meanings": "pursuer target", "long_name": "role in the swarm"}))
+    res = simulate_swarm(
+        flow,
+        pos0,
+        units.speed(spec.v_s),
+        T,
+        units.time(spec.dt_ctrl_tau_eta),
+        params,
+        spec.p_target,
+        spec.T_p_T_E * units.T_E,
+        units.T_E,
+        code,
+        param,
+        stay=spec.j_stay,
+        substeps=spec.substeps,
+        sampling=spec.sampling,
+        t_start=t0,
+        threads=threads,
+        progress=progress,
+    )
+    role = (
+        "role",
+        (
+            ("trajectory", "time"),
+            res["role"].T,
+            {
+                "flag_values": f"{ROLE_PURSUER} {ROLE_TARGET}",
+                "flag_meanings": "pursuer target",
+                "long_name": "role in the swarm",
+            },
+        ),
+    )
     ds = guided_dataset(res, units, card, extra_vars=dict([role]))
-    ds.attrs.update({
-        "strategy": "swarm", "variant": spec.variant, "guided_params": params.describe,
-        "v_s_u_rms": float(spec.v_s), "p_target": float(spec.p_target),
-        "n_target": int(res["n_target"]), "T_p_T_E": float(spec.T_p_T_E),
-        "T_p": float(spec.T_p_T_E * units.T_E), "j_stay": spec.j_stay,
-        "baseline_strategy": base_name, "baseline_param": base_param,
-        "run_key": spec.key(), "seed": int(spec.seed), "seed_entropy": str(seq.entropy),
-        "dt_ctrl_tau_eta": float(spec.dt_ctrl_tau_eta),
-        "heading": "reaim" if params.reaim else "held",
-    })
+    ds.attrs.update(
+        {
+            "strategy": "swarm",
+            "variant": spec.variant,
+            "guided_params": params.describe,
+            "v_s_u_rms": float(spec.v_s),
+            "p_target": float(spec.p_target),
+            "n_target": int(res["n_target"]),
+            "T_p_T_E": float(spec.T_p_T_E),
+            "T_p": float(spec.T_p_T_E * units.T_E),
+            "j_stay": spec.j_stay,
+            "baseline_strategy": base_name,
+            "baseline_param": base_param,
+            "run_key": spec.key(),
+            "seed": int(spec.seed),
+            "seed_entropy": str(seq.entropy),
+            "dt_ctrl_tau_eta": float(spec.dt_ctrl_tau_eta),
+            "heading": "reaim" if params.reaim else "held",
+        }
+    )
     return ds

@@ -11,6 +11,7 @@ derivative operators here zero them. :func:`spectral_eval` splits them symmetric
 values exactly; fields from :func:`random_bandlimited_field` and the DNS carry no Nyquist
 content at all, so the choice does not matter for them.
 """
+
 from __future__ import annotations
 
 import math
@@ -20,8 +21,16 @@ import scipy.fft as sfft
 
 TWO_PI = 2.0 * math.pi
 
-__all__ = ["energy_spectrum", "dissipation_from_spectrum", "dissipation", "derivative_skewness",
-           "divergence_max", "spectral_eval", "random_bandlimited_field", "frame_statistics"]
+__all__ = [
+    "energy_spectrum",
+    "dissipation_from_spectrum",
+    "dissipation",
+    "derivative_skewness",
+    "divergence_max",
+    "spectral_eval",
+    "random_bandlimited_field",
+    "frame_statistics",
+]
 
 
 def _check_field(u) -> np.ndarray:
@@ -57,9 +66,9 @@ def _rfft_modes(u: np.ndarray, L: float):
 def _mode_energy(u: np.ndarray, L: float):
     """Energy per (half-spectrum) mode, its wavenumber magnitude (physical units)."""
     c, w, m, mx = _rfft_modes(u, L)
-    e = 0.5 * w[None, None, :] * np.sum(c.real ** 2 + c.imag ** 2, axis=0)
+    e = 0.5 * w[None, None, :] * np.sum(c.real**2 + c.imag**2, axis=0)
     mz, my, mxx = np.meshgrid(m, m, mx, indexing="ij", sparse=True)
-    kmag = np.sqrt(mz ** 2 + my ** 2 + mxx ** 2) * (TWO_PI / L)
+    kmag = np.sqrt(mz**2 + my**2 + mxx**2) * (TWO_PI / L)
     return e, kmag
 
 
@@ -91,7 +100,7 @@ def dissipation_from_spectrum(k, E, nu: float) -> float:
     k = np.asarray(k, dtype=np.float64)
     E = np.asarray(E, dtype=np.float64)
     dk = k[1] - k[0]
-    return float(2.0 * nu * np.sum(k ** 2 * E) * dk)
+    return float(2.0 * nu * np.sum(k**2 * E) * dk)
 
 
 def dissipation(u, nu: float, L: float = TWO_PI) -> float:
@@ -99,7 +108,7 @@ def dissipation(u, nu: float, L: float = TWO_PI) -> float:
     field; equal to 2 nu <s_ij s_ij> for a solenoidal one)."""
     u = _check_field(u)
     e, kmag = _mode_energy(u, L)
-    return float(2.0 * nu * np.sum(kmag ** 2 * e))
+    return float(2.0 * nu * np.sum(kmag**2 * e))
 
 
 def _deriv_axis(c: np.ndarray, n: int, L: float, comp: int):
@@ -125,8 +134,9 @@ def longitudinal_derivatives(u, L: float = TWO_PI) -> np.ndarray:
     c = sfft.rfftn(u, axes=(1, 2, 3), workers=_workers())
     out = np.empty_like(u)
     for i in range(3):
-        out[i] = sfft.irfftn(c[i] * _deriv_axis(c, n, L, i), s=(n, n, n), axes=(0, 1, 2),
-                             workers=_workers())
+        out[i] = sfft.irfftn(
+            c[i] * _deriv_axis(c, n, L, i), s=(n, n, n), axes=(0, 1, 2), workers=_workers()
+        )
     return out
 
 
@@ -170,7 +180,7 @@ def frame_statistics(u, nu: float, L: float = TWO_PI) -> dict:
     pos = kmag > 0
     return {
         "mean_u2": float(2.0 * np.sum(e)),
-        "epsilon": float(2.0 * nu * np.sum(kmag ** 2 * e)),
+        "epsilon": float(2.0 * nu * np.sum(kmag**2 * e)),
         "sum_E_over_k": float(np.sum(e[pos] / kmag[pos])),
         "k": np.arange(E.size) * dk,
         "E": E,
@@ -208,8 +218,16 @@ def _extended_coefficients(u: np.ndarray, nyquist: str) -> np.ndarray:
     return c
 
 
-def spectral_eval(u, x, y, z, L: float = TWO_PI, want_grad: bool = True,
-                  nyquist: str = "split", block: int | None = None):
+def spectral_eval(
+    u,
+    x,
+    y,
+    z,
+    L: float = TWO_PI,
+    want_grad: bool = True,
+    nyquist: str = "split",
+    block: int | None = None,
+):
     """Exact evaluation of the band-limited Fourier series of a gridded field at points.
 
     ``u`` (3, n, n, n) on the nodes ``i L/n``; ``x, y, z`` arrays of N point coordinates (any
@@ -266,9 +284,15 @@ def spectral_eval(u, x, y, z, L: float = TWO_PI, want_grad: bool = True,
     return out_u, out_A
 
 
-def random_bandlimited_field(n: int, k_max: float, seed: int, L: float = TWO_PI,
-                             slope: float = -5.0 / 3.0, u_rms: float = 1.0,
-                             k_min: float = 0.0) -> np.ndarray:
+def random_bandlimited_field(
+    n: int,
+    k_max: float,
+    seed: int,
+    L: float = TWO_PI,
+    slope: float = -5.0 / 3.0,
+    u_rms: float = 1.0,
+    k_min: float = 0.0,
+) -> np.ndarray:
     """Gaussian, solenoidal, band-limited random velocity field, float64 (3, n, n, n).
 
     White noise from ``numpy.random.default_rng(seed)``, Fourier-filtered to the modes with
@@ -286,7 +310,7 @@ def random_bandlimited_field(n: int, k_max: float, seed: int, L: float = TWO_PI,
     MZ, MY, MX = np.meshgrid(m, m, mx, indexing="ij")
     f = TWO_PI / L
     KZ, KY, KX = MZ * f, MY * f, MX * f
-    k2 = KX ** 2 + KY ** 2 + KZ ** 2
+    k2 = KX**2 + KY**2 + KZ**2
     kmag = np.sqrt(k2)
     keep = (kmag > k_min) & (kmag <= k_max) & (kmag > 0)
     if n % 2 == 0:
@@ -300,5 +324,5 @@ def random_bandlimited_field(n: int, k_max: float, seed: int, L: float = TWO_PI,
     kd = (KX * c[0] + KY * c[1] + KZ * c[2]) / k2s
     c = np.stack([c[0] - KX * kd, c[1] - KY * kd, c[2] - KZ * kd])
     u = np.fft.irfftn(c, s=(n, n, n), axes=(1, 2, 3))
-    u *= u_rms / math.sqrt(np.mean(np.sum(u ** 2, axis=0)))
+    u *= u_rms / math.sqrt(np.mean(np.sum(u**2, axis=0)))
     return u

@@ -23,6 +23,7 @@ velocity (NOTES.md) and decompression would cost every swimmer run a second read
 Writes are atomic: everything goes to ``<path>.tmp-<pid>`` and is renamed onto ``<path>``
 only once complete, so a killed job never leaves a store that looks finished.
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -86,7 +87,7 @@ def remove_stale_temporaries(path, any_pid: bool = False) -> list[str]:
         stem = qn[1:] if qn.startswith(".") else qn
         if not stem.startswith(name + "."):
             continue
-        rest = stem[len(name) + 1:]
+        rest = stem[len(name) + 1 :]
         tag, _, pid = rest.rpartition("-")
         if tag in ("tmp", "old") and pid.isdigit():
             if not any_pid and int(pid) != os.getpid() and _pid_alive(int(pid)):
@@ -168,11 +169,22 @@ class FlowStoreWriter:
     when the count is known only while generating (the array grows).
     """
 
-    def __init__(self, path, *, n: int, box_size: float, viscosity: float, source: str,
-                 provenance: dict, n_frames: int | None = None):
+    def __init__(
+        self,
+        path,
+        *,
+        n: int,
+        box_size: float,
+        viscosity: float,
+        source: str,
+        provenance: dict,
+        n_frames: int | None = None,
+    ):
         if n < 4 or not box_size > 0 or (n_frames is not None and n_frames < 2):
-            raise FlowStoreError(f"invalid store geometry: n={n} (>= 4), box_size={box_size} "
-                                 f"(> 0), n_frames={n_frames} (>= 2 or None)")
+            raise FlowStoreError(
+                f"invalid store geometry: n={n} (>= 4), box_size={box_size} "
+                f"(> 0), n_frames={n_frames} (>= 2 or None)"
+            )
         self.path = Path(path)
         self.n, self.box_size = int(n), float(box_size)
         self.n_frames = n_frames
@@ -184,8 +196,13 @@ class FlowStoreWriter:
             "viscosity": float(viscosity),
             "source": str(source),
             "provenance": json.dumps(provenance, default=_json_default),
-            "units": json.dumps({"length": SIM_LENGTH_UNIT, "time": SIM_TIME_UNIT,
-                                 "velocity": "length unit / time unit"}),
+            "units": json.dumps(
+                {
+                    "length": SIM_LENGTH_UNIT,
+                    "time": SIM_TIME_UNIT,
+                    "velocity": "length unit / time unit",
+                }
+            ),
             "Conventions": "CF-1.10",
         }
         self._times: dict[int, float] = {}
@@ -200,15 +217,26 @@ class FlowStoreWriter:
         g = zarr.open_group(str(self._tmp), mode="w", zarr_format=3)
         n = self.n
         self._vel = g.create_array(
-            "velocity", shape=(self.n_frames or 0, 3, n, n, n), chunks=(1, 3, n, n, n),
-            dtype="float32", dimension_names=["time", "component", "z", "y", "x"],
-            compressors=None, fill_value=np.nan)
-        self._vel.attrs.update({"units": "length unit / time unit", "long_name": "flow velocity",
-                                "components": "x,y,z"})
+            "velocity",
+            shape=(self.n_frames or 0, 3, n, n, n),
+            chunks=(1, 3, n, n, n),
+            dtype="float32",
+            dimension_names=["time", "component", "z", "y", "x"],
+            compressors=None,
+            fill_value=np.nan,
+        )
+        self._vel.attrs.update(
+            {
+                "units": "length unit / time unit",
+                "long_name": "flow velocity",
+                "components": "x,y,z",
+            }
+        )
         nodes = np.arange(n) * (self.box_size / n)
         for name in ("x", "y", "z"):
-            c = g.create_array(name, shape=(n,), dtype="float64", dimension_names=[name],
-                               compressors=None)
+            c = g.create_array(
+                name, shape=(n,), dtype="float64", dimension_names=[name], compressors=None
+            )
             c[:] = nodes
             c.attrs.update({"units": SIM_LENGTH_UNIT, "axis": name.upper()})
         self._group = g
@@ -218,8 +246,9 @@ class FlowStoreWriter:
         """Write frame ``index`` at ``time`` (array (3, n, n, n), component-z-y-x order)."""
         frame = np.asarray(frame)
         if frame.shape != (3, self.n, self.n, self.n):
-            raise FlowStoreError(f"frame {index} has shape {frame.shape}, expected "
-                                 f"{(3, self.n, self.n, self.n)}")
+            raise FlowStoreError(
+                f"frame {index} has shape {frame.shape}, expected {(3, self.n, self.n, self.n)}"
+            )
         if not np.all(np.isfinite(frame)):
             raise FlowStoreError(f"frame {index} (t={time}) contains non-finite values")
         if index >= self._vel.shape[0]:
@@ -234,7 +263,9 @@ class FlowStoreWriter:
     def set_attrs(self, **attrs) -> None:
         """Add global attributes (dicts and lists are stored as JSON strings)."""
         for k, v in attrs.items():
-            self._attrs[k] = json.dumps(v, default=_json_default) if isinstance(v, (dict, list)) else v
+            self._attrs[k] = (
+                json.dumps(v, default=_json_default) if isinstance(v, (dict, list)) else v
+            )
 
     @property
     def frames(self):
@@ -250,14 +281,17 @@ class FlowStoreWriter:
         nt = self._vel.shape[0]
         missing = [i for i in range(nt) if i not in self._times]
         if nt < 2 or missing:
-            raise FlowStoreError(f"store {self.path}: {nt} frames, never written: {missing[:10]}; "
-                                 "refusing to finish the store")
+            raise FlowStoreError(
+                f"store {self.path}: {nt} frames, never written: {missing[:10]}; "
+                "refusing to finish the store"
+            )
         times = np.array([self._times[i] for i in range(nt)])
         dt = np.diff(times)
         if not np.allclose(dt, dt.mean(), rtol=1e-9, atol=0) or dt.mean() <= 0:
             raise FlowStoreError(f"store {self.path}: frame times are not uniform and increasing")
-        t = self._group.create_array("time", shape=(nt,), dtype="float64",
-                                     dimension_names=["time"], compressors=None)
+        t = self._group.create_array(
+            "time", shape=(nt,), dtype="float64", dimension_names=["time"], compressors=None
+        )
         t[:] = times
         t.attrs.update({"units": SIM_TIME_UNIT, "standard_name": "time"})
         self._attrs["frame_interval"] = float(dt.mean())
@@ -280,8 +314,12 @@ def update_store_attrs(path, **attrs) -> None:
     import zarr
 
     g = zarr.open_group(str(path), mode="r+")
-    g.attrs.update({k: (json.dumps(v, default=_json_default) if isinstance(v, (dict, list)) else v)
-                    for k, v in attrs.items()})
+    g.attrs.update(
+        {
+            k: (json.dumps(v, default=_json_default) if isinstance(v, (dict, list)) else v)
+            for k, v in attrs.items()
+        }
+    )
 
 
 def _json_default(o):
@@ -294,8 +332,14 @@ def _json_default(o):
     raise TypeError(f"not JSON serialisable: {type(o).__name__}")
 
 
-_REQUIRED_ATTRS = ("turbnav_store_version", "box_size", "grid_n", "frame_interval", "viscosity",
-                   "source")
+_REQUIRED_ATTRS = (
+    "turbnav_store_version",
+    "box_size",
+    "grid_n",
+    "frame_interval",
+    "viscosity",
+    "source",
+)
 
 
 def open_flow_store(path, check_files: bool = True):
@@ -320,8 +364,10 @@ def open_flow_store(path, check_files: bool = True):
     if "velocity" not in ds:
         problems.append("no variable 'velocity'")
     elif ds["velocity"].dims != ("time", "component", "z", "y", "x"):
-        problems.append(f"velocity dims are {ds['velocity'].dims}, expected "
-                        "('time', 'component', 'z', 'y', 'x')")
+        problems.append(
+            f"velocity dims are {ds['velocity'].dims}, expected "
+            "('time', 'component', 'z', 'y', 'x')"
+        )
     else:
         shape = ds["velocity"].shape
         if shape[1] != 3 or not (shape[2] == shape[3] == shape[4]):
@@ -333,17 +379,19 @@ def open_flow_store(path, check_files: bool = True):
         problems.append("store is not marked complete (an interrupted or foreign write)")
     if not problems:
         if ds.attrs["turbnav_store_version"] > STORE_VERSION:
-            problems.append(f"store version {ds.attrs['turbnav_store_version']} is newer than "
-                            f"this turbnav understands ({STORE_VERSION})")
+            problems.append(
+                f"store version {ds.attrs['turbnav_store_version']} is newer than "
+                f"this turbnav understands ({STORE_VERSION})"
+            )
         t = np.asarray(ds["time"].values)
         dt = float(ds.attrs["frame_interval"])
         if t.size < 2 or not np.allclose(np.diff(t), dt, rtol=1e-6, atol=0):
-            problems.append("frame times are not uniform with spacing frame_interval "
-                            f"= {dt}")
+            problems.append(f"frame times are not uniform with spacing frame_interval = {dt}")
         crc = ds.attrs.get("frame_crc32")
         if crc is not None and len(crc) != ds["velocity"].shape[0]:
-            problems.append(f"frame_crc32 has {len(crc)} entries for "
-                            f"{ds['velocity'].shape[0]} frames")
+            problems.append(
+                f"frame_crc32 has {len(crc)} entries for {ds['velocity'].shape[0]} frames"
+            )
     if problems:
         raise FlowStoreError(f"flow store {p} is not a valid turbnav store: " + "; ".join(problems))
     if check_files:
@@ -391,13 +439,17 @@ def check_chunk_files(path, times=None) -> int:
         try:
             size = f.stat().st_size
         except FileNotFoundError:
-            raise FlowStoreError(f"flow store {p}: chunk file {f} of {what} is missing (the "
-                                 "store is incomplete; zarr would read it as fill value "
-                                 f"{arr.fill_value})") from None
+            raise FlowStoreError(
+                f"flow store {p}: chunk file {f} of {what} is missing (the "
+                "store is incomplete; zarr would read it as fill value "
+                f"{arr.fill_value})"
+            ) from None
         # the last chunk along time is full-size too in zarr's regular grid
         if plain and size != exact:
-            raise FlowStoreError(f"flow store {p}: chunk file {f} of {what} has {size} bytes, "
-                                 f"expected {exact} (truncated or overwritten)")
+            raise FlowStoreError(
+                f"flow store {p}: chunk file {f} of {what} has {size} bytes, "
+                f"expected {exact} (truncated or overwritten)"
+            )
         nchecked += 1
     return nchecked
 
@@ -406,16 +458,21 @@ def _frame_text(frames: range, times) -> str:
     j0, j1 = frames.start, frames.stop - 1
     tt = ""
     if times is not None and len(times) > j1:
-        tt = f" (t = {float(times[j0]):.6g})" if j0 == j1 else \
-            f" (t = {float(times[j0]):.6g}..{float(times[j1]):.6g})"
+        tt = (
+            f" (t = {float(times[j0]):.6g})"
+            if j0 == j1
+            else f" (t = {float(times[j0]):.6g}..{float(times[j1]):.6g})"
+        )
     return (f"frame {j0}" if j0 == j1 else f"frames {j0}-{j1}") + tt
 
 
 def _bad_index_text(frame: np.ndarray) -> str:
     bad = ~np.isfinite(frame)
     idx = np.unravel_index(int(np.argmax(bad)), frame.shape)
-    return (f"{int(bad.sum())} of {frame.size} values non-finite, the first at "
-            f"(component, z, y, x) = {tuple(int(i) for i in idx)}")
+    return (
+        f"{int(bad.sum())} of {frame.size} values non-finite, the first at "
+        f"(component, z, y, x) = {tuple(int(i) for i in idx)}"
+    )
 
 
 class VerifiedFrames:
@@ -442,19 +499,25 @@ class VerifiedFrames:
             frame = np.asarray(self._arr[j])
         except Exception as e:
             key = self._arr.metadata.encode_chunk_key(
-                (j // (self._arr.shards or self._arr.chunks)[0], 0, 0, 0, 0))
-            raise FlowStoreError(f"flow store {self.path}: {what} cannot be read from chunk "
-                                 f"file {self.path / 'velocity' / key}: {e}") from e
+                (j // (self._arr.shards or self._arr.chunks)[0], 0, 0, 0, 0)
+            )
+            raise FlowStoreError(
+                f"flow store {self.path}: {what} cannot be read from chunk "
+                f"file {self.path / 'velocity' / key}: {e}"
+            ) from e
         if not np.all(np.isfinite(frame)):
-            raise FlowStoreError(f"flow store {self.path}: {what} is not finite: "
-                                 f"{_bad_index_text(frame)}")
+            raise FlowStoreError(
+                f"flow store {self.path}: {what} is not finite: {_bad_index_text(frame)}"
+            )
         if self.crcs is not None:
             c = frame_crc32(frame)
             if c != int(self.crcs[j]):
-                raise FlowStoreError(f"flow store {self.path}: {what} does not match the "
-                                     f"checksum recorded at write time (crc32 {c:#010x}, "
-                                     f"recorded {int(self.crcs[j]):#010x}): the data changed "
-                                     "after the store was written")
+                raise FlowStoreError(
+                    f"flow store {self.path}: {what} does not match the "
+                    f"checksum recorded at write time (crc32 {c:#010x}, "
+                    f"recorded {int(self.crcs[j]):#010x}): the data changed "
+                    "after the store was written"
+                )
         self.checked += 1
         return frame
 
@@ -468,14 +531,18 @@ def verify_flow_store(path, progress=None) -> dict:
     """
     t0 = _time.perf_counter()
     ds = open_flow_store(path)
-    frames = VerifiedFrames(path, times=np.asarray(ds["time"].values),
-                            crcs=ds.attrs.get("frame_crc32"))
+    frames = VerifiedFrames(
+        path, times=np.asarray(ds["time"].values), crcs=ds.attrs.get("frame_crc32")
+    )
     for j in range(len(frames)):
         frames[j]
         if progress is not None and (j % 100 == 0 or j == len(frames) - 1):
             progress(f"[store] verified frame {j + 1}/{len(frames)}")
-    return {"frames": frames.checked, "checksums": frames.crcs is not None,
-            "seconds": _time.perf_counter() - t0}
+    return {
+        "frames": frames.checked,
+        "checksums": frames.crcs is not None,
+        "seconds": _time.perf_counter() - t0,
+    }
 
 
 _FP_IGNORE = (".snakemake_timestamp",)
@@ -622,11 +689,15 @@ class StoreFlow(Flow):
                         got = fh.readinto(memoryview(out[k]).cast("B"))
                         extra = fh.read(1)
                 except FileNotFoundError:
-                    raise FlowStoreError(f"flow store: frame {j}: chunk file {f} is missing "
-                                         "(never written or deleted)") from None
+                    raise FlowStoreError(
+                        f"flow store: frame {j}: chunk file {f} is missing "
+                        "(never written or deleted)"
+                    ) from None
                 if got != out[k].nbytes or extra:
-                    raise FlowStoreError(f"flow store: chunk file {f} of frame {j} has the "
-                                         f"wrong size (expected {out[k].nbytes} bytes)")
+                    raise FlowStoreError(
+                        f"flow store: chunk file {f} of frame {j} has the "
+                        f"wrong size (expected {out[k].nbytes} bytes)"
+                    )
             self.frames_read += 1
 
     def _raw_chunk_dir(self):
@@ -644,13 +715,13 @@ class StoreFlow(Flow):
                 meta = None
             n = self.n
             if meta is not None and (
-                meta.get("zarr_format") == 3 and meta.get("data_type") == "float32"
+                meta.get("zarr_format") == 3
+                and meta.get("data_type") == "float32"
                 and meta.get("chunk_grid", {}).get("configuration", {}).get("chunk_shape")
                 == [1, 3, n, n, n]
-                and meta.get("chunk_key_encoding") == {"name": "default",
-                                                      "configuration": {"separator": "/"}}
-                and meta.get("codecs") == [{"name": "bytes",
-                                            "configuration": {"endian": "little"}}]
+                and meta.get("chunk_key_encoding")
+                == {"name": "default", "configuration": {"separator": "/"}}
+                and meta.get("codecs") == [{"name": "bytes", "configuration": {"endian": "little"}}]
                 and meta.get("shape", [None])[0] == self.times.size
             ):
                 self._raw_dir = Path(src) / "velocity" / "c"
@@ -692,8 +763,13 @@ class StoreFlow(Flow):
                 k += 1
             else:  # read the run of frames up to the next one available in memory
                 e = k + 1
-                while e < size and j0 + e not in self._cache and not (
-                        old is not None and self._block_j0 <= j0 + e < self._block_j0 + old.shape[0]):
+                while (
+                    e < size
+                    and j0 + e not in self._cache
+                    and not (
+                        old is not None and self._block_j0 <= j0 + e < self._block_j0 + old.shape[0]
+                    )
+                ):
                     e += 1
                 self._read_frames(j, new[k:e])
                 k = e
@@ -731,7 +807,8 @@ def check_finite_dataset(ds, path="<dataset>") -> None:
                 first = np.unravel_index(int(np.argmax(bad)), v.shape)
                 raise NonFiniteDataError(
                     f"refusing to write {path}: {name} has {int(bad.sum())} non-finite "
-                    f"value(s) of {v.size}, the first at {dict(zip(ds[name].dims, first))}")
+                    f"value(s) of {v.size}, the first at {dict(zip(ds[name].dims, first))}"
+                )
     for name in FINITE_ATTRS:
         if name in ds.attrs:
             try:
@@ -739,8 +816,9 @@ def check_finite_dataset(ds, path="<dataset>") -> None:
             except (TypeError, ValueError):
                 ok = False
             if not ok:
-                raise NonFiniteDataError(f"refusing to write {path}: attribute {name} = "
-                                         f"{ds.attrs[name]!r} is not finite")
+                raise NonFiniteDataError(
+                    f"refusing to write {path}: attribute {name} = {ds.attrs[name]!r} is not finite"
+                )
 
 
 def write_dataset_atomic(ds, path) -> None:

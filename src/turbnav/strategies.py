@@ -19,6 +19,7 @@ unless they supply the guided heading themselves.
 Velocity-gradient convention everywhere: ``A_ij = du_i/dx_j`` (1/time), stored flat as
 ``A[3*i + j]`` -- exactly ``out[3:12]`` of ``turbnav.fields.eval_point``.
 """
+
 from __future__ import annotations
 
 import math
@@ -35,9 +36,21 @@ FIRST_GUIDED = 3
 LOCAL_CODES = (UP, CGA, SURF)
 NAMES = {UP: "up", CGA: "cga", SURF: "surf"}
 
-__all__ = ["UP", "CGA", "SURF", "FIRST_GUIDED", "LOCAL_CODES", "NAMES", "heading",
-           "heading_up", "heading_cga", "heading_surf", "headings", "needs_gradient",
-           "validate_strategy"]
+__all__ = [
+    "UP",
+    "CGA",
+    "SURF",
+    "FIRST_GUIDED",
+    "LOCAL_CODES",
+    "NAMES",
+    "heading",
+    "heading_up",
+    "heading_cga",
+    "heading_surf",
+    "headings",
+    "needs_gradient",
+    "validate_strategy",
+]
 
 
 @njit(cache=True)
@@ -150,11 +163,14 @@ def validate_strategy(code, param, n=None):
         if param_a.ndim == 0:
             param_a = np.full(n, float(param_a))
     if code_a.ndim != 1:
-        raise ValueError("strategy_code must be 1-D (one code per swimmer), got shape "
-                         f"{code_a.shape}")
+        raise ValueError(
+            f"strategy_code must be 1-D (one code per swimmer), got shape {code_a.shape}"
+        )
     if param_a.shape != code_a.shape:
-        raise ValueError(f"strategy_param shape {param_a.shape} does not match strategy_code "
-                         f"shape {code_a.shape}")
+        raise ValueError(
+            f"strategy_param shape {param_a.shape} does not match strategy_code "
+            f"shape {code_a.shape}"
+        )
     if n is not None and code_a.shape[0] != n:
         raise ValueError(f"strategy_code has {code_a.shape[0]} entries for {n} swimmers")
     if code_a.size and not np.issubdtype(code_a.dtype, np.integer):
@@ -163,9 +179,11 @@ def validate_strategy(code, param, n=None):
     code_a = code_a.astype(np.int64)
     bad = ~np.isin(code_a, LOCAL_CODES)
     if bad.any():
-        raise ValueError(f"strategy_code has unknown codes {np.unique(code_a[bad]).tolist()}; "
-                         f"local codes are UP=0, CGA=1, SURF=2 (codes >= {FIRST_GUIDED} are "
-                         "guided strategies, not handled here)")
+        raise ValueError(
+            f"strategy_code has unknown codes {np.unique(code_a[bad]).tolist()}; "
+            f"local codes are UP=0, CGA=1, SURF=2 (codes >= {FIRST_GUIDED} are "
+            "guided strategies, not handled here)"
+        )
     if not np.all(np.isfinite(param_a)):
         raise ValueError("strategy_param must be finite")
     cga = code_a == CGA

@@ -17,6 +17,7 @@ every control time). Target velocities ``vbar`` are the smoothed swimmer velocit
 ``u + v_s n`` of every swimmer (updated once per control time with the heading chosen then;
 targets' headings are computed first, so pursuers see their current velocities).
 """
+
 from __future__ import annotations
 
 import math
@@ -44,8 +45,15 @@ from .guidance import (
 )
 from .integrate import swimmer_interval
 
-__all__ = ["ROLE_PURSUER", "ROLE_TARGET", "STAY_READINGS", "n_targets_of", "elect",
-           "advance_swarm", "simulate_swarm"]
+__all__ = [
+    "ROLE_PURSUER",
+    "ROLE_TARGET",
+    "STAY_READINGS",
+    "n_targets_of",
+    "elect",
+    "advance_swarm",
+    "simulate_swarm",
+]
 
 ROLE_PURSUER = 0
 ROLE_TARGET = 1
@@ -72,9 +80,31 @@ def elect(ubar_z, n_target, role):
 
 
 @njit(parallel=True, cache=True)
-def advance_swarm(fb, pos, hist, n_hist, t_origin, k0, n_ctrl, dt_ctrl, substeps, sampling,
-                  ctrl, hd, aim, ubar, vbar, role, n_target, gp, scratch_idx, scratch_d2, rec,
-                  rec_role, move):
+def advance_swarm(
+    fb,
+    pos,
+    hist,
+    n_hist,
+    t_origin,
+    k0,
+    n_ctrl,
+    dt_ctrl,
+    substeps,
+    sampling,
+    ctrl,
+    hd,
+    aim,
+    ubar,
+    vbar,
+    role,
+    n_target,
+    gp,
+    scratch_idx,
+    scratch_d2,
+    rec,
+    rec_role,
+    move,
+):
     """Swarm over ``n_ctrl`` control intervals from global control index ``k0``.
 
     Per control time: (1) every swimmer samples u and A and updates ``ubar (3, N)`` (set to
@@ -142,9 +172,27 @@ def advance_swarm(fb, pos, hist, n_hist, t_origin, k0, n_ctrl, dt_ctrl, substeps
                 row = ctrl[i]
                 nb = row[12:15]
                 rec4 = rec4_all[i]
-                mode_all[i] = decide(pos[0, i], pos[1, i], pos[2, i], row[0:3], row[3:12],
-                                     ubar[:, i], t_k, tw, tv, tvb, dummy_tz, t_origin, dt_ctrl,
-                                     gp, scratch_idx[i], scratch_d2[i], nb, aim[i], rec4)
+                mode_all[i] = decide(
+                    pos[0, i],
+                    pos[1, i],
+                    pos[2, i],
+                    row[0:3],
+                    row[3:12],
+                    ubar[:, i],
+                    t_k,
+                    tw,
+                    tv,
+                    tvb,
+                    dummy_tz,
+                    t_origin,
+                    dt_ctrl,
+                    gp,
+                    scratch_idx[i],
+                    scratch_d2[i],
+                    nb,
+                    aim[i],
+                    rec4,
+                )
                 if rec4[0] >= 0:
                     rec4[0] = tmap[int(rec4[0])]
                 for c in range(3):
@@ -156,18 +204,35 @@ def advance_swarm(fb, pos, hist, n_hist, t_origin, k0, n_ctrl, dt_ctrl, substeps
                 for c in range(3):
                     v = row[c] + gp.v_s * hd[c, i]
                     vbar[c, i] = v if k == 0 else smooth_update(vbar[c, i], v, gp.alpha)
-            record_guided(i, kk, pos, row, gp.v_s, hd[:, i], mode_all[i], rec4_all[i],
-                          ubar[:, i], rec)
+            record_guided(
+                i, kk, pos, row, gp.v_s, hd[:, i], mode_all[i], rec4_all[i], ubar[:, i], rec
+            )
             rec_role[kk, i] = role[i]
             if move:
-                swimmer_interval(fb, pos, hist, n_hist, i, t_k, t_k1, substeps, gp.v_s, hd, aim,
-                                 sampling, ctrl)
+                swimmer_interval(
+                    fb, pos, hist, n_hist, i, t_k, t_k1, substeps, gp.v_s, hd, aim, sampling, ctrl
+                )
 
 
-def simulate_swarm(flow, pos0, v_s, T, dt_ctrl, params: GuidedParams, p_target: float,
-                   T_p: float, T_E: float, baseline_code: int, baseline_param: float,
-                   stay: str = "horizon", substeps: int = 10, sampling: str = "every_step",
-                   t_start=None, threads=None, progress=None):
+def simulate_swarm(
+    flow,
+    pos0,
+    v_s,
+    T,
+    dt_ctrl,
+    params: GuidedParams,
+    p_target: float,
+    T_p: float,
+    T_E: float,
+    baseline_code: int,
+    baseline_param: float,
+    stay: str = "horizon",
+    substeps: int = 10,
+    sampling: str = "every_step",
+    t_start=None,
+    threads=None,
+    progress=None,
+):
     """Integrate a swarm (simulation units; ``T_p`` the horizon, ``stay`` the reading of
     J_stay, see :data:`STAY_READINGS`). Returns the record of
     :func:`turbnav.guidance.simulate_guided` plus ``role (n_rec, N)`` int8 and
@@ -177,13 +242,22 @@ def simulate_swarm(flow, pos0, v_s, T, dt_ctrl, params: GuidedParams, p_target: 
     T_p = _positive_float("T_p", T_p)
     if stay not in STAY_READINGS:
         raise ValueError(f"stay = {stay!r} (allowed: {', '.join(STAY_READINGS)})")
-    rf = prepare_run(flow, pos0, v_s, T, dt_ctrl, sampling, baseline_code, baseline_param,
-                     t_start)
+    rf = prepare_run(flow, pos0, v_s, T, dt_ctrl, sampling, baseline_code, baseline_param, t_start)
     pos, n = rf.pos, rf.pos.shape[1]
     n_target = n_targets_of(p_target, n)
-    gp = params.kernel_params(PRED, rf.v_s, float(flow.box_size), rf.dt_ctrl, T_E, rf.t_end,
-                              baseline_code, baseline_param, j_kind=J_SWARM, T_p=T_p,
-                              stay=STAY_READINGS[stay])
+    gp = params.kernel_params(
+        PRED,
+        rf.v_s,
+        float(flow.box_size),
+        rf.dt_ctrl,
+        T_E,
+        rf.t_end,
+        baseline_code,
+        baseline_param,
+        j_kind=J_SWARM,
+        T_p=T_p,
+        stay=STAY_READINGS[stay],
+    )
     K = params.n_candidates
     hist = np.zeros((2, 3, n))
     n_hist = np.zeros(n, dtype=np.int64)
@@ -199,9 +273,31 @@ def simulate_swarm(flow, pos0, v_s, T, dt_ctrl, params: GuidedParams, p_target: 
     rec_role = np.empty((rf.n_ctrl + 1, n), dtype=np.int8)
 
     def step(fb, k, m, move):
-        advance_swarm(fb, pos, hist, n_hist, rf.t_start, k, m, rf.dt_ctrl, substeps,
-                      rf.sampling_code, ctrl, hd, aim, ubar, vbar, role, n_target, gp, sidx,
-                      sd2, tuple(r[k:k + m] for r in rec), rec_role[k:k + m], move)
+        advance_swarm(
+            fb,
+            pos,
+            hist,
+            n_hist,
+            rf.t_start,
+            k,
+            m,
+            rf.dt_ctrl,
+            substeps,
+            rf.sampling_code,
+            ctrl,
+            hd,
+            aim,
+            ubar,
+            vbar,
+            role,
+            n_target,
+            gp,
+            sidx,
+            sd2,
+            tuple(r[k : k + m] for r in rec),
+            rec_role[k : k + m],
+            move,
+        )
 
     drive_windows(flow, rf, step, rec, threads=threads, progress=progress)
     out = _result(rec, rf, substeps, sampling)

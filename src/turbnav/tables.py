@@ -1,4 +1,5 @@
 """Small tabular outputs (CSV), written atomically."""
+
 from __future__ import annotations
 
 import os

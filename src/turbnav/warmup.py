@@ -5,6 +5,7 @@ compilations into one cache directory can crash (numba issues #4807, #10128, #10
 The argument types here must match those of real runs (float32 C-contiguous frame windows,
 float64 positions), or the real runs would compile again.
 """
+
 from __future__ import annotations
 
 import time
@@ -29,8 +30,18 @@ def compile_all(verbose: bool = True) -> float:
     for flow in (grid, ModeFlow(modes, L)):
         flow.evaluate(0.05, pos0[0], pos0[1], pos0[2])
         for sampling in ("every_step", "paper"):
-            simulate(flow, pos0, 0.5, 0.2, 0.1, substeps=2, strategy_code=code,
-                     strategy_param=param, sampling=sampling, t_start=0.0)
+            simulate(
+                flow,
+                pos0,
+                0.5,
+                0.2,
+                0.1,
+                substeps=2,
+                strategy_code=code,
+                strategy_param=param,
+                sampling=sampling,
+                t_start=0.0,
+            )
     from .dns import SpectralNS
 
     ns = SpectralNS(8, 0.1, 0.1)

@@ -1,4 +1,5 @@
 """Snakemake script: Figure 1 (local strategies)."""
+
 import json
 from pathlib import Path
 
@@ -21,10 +22,20 @@ with tee_output(snakemake.log[0]):
     distributions, thresholds = {}, {}
     for vs, tpath in zip(snakemake.params.dist_at, snakemake.input.targets):
         opt = optimum[optimum.v_s == float(vs)].set_index("strategy")["param_opt"]
-        keys = {"up": f"vs{vs}/up-0",
-                "cga": f"vs{vs}/cga-{fmt_value(opt['cga'])}",
-                "surf": f"vs{vs}/surf-{fmt_value(opt['surf'])}"}
-        distributions[float(vs)] = {s: open_dataset(runs[k])["chi_z"].values for s, k in keys.items()}
+        keys = {
+            "up": f"vs{vs}/up-0",
+            "cga": f"vs{vs}/cga-{fmt_value(opt['cga'])}",
+            "surf": f"vs{vs}/surf-{fmt_value(opt['surf'])}",
+        }
+        distributions[float(vs)] = {
+            s: open_dataset(runs[k])["chi_z"].values for s, k in keys.items()
+        }
         thresholds[float(vs)] = open_dataset(tpath).attrs["threshold_chi_z"]
-    figure1(summary, optimum, distributions, thresholds,
-            Path(snakemake.output.pdf).with_suffix(""), card=card)
+    figure1(
+        summary,
+        optimum,
+        distributions,
+        thresholds,
+        Path(snakemake.output.pdf).with_suffix(""),
+        card=card,
+    )

@@ -1,4 +1,5 @@
 """Snakemake script: Figure 2 (schematic of the predictive modes)."""
+
 from pathlib import Path
 
 from turbnav.progress import tee_output

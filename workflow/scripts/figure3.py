@@ -1,4 +1,5 @@
 """Snakemake script: Figure 3 (guided strategies)."""
+
 import json
 from pathlib import Path
 
@@ -40,6 +41,13 @@ with tee_output(snakemake.log[0]):
         d["baseline"] = mean_vz_series(baseline_run(vs))
         d["targets"] = mean_vz_series(open_dataset(targets[vs]))
         vz[float(vs)] = d
-    figure3(summary, optimum, distributions, vz, Path(snakemake.output.pdf).with_suffix(""),
-            card=card, missing=[float(v) for v in snakemake.params.missing],
-            variant=snakemake.params.variant)
+    figure3(
+        summary,
+        optimum,
+        distributions,
+        vz,
+        Path(snakemake.output.pdf).with_suffix(""),
+        card=card,
+        missing=[float(v) for v in snakemake.params.missing],
+        variant=snakemake.params.variant,
+    )

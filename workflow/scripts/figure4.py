@@ -1,4 +1,5 @@
 """Snakemake script: Figure 4 (interception and tracking statistics)."""
+
 import json
 from pathlib import Path
 
@@ -19,5 +20,10 @@ with tee_output(snakemake.log[0]):
         ds = open_dataset(p)
         series[ds.attrs["strategy"]] = guided_time_series(ds)
         window = max(1, round(1.0 / ds.attrs["dt_ctrl_tau_eta"]))  # one tau_eta
-    figure4(series, float(snakemake.params.stats_at[0]), Path(snakemake.output.pdf).with_suffix(""),
-            smooth_samples=window, variant=snakemake.params.variant)
+    figure4(
+        series,
+        float(snakemake.params.stats_at[0]),
+        Path(snakemake.output.pdf).with_suffix(""),
+        smooth_samples=window,
+        variant=snakemake.params.variant,
+    )

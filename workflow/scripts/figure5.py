@@ -1,4 +1,5 @@
 """Snakemake script: Figure 5 (swarm navigation)."""
+
 from pathlib import Path
 
 from turbnav.progress import tee_output
@@ -24,7 +25,17 @@ with tee_output(snakemake.log[0]):
         key = f"{b.strategy}-{fmt_value(b.param_opt)}"
         base = [p for p in snakemake.input.local if Path(p).stem == key][0]
         split = baseline_split_series(open_dataset(base))
-        label = (f"$v_{{\\rm s}}={f5['v_s']:g}$, $p_{{\\rm target}}={f5['p_target']:g}$, "
-                 f"$T_{{\\rm p}}={f5['T_p_T_E']:g}T_{{\\rm E}}$")
-    figure5(swarm, optimum, guided, roles, split, Path(snakemake.output.pdf).with_suffix(""),
-            fig5b_label=label, variant=snakemake.params.variant)
+        label = (
+            f"$v_{{\\rm s}}={f5['v_s']:g}$, $p_{{\\rm target}}={f5['p_target']:g}$, "
+            f"$T_{{\\rm p}}={f5['T_p_T_E']:g}T_{{\\rm E}}$"
+        )
+    figure5(
+        swarm,
+        optimum,
+        guided,
+        roles,
+        split,
+        Path(snakemake.output.pdf).with_suffix(""),
+        fig5b_label=label,
+        variant=snakemake.params.variant,
+    )

@@ -1,4 +1,5 @@
 """Snakemake script: flow card of a user-supplied flow store."""
+
 from pathlib import Path
 
 from turbnav._numba import set_threads
@@ -11,6 +12,9 @@ with tee_output(snakemake.log[0]):
     clean_stale_outputs(snakemake.output)
 
     set_threads(snakemake.threads)
-    card_for_store(snakemake.input.store, card_json=snakemake.output.card,
-                   spectrum_stem=str(Path(snakemake.output.spectrum_pdf).with_suffix("")),
-                   fingerprint_cache=snakemake.params.fingerprint_cache)
+    card_for_store(
+        snakemake.input.store,
+        card_json=snakemake.output.card,
+        spectrum_stem=str(Path(snakemake.output.spectrum_pdf).with_suffix("")),
+        fingerprint_cache=snakemake.params.fingerprint_cache,
+    )

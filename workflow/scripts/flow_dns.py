@@ -1,4 +1,5 @@
 """Snakemake script: run the embedded DNS into the flow store, with its flow card."""
+
 from pathlib import Path
 
 from turbnav._numba import set_threads
@@ -14,9 +15,16 @@ with tee_output(snakemake.log[0]):
     threads = set_threads(snakemake.threads)
     dns = dict(snakemake.params.dns)
     # config speaks T_L for the recorded duration; DNSParams takes a value and its unit
-    params = DNSParams(**{k: v for k, v in dns.items() if k != "duration_T_L"},
-                       duration=dns.get("duration_T_L", 5.0), duration_unit="T_L",
-                       threads=threads)
+    params = DNSParams(
+        **{k: v for k, v in dns.items() if k != "duration_T_L"},
+        duration=dns.get("duration_T_L", 5.0),
+        duration_unit="T_L",
+        threads=threads,
+    )
     print(f"[flow] DNS {params}", flush=True)
-    make_dns_flow(snakemake.output.store, params, card_json=snakemake.output.card,
-                  spectrum_stem=str(Path(snakemake.output.spectrum_pdf).with_suffix("")))
+    make_dns_flow(
+        snakemake.output.store,
+        params,
+        card_json=snakemake.output.card,
+        spectrum_stem=str(Path(snakemake.output.spectrum_pdf).with_suffix("")),
+    )

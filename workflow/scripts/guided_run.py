@@ -1,4 +1,5 @@
 """Snakemake script: one guided ensemble (greedy or predictive) at one speed."""
+
 import json
 
 from turbnav._numba import set_threads
@@ -8,27 +9,48 @@ with tee_output(snakemake.log[0]):
     import pandas as pd
 
     from turbnav.runs import GuidedRunSpec, run_guided
-    from turbnav.store import (StoreFlow, clean_stale_outputs, open_dataset, verify_flow_store,
-                               write_dataset_atomic)
+    from turbnav.store import (
+        StoreFlow,
+        clean_stale_outputs,
+        open_dataset,
+        verify_flow_store,
+        write_dataset_atomic,
+    )
 
     clean_stale_outputs(snakemake.output)
     threads = set_threads(snakemake.threads)
     sw = snakemake.params.swimmers
     wc = snakemake.wildcards
-    spec = GuidedRunSpec(strategy=wc.strategy, v_s=float(wc.vs), variant=wc.variant,
-                         variant_params=dict(snakemake.params.variant),
-                         n_swimmers=sw["n_swimmers"], seed=sw["seed"],
-                         dt_ctrl_tau_eta=sw["dt_ctrl_tau_eta"], substeps=sw["substeps"],
-                         sampling=sw["sampling"], duration_tau_eta=sw.get("duration_tau_eta"))
+    spec = GuidedRunSpec(
+        strategy=wc.strategy,
+        v_s=float(wc.vs),
+        variant=wc.variant,
+        variant_params=dict(snakemake.params.variant),
+        n_swimmers=sw["n_swimmers"],
+        seed=sw["seed"],
+        dt_ctrl_tau_eta=sw["dt_ctrl_tau_eta"],
+        substeps=sw["substeps"],
+        sampling=sw["sampling"],
+        duration_tau_eta=sw.get("duration_tau_eta"),
+    )
     # every frame finite and equal to its write-time checksum before any swimmer moves
     check = verify_flow_store(snakemake.input.store)
-    print(f"[guided] store verified: {check['frames']} frames in {check['seconds']:.2f} s",
-          flush=True)
+    print(
+        f"[guided] store verified: {check['frames']} frames in {check['seconds']:.2f} s", flush=True
+    )
     with open(snakemake.input.card) as fh:
         card = json.load(fh)
-    ds = run_guided(StoreFlow(snakemake.input.store), card, spec,
-                    open_dataset(snakemake.input.targets), pd.read_csv(snakemake.input.optimum),
-                    threads=threads)
+    ds = run_guided(
+        StoreFlow(snakemake.input.store),
+        card,
+        spec,
+        open_dataset(snakemake.input.targets),
+        pd.read_csv(snakemake.input.optimum),
+        threads=threads,
+    )
     write_dataset_atomic(ds, snakemake.output[0])
-    print(f"[guided] {spec.key()}: <chi_z> = {float(ds.chi_z.mean()):.4f} "
-          f"(baseline {ds.attrs['baseline_strategy']})", flush=True)
+    print(
+        f"[guided] {spec.key()}: <chi_z> = {float(ds.chi_z.mean()):.4f} "
+        f"(baseline {ds.attrs['baseline_strategy']})",
+        flush=True,
+    )

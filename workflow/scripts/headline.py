@@ -1,4 +1,5 @@
 """Snakemake script: the paper's headline numbers beside this run's (CSV and Markdown)."""
+
 import json
 from pathlib import Path
 
@@ -13,14 +14,21 @@ with tee_output(snakemake.log[0]):
     with open(snakemake.input.card) as fh:
         card = json.load(fh)
     swarm = pd.read_csv(snakemake.input.swarm) if snakemake.input.swarm else None
-    table = headline_table(pd.read_csv(snakemake.input.optimum),
-                           pd.read_csv(snakemake.input.guided), swarm, card,
-                           snakemake.params.variant, snakemake.params.swarm_label)
+    table = headline_table(
+        pd.read_csv(snakemake.input.optimum),
+        pd.read_csv(snakemake.input.guided),
+        swarm,
+        card,
+        snakemake.params.variant,
+        snakemake.params.swarm_label,
+    )
     write_csv_atomic(table, snakemake.output.csv)
     md = Path(snakemake.output.md)
     tmp = md.with_name(md.name + ".tmp")
-    tmp.write_text("# Headline numbers: paper vs this run\n\nSE: standard error over swimmers "
-                   "of this one flow (the flow-to-flow scatter is larger; docs/results.md).\n\n"
-                   + table_markdown(table))
+    tmp.write_text(
+        "# Headline numbers: paper vs this run\n\nSE: standard error over swimmers "
+        "of this one flow (the flow-to-flow scatter is larger; docs/results.md).\n\n"
+        + table_markdown(table)
+    )
     tmp.replace(md)
     print(table.to_string(), flush=True)

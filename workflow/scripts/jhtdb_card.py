@@ -1,4 +1,5 @@
 """Snakemake script: flow card of the JHTDB dataset from its published constants."""
+
 from turbnav.progress import tee_output
 
 with tee_output(snakemake.log[0]):

@@ -1,4 +1,5 @@
 """Snakemake script: JHTDB preflight (client, token, one one-point query)."""
+
 import sys
 
 from turbnav.progress import tee_output

@@ -1,4 +1,5 @@
 """Snakemake script: download a JHTDB cutout (resumable) into the flow store."""
+
 import sys
 
 from turbnav.progress import tee_output
@@ -8,8 +9,10 @@ with tee_output(snakemake.log[0]):
     from turbnav.jhtdb.jobs import cutout_job
 
     try:
-        print(cutout_job(snakemake.params.config, snakemake.output.store, snakemake.params.parts),
-              flush=True)
+        print(
+            cutout_job(snakemake.params.config, snakemake.output.store, snakemake.params.parts),
+            flush=True,
+        )
     except JHTDBError as e:
         print(f"JHTDB cutout failed (rerun resumes): {e}", file=sys.stderr, flush=True)
         sys.exit(2)

@@ -1,4 +1,5 @@
 """Snakemake script: local runs (one speed, or all) in lockstep on JHTDB point queries."""
+
 import sys
 
 from turbnav.progress import tee_output

@@ -1,4 +1,5 @@
 """Snakemake script: one ensemble of swimmers with a local strategy."""
+
 import json
 
 from turbnav._numba import set_threads
@@ -6,21 +7,33 @@ from turbnav.progress import tee_output
 
 with tee_output(snakemake.log[0]):
     from turbnav.runs import RunSpec, run_ensemble
-    from turbnav.store import (StoreFlow, clean_stale_outputs, verify_flow_store,
-                               write_dataset_atomic)
+    from turbnav.store import (
+        StoreFlow,
+        clean_stale_outputs,
+        verify_flow_store,
+        write_dataset_atomic,
+    )
 
     clean_stale_outputs(snakemake.output)
     threads = set_threads(snakemake.threads)
     sw = snakemake.params.swimmers
     wc = snakemake.wildcards
-    spec = RunSpec(strategy=wc.strategy, v_s=float(wc.vs), param=float(wc.param),
-                   n_swimmers=sw["n_swimmers"], seed=sw["seed"],
-                   dt_ctrl_tau_eta=sw["dt_ctrl_tau_eta"], substeps=sw["substeps"],
-                   sampling=sw["sampling"], duration_tau_eta=sw.get("duration_tau_eta"))
+    spec = RunSpec(
+        strategy=wc.strategy,
+        v_s=float(wc.vs),
+        param=float(wc.param),
+        n_swimmers=sw["n_swimmers"],
+        seed=sw["seed"],
+        dt_ctrl_tau_eta=sw["dt_ctrl_tau_eta"],
+        substeps=sw["substeps"],
+        sampling=sw["sampling"],
+        duration_tau_eta=sw.get("duration_tau_eta"),
+    )
     # every frame finite and equal to its write-time checksum before any swimmer moves
     check = verify_flow_store(snakemake.input.store)
-    print(f"[local] store verified: {check['frames']} frames in {check['seconds']:.2f} s",
-          flush=True)
+    print(
+        f"[local] store verified: {check['frames']} frames in {check['seconds']:.2f} s", flush=True
+    )
     flow = StoreFlow(snakemake.input.store)
     with open(snakemake.input.card) as fh:
         card = json.load(fh)

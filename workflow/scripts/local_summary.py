@@ -1,4 +1,5 @@
 """Snakemake script: chi_z statistics per run and the optimal parameters per v_s."""
+
 from turbnav.progress import tee_output
 
 with tee_output(snakemake.log[0]):

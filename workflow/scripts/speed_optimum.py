@@ -1,4 +1,5 @@
 """Snakemake script: the optimal parameters and the baseline of one speed."""
+
 from turbnav.progress import tee_output
 
 with tee_output(snakemake.log[0]):

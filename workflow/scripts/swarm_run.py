@@ -1,4 +1,5 @@
 """Snakemake script: one swarm (targets elected every control time, pursuers)."""
+
 import json
 
 from turbnav._numba import set_threads
@@ -13,17 +14,28 @@ with tee_output(snakemake.log[0]):
     threads = set_threads(snakemake.threads)
     sw = snakemake.params.swimmers
     wc = snakemake.wildcards
-    spec = SwarmRunSpec(v_s=float(wc.vs), p_target=float(wc.p), T_p_T_E=float(wc.tp),
-                        variant=snakemake.params.variant_name,
-                        variant_params=dict(snakemake.params.variant),
-                        j_stay=snakemake.params.j_stay,
-                        n_swimmers=snakemake.params.n_swimmers or sw["n_swimmers"],
-                        seed=sw["seed"], dt_ctrl_tau_eta=sw["dt_ctrl_tau_eta"],
-                        substeps=sw["substeps"], sampling=sw["sampling"],
-                        duration_tau_eta=sw.get("duration_tau_eta"))
+    spec = SwarmRunSpec(
+        v_s=float(wc.vs),
+        p_target=float(wc.p),
+        T_p_T_E=float(wc.tp),
+        variant=snakemake.params.variant_name,
+        variant_params=dict(snakemake.params.variant),
+        j_stay=snakemake.params.j_stay,
+        n_swimmers=snakemake.params.n_swimmers or sw["n_swimmers"],
+        seed=sw["seed"],
+        dt_ctrl_tau_eta=sw["dt_ctrl_tau_eta"],
+        substeps=sw["substeps"],
+        sampling=sw["sampling"],
+        duration_tau_eta=sw.get("duration_tau_eta"),
+    )
     with open(snakemake.input.card) as fh:
         card = json.load(fh)
-    ds = run_swarm(StoreFlow(snakemake.input.store), card, spec,
-                   pd.read_csv(snakemake.input.optimum), threads=threads)
+    ds = run_swarm(
+        StoreFlow(snakemake.input.store),
+        card,
+        spec,
+        pd.read_csv(snakemake.input.optimum),
+        threads=threads,
+    )
     write_dataset_atomic(ds, snakemake.output[0])
     print(f"[swarm] {spec.key()}: <chi_z> = {float(ds.chi_z.mean()):.4f}", flush=True)

@@ -1,4 +1,5 @@
 """Snakemake script: the swarm summary table."""
+
 from turbnav.progress import tee_output
 
 with tee_output(snakemake.log[0]):
@@ -8,7 +9,8 @@ with tee_output(snakemake.log[0]):
     from turbnav.store import open_dataset
     from turbnav.tables import write_csv_atomic
 
-    table = swarm_summary((open_dataset(p) for p in snakemake.input.runs),
-                          pd.read_csv(snakemake.input.optimum))
+    table = swarm_summary(
+        (open_dataset(p) for p in snakemake.input.runs), pd.read_csv(snakemake.input.optimum)
+    )
     write_csv_atomic(table, snakemake.output[0])
     print(table.to_string(), flush=True)

@@ -5,6 +5,7 @@ client). ``check`` runs the preflight (client installed, token set, one one-poin
 and exits non-zero with a clear message (never the token) if it fails. Config files merge in
 order over ``config/config.yaml``, as ``snakemake --configfile`` does.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -32,10 +33,14 @@ def main(argv=None) -> int:
     for name in ("estimate", "check"):
         p = sub.add_parser(name)
         p.add_argument("--configfile", nargs="+", default=[], help="config files, merged in order")
-        p.add_argument("--base", default="config/config.yaml",
-                       help="base config merged first (default config/config.yaml; '' for none)")
-    sub.choices["estimate"].add_argument("--rates", type=float, nargs="+",
-                                         help="points per second (default: the config's list)")
+        p.add_argument(
+            "--base",
+            default="config/config.yaml",
+            help="base config merged first (default config/config.yaml; '' for none)",
+        )
+    sub.choices["estimate"].add_argument(
+        "--rates", type=float, nargs="+", help="points per second (default: the config's list)"
+    )
     sub.choices["estimate"].add_argument("--json", action="store_true", help="print JSON")
     a = ap.parse_args(argv)
     cfg = load_config(a.configfile, a.base or None)

@@ -14,6 +14,7 @@ Key: SHA-256 of the dataset, variable, operator, spatial method, temporal method
 client sends them (``%.8f``). Two requests that would send the same bytes share one answer.
 Values are the client's float32 numbers, stored bit for bit.
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -29,8 +30,15 @@ from .client import format_points
 __all__ = ["AnswerCache", "request_key"]
 
 
-def request_key(dataset: str, var: str, operator: str, spatial_method: str,
-                temporal_method: str, t: float, points: np.ndarray) -> tuple[str, dict]:
+def request_key(
+    dataset: str,
+    var: str,
+    operator: str,
+    spatial_method: str,
+    temporal_method: str,
+    t: float,
+    points: np.ndarray,
+) -> tuple[str, dict]:
     """``(key, description)`` of one request; ``description`` has everything but the points."""
     head = "\n".join([dataset, var, operator, spatial_method, temporal_method, repr(float(t))])
     text = format_points(points)
@@ -38,9 +46,15 @@ def request_key(dataset: str, var: str, operator: str, spatial_method: str,
     h.update(head.encode())
     h.update(b"\n--points--\n")
     h.update(text.encode())
-    desc = {"dataset": dataset, "var": var, "operator": operator,
-            "spatial_method": spatial_method, "temporal_method": temporal_method,
-            "time": float(t), "n_points": len(points)}
+    desc = {
+        "dataset": dataset,
+        "var": var,
+        "operator": operator,
+        "spatial_method": spatial_method,
+        "temporal_method": temporal_method,
+        "time": float(t),
+        "n_points": len(points),
+    }
     return h.hexdigest(), desc
 
 
@@ -54,8 +68,9 @@ class AnswerCache:
         self.path = None if path is None else Path(path)
         if self.path is not None:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._db = sqlite3.connect(":memory:" if self.path is None else str(self.path),
-                                   timeout=60.0, isolation_level=None)
+        self._db = sqlite3.connect(
+            ":memory:" if self.path is None else str(self.path), timeout=60.0, isolation_level=None
+        )
         if self.path is not None:
             self._db.execute("PRAGMA journal_mode=WAL")
             # NORMAL in WAL mode: a commit survives a killed process (not a power cut of the
@@ -64,13 +79,15 @@ class AnswerCache:
         self._db.execute(
             "CREATE TABLE IF NOT EXISTS answers (key TEXT PRIMARY KEY, request TEXT NOT NULL, "
             "rows INTEGER NOT NULL, cols INTEGER NOT NULL, data BLOB NOT NULL, "
-            "created REAL NOT NULL)")
+            "created REAL NOT NULL)"
+        )
         self.hits = 0
         self.misses = 0
 
     def get(self, key: str) -> np.ndarray | None:
-        row = self._db.execute("SELECT rows, cols, data FROM answers WHERE key = ?",
-                               (key,)).fetchone()
+        row = self._db.execute(
+            "SELECT rows, cols, data FROM answers WHERE key = ?", (key,)
+        ).fetchone()
         if row is None:
             self.misses += 1
             return None
@@ -83,16 +100,23 @@ class AnswerCache:
         v = np.ascontiguousarray(values, dtype="<f4")
         if v.ndim != 2:
             raise ValueError(f"answer must be 2-D (points, columns), got shape {v.shape}")
-        self._db.execute("INSERT OR REPLACE INTO answers VALUES (?, ?, ?, ?, ?, ?)",
-                         (key, json.dumps(desc, sort_keys=True), v.shape[0], v.shape[1],
-                          v.tobytes(), time.time()))
+        self._db.execute(
+            "INSERT OR REPLACE INTO answers VALUES (?, ?, ?, ?, ?, ?)",
+            (
+                key,
+                json.dumps(desc, sort_keys=True),
+                v.shape[0],
+                v.shape[1],
+                v.tobytes(),
+                time.time(),
+            ),
+        )
 
     def __len__(self) -> int:
         return int(self._db.execute("SELECT COUNT(*) FROM answers").fetchone()[0])
 
     def stats(self) -> dict:
-        n, pts = self._db.execute(
-            "SELECT COUNT(*), COALESCE(SUM(rows), 0) FROM answers").fetchone()
+        n, pts = self._db.execute("SELECT COUNT(*), COALESCE(SUM(rows), 0) FROM answers").fetchone()
         return {"answers": int(n), "points": int(pts), "hits": self.hits, "misses": self.misses}
 
     def close(self) -> None:

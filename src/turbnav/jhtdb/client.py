@@ -11,6 +11,7 @@ a uniform factor in ``[1 - jitter, 1]`` (spreads simultaneous clients, never exc
 cap); only for :class:`TransientError`. The sleep function and the random generator are
 injected so tests run instantly and deterministically.
 """
+
 from __future__ import annotations
 
 import os
@@ -64,7 +65,7 @@ def load_client():
     except ImportError as e:
         raise MissingClientError(
             "flow.source 'jhtdb' needs the JHTDB client package 'givernylocal', which is not "
-            f"installed ({type(e).__name__}: {e}); install the extra: pip install -e \".[jhtdb]\""
+            f'installed ({type(e).__name__}: {e}); install the extra: pip install -e ".[jhtdb]"'
         ) from None
     return turbulence_toolkit
 
@@ -77,7 +78,8 @@ def read_token(env_name: str = DEFAULT_TOKEN_ENV, environ=None) -> str:
         raise MissingTokenError(
             f"flow.source 'jhtdb' needs a JHTDB token in the environment variable {env_name} "
             "(config key flow.jhtdb.token_env); it is unset or empty. Request a token from the "
-            "JHTDB team and run: export " + env_name + "=...")
+            "JHTDB team and run: export " + env_name + "=..."
+        )
     return tok.strip()
 
 
@@ -94,7 +96,7 @@ class RetryPolicy:
 
     def delay(self, attempt: int, u: float) -> float:
         """Delay before retry number ``attempt`` (0-based), ``u`` uniform in [0, 1)."""
-        d = min(self.max_delay_s, self.base_delay_s * (2.0 ** attempt))
+        d = min(self.max_delay_s, self.base_delay_s * (2.0**attempt))
         return d * (1.0 - self.jitter * u)
 
 
@@ -115,9 +117,19 @@ class JHTDBService:
         object is built in a thread and abandoned after this many seconds.
     """
 
-    def __init__(self, dataset: str, token: str, client=None, output_path: str = ".jhtdb-client",
-                 retry: RetryPolicy | None = None, sleep=time.sleep, rng=None, log=None,
-                 json_url: str | None = None, connect_timeout_s: float = 120.0):
+    def __init__(
+        self,
+        dataset: str,
+        token: str,
+        client=None,
+        output_path: str = ".jhtdb-client",
+        retry: RetryPolicy | None = None,
+        sleep=time.sleep,
+        rng=None,
+        log=None,
+        json_url: str | None = None,
+        connect_timeout_s: float = 120.0,
+    ):
         silence_url_logging()
         self.dataset = str(dataset)
         self.__token = str(token)
@@ -130,7 +142,7 @@ class JHTDBService:
         self._json_url = json_url
         self._connect_timeout = float(connect_timeout_s)
         self._cube = None
-        self.requests = 0          # calls made to the client (including failed ones)
+        self.requests = 0  # calls made to the client (including failed ones)
         self.points_requested = 0  # points in successful calls
         self.retries = 0
 
@@ -160,8 +172,11 @@ class JHTDBService:
 
         def build():
             try:
-                kw = {"dataset_title": self.dataset, "output_path": self._output_path,
-                      "auth_token": self.__token}
+                kw = {
+                    "dataset_title": self.dataset,
+                    "output_path": self._output_path,
+                    "auth_token": self.__token,
+                }
                 if self._json_url:
                     kw["json_url"] = self._json_url
                 box["cube"] = self.client.turb_dataset(**kw)
@@ -175,7 +190,8 @@ class JHTDBService:
             raise ServiceUnavailable(
                 f"building the JHTDB dataset object for {self.dataset!r} did not finish within "
                 f"{self._connect_timeout:g} s (the client downloads its metadata with no "
-                "timeout): no network?") from None
+                "timeout): no network?"
+            ) from None
         if "error" in box:
             err = self._wrap(box["error"])
             raise type(err)(f"cannot open JHTDB dataset {self.dataset!r}: {err}") from None
@@ -200,32 +216,58 @@ class JHTDBService:
                 d = self.retry.delay(attempt, self._rng.random())
                 self.retries += 1
                 if self._log:
-                    self._log(f"[jhtdb] {what}: {err}; retry {attempt + 1}/"
-                              f"{self.retry.max_attempts - 1} in {d:.1f} s")
+                    self._log(
+                        f"[jhtdb] {what}: {err}; retry {attempt + 1}/"
+                        f"{self.retry.max_attempts - 1} in {d:.1f} s"
+                    )
                 self._sleep(d)
-        raise ServiceUnavailable(f"{what}: gave up after {self.retry.max_attempts} attempts; "
-                                 f"last error: {last}") from None
+        raise ServiceUnavailable(
+            f"{what}: gave up after {self.retry.max_attempts} attempts; last error: {last}"
+        ) from None
 
     # -- queries -------------------------------------------------------------------------
-    def get_data(self, var: str, t: float, temporal_method: str, spatial_method: str,
-                 operator: str, points: np.ndarray, columns) -> np.ndarray:
+    def get_data(
+        self,
+        var: str,
+        t: float,
+        temporal_method: str,
+        spatial_method: str,
+        operator: str,
+        points: np.ndarray,
+        columns,
+    ) -> np.ndarray:
         """One getData call (with retries): float32 (N, len(columns)) in ``columns`` order."""
         cube = self.cube()
         pts = np.ascontiguousarray(points, dtype=np.float64)
-        what = (f"getData({self.dataset}, {var}, t={t!r}, {temporal_method}, {spatial_method}, "
-                f"{operator}, {pts.shape[0]} points)")
-        res = self.call(what, self.client.getData, cube, var, float(t), temporal_method,
-                        spatial_method, operator, pts, verbose=False)
+        what = (
+            f"getData({self.dataset}, {var}, t={t!r}, {temporal_method}, {spatial_method}, "
+            f"{operator}, {pts.shape[0]} points)"
+        )
+        res = self.call(
+            what,
+            self.client.getData,
+            cube,
+            var,
+            float(t),
+            temporal_method,
+            spatial_method,
+            operator,
+            pts,
+            verbose=False,
+        )
         try:
             df = res[0]
             missing = [c for c in columns if c not in df.columns]
             if missing or len(df) != pts.shape[0]:
-                raise ValueError(f"answer has columns {list(df.columns)} and {len(df)} rows; "
-                                 f"expected {list(columns)} and {pts.shape[0]} rows")
+                raise ValueError(
+                    f"answer has columns {list(df.columns)} and {len(df)} rows; "
+                    f"expected {list(columns)} and {pts.shape[0]} rows"
+                )
             out = df[list(columns)].to_numpy(dtype=np.float32)
         except (TypeError, KeyError, IndexError, AttributeError, ValueError) as e:
-            raise PermanentError(f"{what}: unexpected answer format: "
-                                 f"{self._redact(str(e))}") from None
+            raise PermanentError(
+                f"{what}: unexpected answer format: {self._redact(str(e))}"
+            ) from None
         if not np.all(np.isfinite(out)):
             raise PermanentError(f"{what}: answer contains non-finite values")
         self.points_requested += pts.shape[0]
@@ -241,7 +283,6 @@ class JHTDBService:
 
     def check(self, t: float = 0.0, method: str = "lag4") -> None:
         """Preflight: build the dataset object and ask for one point (raises JHTDBError)."""
-        self.get_data("velocity", t, "none", method, "field", np.array([[0.1, 0.2, 0.3]]),
-                      VELOCITY_COLUMNS)
-
-
+        self.get_data(
+            "velocity", t, "none", method, "field", np.array([[0.1, 0.2, 0.3]]), VELOCITY_COLUMNS
+        )

@@ -19,6 +19,7 @@ store says ``periodic = False`` (attrs ``periodic``, ``origin``, ``index_ranges`
 :func:`check_inside` tells a caller which positions left the box; a turbnav store is
 otherwise read as periodic, so swimmers must not be run in such a store without that check.
 """
+
 from __future__ import annotations
 
 import json
@@ -43,8 +44,10 @@ def _ranges(ranges, strides):
     r = np.asarray(ranges, dtype=np.int64)
     s = np.asarray(strides, dtype=np.int64)
     if r.shape != (4, 2) or s.shape != (4,):
-        raise ConfigError("config key flow.jhtdb.cutout: ranges must be 4 pairs [first, last] "
-                          "(x, y, z, t; 1-based, inclusive) and strides 4 integers")
+        raise ConfigError(
+            "config key flow.jhtdb.cutout: ranges must be 4 pairs [first, last] "
+            "(x, y, z, t; 1-based, inclusive) and strides 4 integers"
+        )
     if np.any(r[:, 1] < r[:, 0]) or np.any(r < 1) or np.any(s < 1):
         raise ConfigError("config key flow.jhtdb.cutout: need 1 <= first <= last and strides >= 1")
     return r, s
@@ -55,7 +58,7 @@ def strided_lengths(ranges, strides) -> np.ndarray:
     return (r[:, 1] - r[:, 0]) // s + 1
 
 
-def plan_requests(ranges, strides, max_points_per_request: int = 200 ** 3) -> list[tuple]:
+def plan_requests(ranges, strides, max_points_per_request: int = 200**3) -> list[tuple]:
     """``[(ranges (4, 2), strides (4,)), ...]``: one per time index and z-slab, in order."""
     r, s = _ranges(ranges, strides)
     nx, ny, nz, _ = strided_lengths(r, s)
@@ -73,16 +76,19 @@ def plan_requests(ranges, strides, max_points_per_request: int = 200 ** 3) -> li
 
 def cutout_to_frames(ds, var: str = "velocity") -> tuple[list[int], np.ndarray]:
     """Time indices and float32 frames ``(nt, 3, nz, ny, nx)`` from a client cutout Dataset."""
-    names = sorted((n for n in ds.data_vars if str(n).startswith(var + "_")),
-                   key=lambda n: int(str(n).rsplit("_", 1)[1]))
+    names = sorted(
+        (n for n in ds.data_vars if str(n).startswith(var + "_")),
+        key=lambda n: int(str(n).rsplit("_", 1)[1]),
+    )
     if not names:
         raise ValueError(f"cutout has no variables named {var}_NNNN (has {list(ds.data_vars)})")
     idx, frames = [], []
     for name in names:
         da = ds[name]
         if set(da.dims) != {"zcoor", "ycoor", "xcoor", "values"}:
-            raise ValueError(f"cutout variable {name} has dims {da.dims}, expected "
-                             "(zcoor, ycoor, xcoor, values)")
+            raise ValueError(
+                f"cutout variable {name} has dims {da.dims}, expected (zcoor, ycoor, xcoor, values)"
+            )
         a = np.asarray(da.transpose("zcoor", "ycoor", "xcoor", "values").values)
         if a.shape[-1] != 3:
             raise ValueError(f"cutout variable {name}: {a.shape[-1]} values per point, expected 3")
@@ -114,8 +120,17 @@ def _save_atomic(path: Path, arr: np.ndarray) -> None:
     os.replace(tmp, path)
 
 
-def download_cutout(service, store_path, ranges, strides, parts_dir, constants: dict, *,
-                    max_points_per_request: int = 200 ** 3, log=print) -> dict:
+def download_cutout(
+    service,
+    store_path,
+    ranges,
+    strides,
+    parts_dir,
+    constants: dict,
+    *,
+    max_points_per_request: int = 200**3,
+    log=print,
+) -> dict:
     """Download (with resume) and write the flow store; returns a summary dict.
 
     ``constants``: the dataset constants (``nu``, ``grid_n``, ``box_size``, ``dt_frame``,
@@ -125,8 +140,10 @@ def download_cutout(service, store_path, ranges, strides, parts_dir, constants: 
     r, s = _ranges(ranges, strides)
     nx, ny, nz, nt = strided_lengths(r, s)
     if not (nx == ny == nz):
-        raise ConfigError(f"config key flow.jhtdb.cutout: the strided sub-box is {nx} x {ny} x "
-                          f"{nz}; the flow store needs a cube")
+        raise ConfigError(
+            f"config key flow.jhtdb.cutout: the strided sub-box is {nx} x {ny} x "
+            f"{nz}; the flow store needs a cube"
+        )
     if nt < 2:
         raise ConfigError("config key flow.jhtdb.cutout.t: at least two time indices")
     n_grid = int(constants["grid_n"])
@@ -140,40 +157,73 @@ def download_cutout(service, store_path, ranges, strides, parts_dir, constants: 
         if part.exists():
             continue
         idx, frames = cutout_to_frames(service.get_cutout("velocity", rr, ss))
-        if idx != [int(rr[3, 0])] or frames.shape[1:] != (3, (rr[2, 1] - rr[2, 0]) // ss[2] + 1, ny, nx):
-            raise ValueError(f"cutout request {i}: got time indices {idx} and frame shape "
-                             f"{frames.shape[1:]}, expected [{rr[3, 0]}] and "
-                             f"{(3, (rr[2, 1] - rr[2, 0]) // ss[2] + 1, ny, nx)}")
+        if idx != [int(rr[3, 0])] or frames.shape[1:] != (
+            3,
+            (rr[2, 1] - rr[2, 0]) // ss[2] + 1,
+            ny,
+            nx,
+        ):
+            raise ValueError(
+                f"cutout request {i}: got time indices {idx} and frame shape "
+                f"{frames.shape[1:]}, expected [{rr[3, 0]}] and "
+                f"{(3, (rr[2, 1] - rr[2, 0]) // ss[2] + 1, ny, nx)}"
+            )
         _save_atomic(part, frames[0])
         fetched += 1
         if log:
             log(f"[jhtdb cutout] request {i + 1}/{len(plan)} done")
     periodic = is_periodic(r, s, n_grid)
     step = int(s[0])
-    provenance = {"generator": "turbnav.jhtdb.cutout", "dataset": service.dataset,
-                  "client": "givernylocal getCutout", "variable": "velocity",
-                  "query": {"index_ranges_xyzt_1based_inclusive": r.tolist(),
-                            "strides_xyzt": s.tolist()},
-                  "requests": len(plan), "time_of_index": "t_start + (index - 1) * dt_frame"}
-    times = [float(constants["t_start"]) + (ti - 1) * float(constants["dt_frame"])
-             for ti in range(r[3, 0], r[3, 1] + 1, s[3])]
-    with FlowStoreWriter(store_path, n=int(nx), box_size=nx * step * dx,
-                         viscosity=float(constants["nu"]), source="jhtdb-cutout",
-                         provenance=provenance, n_frames=int(nt)) as w:
+    provenance = {
+        "generator": "turbnav.jhtdb.cutout",
+        "dataset": service.dataset,
+        "client": "givernylocal getCutout",
+        "variable": "velocity",
+        "query": {"index_ranges_xyzt_1based_inclusive": r.tolist(), "strides_xyzt": s.tolist()},
+        "requests": len(plan),
+        "time_of_index": "t_start + (index - 1) * dt_frame",
+    }
+    times = [
+        float(constants["t_start"]) + (ti - 1) * float(constants["dt_frame"])
+        for ti in range(r[3, 0], r[3, 1] + 1, s[3])
+    ]
+    with FlowStoreWriter(
+        store_path,
+        n=int(nx),
+        box_size=nx * step * dx,
+        viscosity=float(constants["nu"]),
+        source="jhtdb-cutout",
+        provenance=provenance,
+        n_frames=int(nt),
+    ) as w:
         for j, ti in enumerate(range(r[3, 0], r[3, 1] + 1, s[3])):
-            slabs = [np.load(parts / f"t{rr[3, 0]:05d}_z{rr[2, 0]:05d}-{rr[2, 1]:05d}.npy")
-                     for rr, _ in plan if rr[3, 0] == ti]
+            slabs = [
+                np.load(parts / f"t{rr[3, 0]:05d}_z{rr[2, 0]:05d}-{rr[2, 1]:05d}.npy")
+                for rr, _ in plan
+                if rr[3, 0] == ti
+            ]
             w.write_frame(j, times[j], np.concatenate(slabs, axis=1))
-        w.set_attrs(periodic=periodic, origin=[(r[a, 0] - 1) * dx for a in range(3)],
-                    index_ranges=json.dumps(r.tolist()), dataset=service.dataset)
+        w.set_attrs(
+            periodic=periodic,
+            origin=[(r[a, 0] - 1) * dx for a in range(3)],
+            index_ranges=json.dumps(r.tolist()),
+            dataset=service.dataset,
+        )
         if periodic:
             from ..flowcard import compute_flow_card
 
-            w.set_attrs(flow_card=compute_flow_card(w.frames, w.times, w.box_size,
-                                                    float(constants["nu"])))
-    return {"requests": len(plan), "fetched": fetched, "periodic": periodic,
-            "n": int(nx), "frames": int(nt), "box_size": nx * step * dx,
-            "dx": step * dx, "non_periodic_note": None if periodic else
-            "sub-box is not periodic: attrs periodic=False; use check_inside before running swimmers"}
-
-
+            w.set_attrs(
+                flow_card=compute_flow_card(w.frames, w.times, w.box_size, float(constants["nu"]))
+            )
+    return {
+        "requests": len(plan),
+        "fetched": fetched,
+        "periodic": periodic,
+        "n": int(nx),
+        "frames": int(nt),
+        "box_size": nx * step * dx,
+        "dx": step * dx,
+        "non_periodic_note": None
+        if periodic
+        else "sub-box is not periodic: attrs periodic=False; use check_inside before running swimmers",
+    }

@@ -17,6 +17,7 @@ answer it needs is in the flow's cache (identical keys, since the trajectory is 
 deterministic function of the answers), so it sends requests only from the first missing
 batch on and the result is bit-identical to an uninterrupted run.
 """
+
 from __future__ import annotations
 
 import math
@@ -47,8 +48,25 @@ _NO_AIM = np.empty((0, 7))
 
 
 def _advance(pos, hist, n_hist, t_k, t_k1, substeps, v_s, hd, ctrl, rec_pos, rec_vel, rec_nz, k):
-    advance_interval(_NO_FLOW, pos, hist, n_hist, t_k, t_k1, substeps, v_s, hd, _NO_AIM,
-                     SAMPLING_PAPER, ctrl, True, rec_pos, rec_vel, rec_nz, k)
+    advance_interval(
+        _NO_FLOW,
+        pos,
+        hist,
+        n_hist,
+        t_k,
+        t_k1,
+        substeps,
+        v_s,
+        hd,
+        _NO_AIM,
+        SAMPLING_PAPER,
+        ctrl,
+        True,
+        rec_pos,
+        rec_vel,
+        rec_nz,
+        k,
+    )
 
 
 @dataclass
@@ -74,7 +92,13 @@ def count_points(n_swimmers_total: int, n_ctrl: int) -> int:
 
 class _Reporter:
     def __init__(self, flow, n_ctrl, n_points, every_s, sink):
-        self.flow, self.n_ctrl, self.n_points, self.every_s, self.sink = flow, n_ctrl, n_points, every_s, sink
+        self.flow, self.n_ctrl, self.n_points, self.every_s, self.sink = (
+            flow,
+            n_ctrl,
+            n_points,
+            every_s,
+            sink,
+        )
         self.t0 = time.perf_counter()
         self.last = -math.inf
         self.fetched0 = getattr(flow, "points_fetched", 0)
@@ -89,14 +113,24 @@ class _Reporter:
         rate = fetched / el if el > 0 else float("nan")
         per_step = el / k if k else float("nan")
         eta = per_step * (self.n_ctrl + 1 - k) if k else float("inf")
-        self.sink(f"[jhtdb] control time {k}/{self.n_ctrl + 1} ({100.0 * k / (self.n_ctrl + 1):5.1f}%), "
-                  f"{self.n_points} points per control time, {fetched} fetched "
-                  f"({rate:.3g} points/s over the network), elapsed {_fmt_seconds(el)}, "
-                  f"ETA {_fmt_seconds(eta)}")
+        self.sink(
+            f"[jhtdb] control time {k}/{self.n_ctrl + 1} ({100.0 * k / (self.n_ctrl + 1):5.1f}%), "
+            f"{self.n_points} points per control time, {fetched} fetched "
+            f"({rate:.3g} points/s over the network), elapsed {_fmt_seconds(el)}, "
+            f"ETA {_fmt_seconds(eta)}"
+        )
 
 
-def run_lockstep(flow, runs: list[LockstepRun], t_start: float, dt_ctrl: float, n_ctrl: int,
-                 substeps: int, progress=True, every_s: float = 30.0) -> list[SimulationResult]:
+def run_lockstep(
+    flow,
+    runs: list[LockstepRun],
+    t_start: float,
+    dt_ctrl: float,
+    n_ctrl: int,
+    substeps: int,
+    progress=True,
+    every_s: float = 30.0,
+) -> list[SimulationResult]:
     """Advance every run over ``n_ctrl`` control intervals in lockstep (paper sampling).
 
     ``flow``: any :class:`turbnav.fields.Flow` (a :class:`JHTDBFlow`, or an analytic flow in
@@ -116,17 +150,24 @@ def run_lockstep(flow, runs: list[LockstepRun], t_start: float, dt_ctrl: float, 
     st = []
     for r in runs:
         n = r.n
-        st.append({
-            "pos": np.ascontiguousarray(r.pos0, dtype=np.float64).copy(),
-            "hist": np.zeros((2, 3, n)), "n_hist": np.zeros(n, dtype=np.int64),
-            "ctrl": np.zeros((n, SCRATCH_COLS)),
-            "code": np.ascontiguousarray(r.code, dtype=np.int64),
-            "param": np.ascontiguousarray(r.param, dtype=np.float64),
-            "rec_pos": np.empty((n_rec, 3, n)),
-            "rec_vel": np.empty((n_rec, 3, n), dtype=np.float32),
-            "rec_nz": np.empty((n_rec, n), dtype=np.float32),
-        })
-    sink = (lambda s: print(s, file=sys.stderr, flush=True)) if progress is True else (progress or None)
+        st.append(
+            {
+                "pos": np.ascontiguousarray(r.pos0, dtype=np.float64).copy(),
+                "hist": np.zeros((2, 3, n)),
+                "n_hist": np.zeros(n, dtype=np.int64),
+                "ctrl": np.zeros((n, SCRATCH_COLS)),
+                "code": np.ascontiguousarray(r.code, dtype=np.int64),
+                "param": np.ascontiguousarray(r.param, dtype=np.float64),
+                "rec_pos": np.empty((n_rec, 3, n)),
+                "rec_vel": np.empty((n_rec, 3, n), dtype=np.float32),
+                "rec_nz": np.empty((n_rec, n), dtype=np.float32),
+            }
+        )
+    sink = (
+        (lambda s: print(s, file=sys.stderr, flush=True))
+        if progress is True
+        else (progress or None)
+    )
     report = _Reporter(flow, n_ctrl, int(edges[-1]), every_s, sink)
     for k in range(n_rec):
         t_k = t_start + k * dt_ctrl
@@ -140,9 +181,21 @@ def run_lockstep(flow, runs: list[LockstepRun], t_start: float, dt_ctrl: float, 
             ctrl[:, 3:12] = Ar.reshape(9, b - a).T
             hd = np.ascontiguousarray(headings(s["code"], s["param"], Ar))
             if k < n_ctrl:
-                _advance(s["pos"], s["hist"], s["n_hist"], t_k, t_start + (k + 1) * dt_ctrl,
-                         substeps, float(r.v_s), hd, ctrl, s["rec_pos"], s["rec_vel"],
-                         s["rec_nz"], k)
+                _advance(
+                    s["pos"],
+                    s["hist"],
+                    s["n_hist"],
+                    t_k,
+                    t_start + (k + 1) * dt_ctrl,
+                    substeps,
+                    float(r.v_s),
+                    hd,
+                    ctrl,
+                    s["rec_pos"],
+                    s["rec_vel"],
+                    s["rec_nz"],
+                    k,
+                )
             else:  # the final row: sample and heading at t_end, no step (as record_control)
                 s["rec_pos"][k] = s["pos"]
                 s["rec_vel"][k] = (ctrl[:, 0:3].T + float(r.v_s) * hd).astype(np.float32)
@@ -152,15 +205,37 @@ def run_lockstep(flow, runs: list[LockstepRun], t_start: float, dt_ctrl: float, 
     times = t_start + np.arange(n_rec) * dt_ctrl
     out = []
     for r, s in zip(runs, st):
-        state = SwimmerState(pos=s["pos"].copy(), hist=s["hist"], n_hist=s["n_hist"],
-                             t_origin=t_start, k=n_ctrl, dt_ctrl=dt_ctrl, substeps=substeps,
-                             sampling="paper")
-        out.append(SimulationResult(times=times, pos=s["rec_pos"], vel=s["rec_vel"],
-                                    nz=s["rec_nz"], final_pos=s["pos"], state=state,
-                                    T=n_ctrl * dt_ctrl, dt_ctrl=dt_ctrl, substeps=substeps,
-                                    sampling="paper", v_s=float(r.v_s),
-                                    info={"n_ctrl": n_ctrl, "t_start": t_start,
-                                          "lockstep_runs": len(runs), "run_key": r.key}))
+        state = SwimmerState(
+            pos=s["pos"].copy(),
+            hist=s["hist"],
+            n_hist=s["n_hist"],
+            t_origin=t_start,
+            k=n_ctrl,
+            dt_ctrl=dt_ctrl,
+            substeps=substeps,
+            sampling="paper",
+        )
+        out.append(
+            SimulationResult(
+                times=times,
+                pos=s["rec_pos"],
+                vel=s["rec_vel"],
+                nz=s["rec_nz"],
+                final_pos=s["pos"],
+                state=state,
+                T=n_ctrl * dt_ctrl,
+                dt_ctrl=dt_ctrl,
+                substeps=substeps,
+                sampling="paper",
+                v_s=float(r.v_s),
+                info={
+                    "n_ctrl": n_ctrl,
+                    "t_start": t_start,
+                    "lockstep_runs": len(runs),
+                    "run_key": r.key,
+                },
+            )
+        )
     return out
 
 
@@ -172,8 +247,11 @@ def group_plan(flow_t_range, card: dict, specs) -> tuple[float, float, int]:
     t0, t1 = flow_t_range
     s0 = specs[0]
     for s in specs[1:]:
-        if (s.dt_ctrl_tau_eta, s.substeps, s.duration_tau_eta) != (s0.dt_ctrl_tau_eta, s0.substeps,
-                                                                    s0.duration_tau_eta):
+        if (s.dt_ctrl_tau_eta, s.substeps, s.duration_tau_eta) != (
+            s0.dt_ctrl_tau_eta,
+            s0.substeps,
+            s0.duration_tau_eta,
+        ):
             raise ValueError("lockstep runs must share dt_ctrl_tau_eta, substeps and duration")
     dt_ctrl = units.time(s0.dt_ctrl_tau_eta)
     T = (t1 - t0) if s0.duration_tau_eta is None else units.time(s0.duration_tau_eta)
@@ -198,9 +276,11 @@ def run_speed_group(flow, card: dict, specs, progress=True):
     for spec in specs:
         spec.validate()
         if spec.sampling != "paper":
-            raise ValueError(f"run {spec.key()}: the JHTDB source runs swimmers with "
-                             "swimmers.sampling 'paper' only (every other evaluation would be "
-                             "a network round trip)")
+            raise ValueError(
+                f"run {spec.key()}: the JHTDB source runs swimmers with "
+                "swimmers.sampling 'paper' only (every other evaluation would be "
+                "a network round trip)"
+            )
         seq = run_seed(spec.seed, spec.key())
         pos0 = initial_positions(spec.n_swimmers, flow.box_size, seq)
         code, param = strategy_arrays(spec, units, spec.n_swimmers)
@@ -208,5 +288,7 @@ def run_speed_group(flow, card: dict, specs, progress=True):
         seqs.append(seq)
     t0, dt_ctrl, n_ctrl = group_plan(flow.t_range, card, specs)
     results = run_lockstep(flow, runs, t0, dt_ctrl, n_ctrl, specs[0].substeps, progress=progress)
-    return [trajectory_dataset(res, spec, units, card, seed_entropy=seq.entropy)
-            for res, spec, seq in zip(results, specs, seqs)]
+    return [
+        trajectory_dataset(res, spec, units, card, seed_entropy=seq.entropy)
+        for res, spec, seq in zip(results, specs, seqs)
+    ]

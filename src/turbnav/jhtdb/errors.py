@@ -7,6 +7,7 @@ chained context of its HTTP errors and urllib3's DEBUG log lines. Every client e
 therefore turned into one of the classes below with a redacted message and raised
 ``from None`` (no chained context carrying the original text).
 """
+
 from __future__ import annotations
 
 import json
@@ -83,8 +84,14 @@ def classify(exc: BaseException, token: str | None = None) -> JHTDBError:
     try:  # requests is a dependency of the client, but keep this importable without it
         import requests
 
-        if isinstance(exc, (requests.exceptions.ConnectionError, requests.exceptions.Timeout,
-                            requests.exceptions.ChunkedEncodingError)):
+        if isinstance(
+            exc,
+            (
+                requests.exceptions.ConnectionError,
+                requests.exceptions.Timeout,
+                requests.exceptions.ChunkedEncodingError,
+            ),
+        ):
             return TransientError(msg)
     except ImportError:  # pragma: no cover
         pass
@@ -127,8 +134,13 @@ def silence_url_logging() -> None:
     its loggers are set to WARNING and get a redacting filter (filters do not propagate to
     child loggers, so each known one gets it).
     """
-    for name in ("urllib3", "urllib3.connectionpool", "urllib3.util.retry", "requests",
-                 "givernylocal"):
+    for name in (
+        "urllib3",
+        "urllib3.connectionpool",
+        "urllib3.util.retry",
+        "requests",
+        "givernylocal",
+    ):
         lg = logging.getLogger(name)
         if lg.level < logging.WARNING:
             lg.setLevel(logging.WARNING)

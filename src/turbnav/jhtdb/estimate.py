@@ -1,4 +1,5 @@
 """Cost of a JHTDB configuration before anything runs: points, requests and time at given rates."""
+
 from __future__ import annotations
 
 import math
@@ -28,14 +29,21 @@ def estimate(config: dict, rates=None) -> dict:
         s = [cut.get("stride", 1)] * 3 + [cut.get("t_stride", 1)]
         n = strided_lengths(r, s)
         pts = int(n[0] * n[1] * n[2] * n[3])
-        out.update(mode="cutout", points=pts,
-                   requests=len(plan_requests(r, s, cut.get("max_points_per_request", 200 ** 3))),
-                   bytes=pts * 12)
+        out.update(
+            mode="cutout",
+            points=pts,
+            requests=len(plan_requests(r, s, cut.get("max_points_per_request", 200**3))),
+            bytes=pts * 12,
+        )
     else:
         card = card_from_constants(block)
         sw, loc = config["swimmers"], config["local"]
         dt_ctrl = sw["dt_ctrl_tau_eta"] * card["tau_eta"]
-        T = card["duration"] if sw.get("duration_tau_eta") is None else sw["duration_tau_eta"] * card["tau_eta"]
+        T = (
+            card["duration"]
+            if sw.get("duration_tau_eta") is None
+            else sw["duration_tau_eta"] * card["tau_eta"]
+        )
         n_ctrl = int(math.floor(T / dt_ctrl * (1.0 + 1e-9)))
         runs_per_speed = 1 + len(loc["theta_c_deg"]) + len(loc["tau_surf_tau_eta"])
         n_speeds = len(loc["v_s"])
@@ -47,15 +55,24 @@ def estimate(config: dict, rates=None) -> dict:
         else:
             jobs, per_job = n_speeds, swimmers_per_speed
         batches = math.ceil(per_job / int(block["max_points"]))
-        out.update(mode="points", speeds=n_speeds, runs=n_speeds * runs_per_speed,
-                   swimmers_per_speed=swimmers_per_speed, lockstep=block["lockstep"],
-                   jobs=jobs, swimmers_per_job=per_job, control_times=n_ctrl + 1,
-                   dt_ctrl=dt_ctrl, duration=T, positions=positions,
-                   points=positions * per_batch,
-                   requests=jobs * (n_ctrl + 1) * batches * per_batch,
-                   bytes=positions * 4 * (3 + 9) * (per_batch // 2),
-                   # the job holds its runs' records: float64 positions + float32 v, n_z
-                   job_memory_bytes=per_job * (n_ctrl + 1) * (3 * 8 + 4 * 4))
+        out.update(
+            mode="points",
+            speeds=n_speeds,
+            runs=n_speeds * runs_per_speed,
+            swimmers_per_speed=swimmers_per_speed,
+            lockstep=block["lockstep"],
+            jobs=jobs,
+            swimmers_per_job=per_job,
+            control_times=n_ctrl + 1,
+            dt_ctrl=dt_ctrl,
+            duration=T,
+            positions=positions,
+            points=positions * per_batch,
+            requests=jobs * (n_ctrl + 1) * batches * per_batch,
+            bytes=positions * 4 * (3 + 9) * (per_batch // 2),
+            # the job holds its runs' records: float64 positions + float32 v, n_z
+            job_memory_bytes=per_job * (n_ctrl + 1) * (3 * 8 + 4 * 4),
+        )
     out["seconds"] = {r: out["points"] / r for r in rates}
     return out
 
@@ -73,19 +90,28 @@ def _human(s: float) -> str:
 def format_estimate(e: dict) -> str:
     lines = [f"JHTDB {e['dataset']}, {e['mode']} mode"]
     if e["mode"] == "points":
-        lines.append(f"  {e['runs']} runs ({e['speeds']} speeds x "
-                     f"{e['runs'] // e['speeds']} strategies/parameters) in {e['jobs']} lockstep "
-                     f"job(s) (lockstep: {e['lockstep']}) of {e['swimmers_per_job']} swimmers")
-        lines.append(f"  {e['control_times']} control times (dt_ctrl {e['dt_ctrl']:.6g}, "
-                     f"duration {e['duration']:.6g}, simulation units)")
-        lines.append(f"  {e['positions']:.4g} sampled positions -> {e['points']:.4g} point "
-                     f"queries (velocity + gradient) in {e['requests']:.4g} requests, "
-                     f"{e['bytes'] / 1e9:.3g} GB of answers in the cache")
-        lines.append(f"  trajectory records held per lockstep job: "
-                     f"{e['job_memory_bytes'] / 1e9:.3g} GB")
+        lines.append(
+            f"  {e['runs']} runs ({e['speeds']} speeds x "
+            f"{e['runs'] // e['speeds']} strategies/parameters) in {e['jobs']} lockstep "
+            f"job(s) (lockstep: {e['lockstep']}) of {e['swimmers_per_job']} swimmers"
+        )
+        lines.append(
+            f"  {e['control_times']} control times (dt_ctrl {e['dt_ctrl']:.6g}, "
+            f"duration {e['duration']:.6g}, simulation units)"
+        )
+        lines.append(
+            f"  {e['positions']:.4g} sampled positions -> {e['points']:.4g} point "
+            f"queries (velocity + gradient) in {e['requests']:.4g} requests, "
+            f"{e['bytes'] / 1e9:.3g} GB of answers in the cache"
+        )
+        lines.append(
+            f"  trajectory records held per lockstep job: {e['job_memory_bytes'] / 1e9:.3g} GB"
+        )
     else:
-        lines.append(f"  {e['points']:.4g} grid points in {e['requests']} requests, "
-                     f"{e['bytes'] / 1e9:.3g} GB")
+        lines.append(
+            f"  {e['points']:.4g} grid points in {e['requests']} requests, "
+            f"{e['bytes'] / 1e9:.3g} GB"
+        )
     for r, s in e["seconds"].items():
         lines.append(f"  at {r:>8g} points/s: {_human(s)}")
     return "\n".join(lines)

@@ -28,6 +28,7 @@ raised the way the client raises them: inside an ``except HTTPError`` block, so 
 context carries the URL with the token. Every call also logs its URL (with the token) at
 DEBUG on ``urllib3.connectionpool``, as urllib3 does.
 """
+
 # ruff: noqa: TRY002  (bare Exception on purpose: the real client raises exactly these)
 from __future__ import annotations
 
@@ -58,19 +59,31 @@ class FakeCube:
         self.output_path = output_path
         self.auth_token = auth_token
         self.json_url = json_url
-        self.metadata = {"constants": {"max_data_points": MAX_DATA_POINTS,
-                                       "pyJHTDB_testing_token": TESTING_TOKEN,
-                                       "missing_value_placeholder": MISSING,
-                                       "max_local_cutout_size": 3072.0,
-                                       "bytes_per_datapoint": 4}}
+        self.metadata = {
+            "constants": {
+                "max_data_points": MAX_DATA_POINTS,
+                "pyJHTDB_testing_token": TESTING_TOKEN,
+                "missing_value_placeholder": MISSING,
+                "max_local_cutout_size": 3072.0,
+                "bytes_per_datapoint": 4,
+            }
+        }
 
 
 class FakeGiverny:
     """Offline stand-in for ``givernylocal.turbulence_toolkit`` (see module docstring)."""
 
-    def __init__(self, flow: ModeFlow, *, dataset: str = "isotropic1024coarse",
-                 t_range=(0.0, 10.056), dt_frame: float = 0.002, n: int = 1024,
-                 time_steps: int = 5024, valid_tokens=None):
+    def __init__(
+        self,
+        flow: ModeFlow,
+        *,
+        dataset: str = "isotropic1024coarse",
+        t_range=(0.0, 10.056),
+        dt_frame: float = 0.002,
+        n: int = 1024,
+        time_steps: int = 5024,
+        valid_tokens=None,
+    ):
         self.flow = flow
         self.dataset = dataset
         self.t_range = (float(t_range[0]), float(t_range[1]))
@@ -79,7 +92,7 @@ class FakeGiverny:
         self.time_steps = int(time_steps)
         self.valid_tokens = None if valid_tokens is None else set(valid_tokens)
         self.script: list = []
-        self.calls: list[dict] = []      # every getData/getCutout call, answered or not
+        self.calls: list[dict] = []  # every getData/getCutout call, answered or not
         self.answered = 0
         self.cubes = 0
 
@@ -93,15 +106,19 @@ class FakeGiverny:
             raise requests.exceptions.ConnectionError(
                 f"HTTPSConnectionPool(host='{_HOST}', port=443): Max retries exceeded with url: "
                 f"{url} (Caused by NewConnectionError('Failed to establish a new connection: "
-                "[Errno 111] Connection refused'))")
+                "[Errno 111] Connection refused'))"
+            )
         if kind == "timeout":
             raise requests.exceptions.ReadTimeout(
-                f"HTTPSConnectionPool(host='{_HOST}', port=443): Read timed out. (url: {url})")
+                f"HTTPSConnectionPool(host='{_HOST}', port=443): Read timed out. (url: {url})"
+            )
         if kind == "unfilled":
             raise Exception("result was not filled correctly")
         code = int(kind)
         try:
-            raise requests.exceptions.HTTPError(f"{code} Server Error: for url: https://{_HOST}{url}")
+            raise requests.exceptions.HTTPError(
+                f"{code} Server Error: for url: https://{_HOST}{url}"
+            )
         except requests.exceptions.HTTPError:
             if code == 401:
                 # the real client raises bare, chained exceptions: mimic it (no "from")
@@ -110,8 +127,9 @@ class FakeGiverny:
 
     def _before_call(self, cube, url, record):
         self.calls.append(record)
-        _log.debug('%s://%s:%s "%s %s %s" %s %s', "https", _HOST, 443, "POST", url, "HTTP/1.1",
-                   200, None)
+        _log.debug(
+            '%s://%s:%s "%s %s %s" %s %s', "https", _HOST, 443, "POST", url, "HTTP/1.1", 200, None
+        )
         if self.script:
             kind = self.script.pop(0)
             if kind is not None:
@@ -120,57 +138,100 @@ class FakeGiverny:
             self._fail("401", url, cube.auth_token)
 
     # -- the client's functions ------------------------------------------------------------
-    def turb_dataset(self, dataset_title="", output_path="", auth_token="",
-                     json_url="https://raw.githubusercontent.com/sciserver/giverny/refs/heads/main/metadata/configs/jhtdb_config.json"):
+    def turb_dataset(
+        self,
+        dataset_title="",
+        output_path="",
+        auth_token="",
+        json_url="https://raw.githubusercontent.com/sciserver/giverny/refs/heads/main/metadata/configs/jhtdb_config.json",
+    ):
         if dataset_title != self.dataset:
-            raise Exception(f"'{dataset_title}' (case-sensitive) is not a valid dataset title:\n"
-                            f"[{self.dataset}]")
+            raise Exception(
+                f"'{dataset_title}' (case-sensitive) is not a valid dataset title:\n"
+                f"[{self.dataset}]"
+            )
         if output_path.strip() == "":
             raise Exception("output_path cannot be an empty string ('')")
         self.cubes += 1
         return FakeCube(dataset_title, output_path.strip(), auth_token, json_url)
 
-    def getData(self, cube, var, timepoint_original, temporal_method, spatial_method_original,
-                spatial_operator, points, option=[-999.9, -999.9], return_times=False,  # noqa: B006
-                trace_memory=False, verbose=True):
+    def getData(
+        self,
+        cube,
+        var,
+        timepoint_original,
+        temporal_method,
+        spatial_method_original,
+        spatial_operator,
+        points,
+        option=[-999.9, -999.9],  # noqa: B006 (the real client's signature)
+        return_times=False,
+        trace_memory=False,
+        verbose=True,
+    ):
         import pandas as pd
 
         if var != "velocity":
-            raise Exception(f"'{var}' (case-sensitive) is not a valid variable for "
-                            f"('{cube.dataset_title}', 'getdata'):\n[velocity]")
+            raise Exception(
+                f"'{var}' (case-sensitive) is not a valid variable for "
+                f"('{cube.dataset_title}', 'getdata'):\n[velocity]"
+            )
         points = np.asarray(points)
         if points.ndim != 2 or points.shape[1] != 3:
             raise Exception("points must be an (N, 3) array")
         if len(points) > MAX_DATA_POINTS:
-            raise Exception(f"too many points queried, please limit the number of points to "
-                            f"<= {MAX_DATA_POINTS:,}")
+            raise Exception(
+                f"too many points queried, please limit the number of points to "
+                f"<= {MAX_DATA_POINTS:,}"
+            )
         lo, hi = self.t_range
         if timepoint_original < lo or timepoint_original > hi:
-            raise Exception(f"{timepoint_original} is not a valid time for '{cube.dataset_title}': "
-                            f"must be in the inclusive range of [{lo}, {hi}]")
+            raise Exception(
+                f"{timepoint_original} is not a valid time for '{cube.dataset_title}': "
+                f"must be in the inclusive range of [{lo}, {hi}]"
+            )
         ops = {"field": _FIELD, "gradient": _GRAD}
         if spatial_operator not in ops:
-            raise Exception(f"'{spatial_operator}' (case-sensitive) is not a valid interpolation "
-                            f"operator for '{var}':\n{list(ops)}")
+            raise Exception(
+                f"'{spatial_operator}' (case-sensitive) is not a valid interpolation "
+                f"operator for '{var}':\n{list(ops)}"
+            )
         if spatial_method_original not in ops[spatial_operator]:
-            raise Exception(f"'{spatial_method_original}' (case-sensitive) is not a valid spatial "
-                            f"interpolation method for ('{cube.dataset_title}', '{var}', "
-                            f"'{spatial_operator}'):\n{ops[spatial_operator]}")
+            raise Exception(
+                f"'{spatial_method_original}' (case-sensitive) is not a valid spatial "
+                f"interpolation method for ('{cube.dataset_title}', '{var}', "
+                f"'{spatial_operator}'):\n{ops[spatial_operator]}"
+            )
         if temporal_method not in _TEMPORAL:
-            raise Exception(f"'{temporal_method}' (case-sensitive) is not a valid temporal "
-                            f"interpolation method for ('{cube.dataset_title}', '{var}'):\n"
-                            f"{_TEMPORAL}")
+            raise Exception(
+                f"'{temporal_method}' (case-sensitive) is not a valid temporal "
+                f"interpolation method for ('{cube.dataset_title}', '{var}'):\n"
+                f"{_TEMPORAL}"
+            )
         if cube.auth_token == TESTING_TOKEN and len(points) > 4096:
-            raise Exception(f"too many points requested for the testing authorization token: "
-                            f"{len(points)} > 4096")
+            raise Exception(
+                f"too many points requested for the testing authorization token: "
+                f"{len(points)} > 4096"
+            )
         sint = spatial_method_original  # the client sends the method as given, the operator apart
-        url = (f"/turbulence-svc/values?authToken={cube.auth_token}&dataset={cube.dataset_title}"
-               f"&function=GetVariable&var={var}&t={timepoint_original}&sint={sint}"
-               f"&sop={spatial_operator}&tint={temporal_method}&timepoint_end={option[0]}"
-               f"&delta_t={option[1]}")
-        self._before_call(cube, url, {"fn": "getData", "t": float(timepoint_original),
-                                      "tint": temporal_method, "sint": sint, "sop": spatial_operator,
-                                      "n": len(points)})
+        url = (
+            f"/turbulence-svc/values?authToken={cube.auth_token}&dataset={cube.dataset_title}"
+            f"&function=GetVariable&var={var}&t={timepoint_original}&sint={sint}"
+            f"&sop={spatial_operator}&tint={temporal_method}&timepoint_end={option[0]}"
+            f"&delta_t={option[1]}"
+        )
+        self._before_call(
+            cube,
+            url,
+            {
+                "fn": "getData",
+                "t": float(timepoint_original),
+                "tint": temporal_method,
+                "sint": sint,
+                "sop": spatial_operator,
+                "n": len(points),
+            },
+        )
         # the service sees the points as the client formats them ("%.8f")
         text = "\n".join(["\t".join(["%.8f" % c for c in p]) for p in points])  # noqa: UP031
         wire = np.array([[float(c) for c in line.split("\t")] for line in text.split("\n")])
@@ -192,14 +253,17 @@ class FakeGiverny:
         results = [df]
         return (results, np.array([timepoint_original])) if return_times else results
 
-    def getCutout(self, cube, var, xyzt_axes_ranges_original, xyzt_strides, trace_memory=False,
-                  verbose=True):
+    def getCutout(
+        self, cube, var, xyzt_axes_ranges_original, xyzt_strides, trace_memory=False, verbose=True
+    ):
         import xarray as xr
 
         r = np.asarray(xyzt_axes_ranges_original)
         s = np.asarray(xyzt_strides)
         if r.shape != (4, 2) or r.dtype not in (np.int32, np.int64):
-            raise Exception("all axis range values, [minimum, maximum], should be specified as integers")
+            raise Exception(
+                "all axis range values, [minimum, maximum], should be specified as integers"
+            )
         for st in s:
             if type(st) not in (np.int32, np.int64) or st < 1:
                 raise Exception(f"stride, {st}, is not an integer value >= 1")
@@ -207,28 +271,37 @@ class FakeGiverny:
             raise Exception(f"'{var}' (case-sensitive) is not a valid variable")
         ts, te = int(r[3, 0]), int(r[3, 1])
         if ts > te or ts < 1 or te > self.time_steps:
-            raise Exception(f"'t_range', [{ts}, {te}], is not a valid time range for "
-                            f"'{cube.dataset_title}': all times must be in the inclusive range of "
-                            f"[1, {self.time_steps}]")
+            raise Exception(
+                f"'t_range', [{ts}, {te}], is not a valid time range for "
+                f"'{cube.dataset_title}': all times must be in the inclusive range of "
+                f"[1, {self.time_steps}]"
+            )
         lengths = r[:3, 1] - r[:3, 0] + 1
         if np.any(lengths < 1):
             raise Exception("axis range is not correctly specified as [minimum, maximum]")
         num_times = (te - ts) // int(s[3]) + 1
         num_datapoints = int(np.prod(lengths)) * num_times
         if cube.auth_token == TESTING_TOKEN and num_datapoints > 4096:
-            raise Exception(f"too many points requested for the testing authorization token: "
-                            f"{num_datapoints} > 4096")
-        if num_datapoints * 4 * 3 / float(1024 ** 2) > 3072.0:
+            raise Exception(
+                f"too many points requested for the testing authorization token: "
+                f"{num_datapoints} > 4096"
+            )
+        if num_datapoints * 4 * 3 / float(1024**2) > 3072.0:
             raise ValueError("max local cutout size, 3072.0 MB, exceeded.")
-        url = (f"/turbulence-svc/cutout/api/local?token={cube.auth_token}&function={var}"
-               f"&dataset={cube.dataset_title}&xs={r[0, 0]}&xe={r[0, 1]}&ys={r[1, 0]}"
-               f"&ye={r[1, 1]}&zs={r[2, 0]}&ze={r[2, 1]}&ts={ts}&te={te}")
-        self._before_call(cube, url, {"fn": "getCutout", "ranges": r.tolist(),
-                                      "strides": s.tolist()})
+        url = (
+            f"/turbulence-svc/cutout/api/local?token={cube.auth_token}&function={var}"
+            f"&dataset={cube.dataset_title}&xs={r[0, 0]}&xe={r[0, 1]}&ys={r[1, 0]}"
+            f"&ye={r[1, 1]}&zs={r[2, 0]}&ze={r[2, 1]}&ts={ts}&te={te}"
+        )
+        self._before_call(
+            cube, url, {"fn": "getCutout", "ranges": r.tolist(), "strides": s.tolist()}
+        )
         dx = 2 * math.pi / self.n
         idx = [np.arange(r[a, 0], r[a, 1] + 1, s[a]) for a in range(3)]
-        coords = {name: (np.asarray(idx[a], dtype=np.float64) - 1.0) * dx
-                  for a, name in enumerate(("xcoor", "ycoor", "zcoor"))}
+        coords = {
+            name: (np.asarray(idx[a], dtype=np.float64) - 1.0) * dx
+            for a, name in enumerate(("xcoor", "ycoor", "zcoor"))
+        }
         Z, Y, X = np.meshgrid(coords["zcoor"], coords["ycoor"], coords["xcoor"], indexing="ij")
         data_vars = {}
         for ti in range(ts, te + 1, int(s[3])):
@@ -236,12 +309,26 @@ class FakeGiverny:
             u, _ = self.flow.evaluate(t, X.ravel(), Y.ravel(), Z.ravel(), want_grad=False)
             arr = np.asarray(u.T.reshape(Z.shape + (3,)), dtype="f")
             data_vars[f"{var}_{str(ti).zfill(4)}"] = xr.DataArray(
-                data=arr, dims=["zcoor", "ycoor", "xcoor", "values"])
+                data=arr, dims=["zcoor", "ycoor", "xcoor", "values"]
+            )
         self.answered += 1
-        return xr.Dataset(data_vars=data_vars, coords=coords,
-                          attrs={"dataset": cube.dataset_title, "t_start": ts, "t_end": te,
-                                 "t_step": int(s[3]), "x_start": int(r[0, 0]),
-                                 "y_start": int(r[1, 0]), "z_start": int(r[2, 0]),
-                                 "x_end": int(r[0, 1]), "y_end": int(r[1, 1]),
-                                 "z_end": int(r[2, 1]), "x_step": int(s[0]), "y_step": int(s[1]),
-                                 "z_step": int(s[2]), "filterWidth": 1})
+        return xr.Dataset(
+            data_vars=data_vars,
+            coords=coords,
+            attrs={
+                "dataset": cube.dataset_title,
+                "t_start": ts,
+                "t_end": te,
+                "t_step": int(s[3]),
+                "x_start": int(r[0, 0]),
+                "y_start": int(r[1, 0]),
+                "z_start": int(r[2, 0]),
+                "x_end": int(r[0, 1]),
+                "y_end": int(r[1, 1]),
+                "z_end": int(r[2, 1]),
+                "x_step": int(s[0]),
+                "y_step": int(s[1]),
+                "z_step": int(s[2]),
+                "filterWidth": 1,
+            },
+        )

@@ -21,6 +21,7 @@ There is no kernel-level evaluation: every evaluation is a network round trip, s
 in this flow use the paper's sampling mode through :mod:`turbnav.jhtdb.driver`, and
 ``kernel_args`` raises.
 """
+
 from __future__ import annotations
 
 import math
@@ -58,19 +59,33 @@ class JHTDBFlow(Flow):
 
     _range_name = "the JHTDB dataset's time range"
 
-    def __init__(self, service: JHTDBService, cache: AnswerCache | None = None, *,
-                 velocity_method: str = "lag4", gradient_method: str = "fd4lag4",
-                 time_method: str = "pchip", t_range=(0.0, 10.056), dt_frame: float = 0.002,
-                 box_size: float = 2 * math.pi, max_points: int = 2_000_000):
+    def __init__(
+        self,
+        service: JHTDBService,
+        cache: AnswerCache | None = None,
+        *,
+        velocity_method: str = "lag4",
+        gradient_method: str = "fd4lag4",
+        time_method: str = "pchip",
+        t_range=(0.0, 10.056),
+        dt_frame: float = 0.002,
+        box_size: float = 2 * math.pi,
+        max_points: int = 2_000_000,
+    ):
         if velocity_method not in VELOCITY_METHODS:
-            raise ValueError(f"flow.jhtdb.velocity_method {velocity_method!r}: allowed "
-                             f"{', '.join(VELOCITY_METHODS)}")
+            raise ValueError(
+                f"flow.jhtdb.velocity_method {velocity_method!r}: allowed "
+                f"{', '.join(VELOCITY_METHODS)}"
+            )
         if gradient_method not in GRADIENT_METHODS:
-            raise ValueError(f"flow.jhtdb.gradient_method {gradient_method!r}: allowed "
-                             f"{', '.join(GRADIENT_METHODS)}")
+            raise ValueError(
+                f"flow.jhtdb.gradient_method {gradient_method!r}: allowed "
+                f"{', '.join(GRADIENT_METHODS)}"
+            )
         if time_method not in TIME_METHODS:
-            raise ValueError(f"flow.jhtdb.time_method {time_method!r}: allowed "
-                             f"{', '.join(TIME_METHODS)}")
+            raise ValueError(
+                f"flow.jhtdb.time_method {time_method!r}: allowed {', '.join(TIME_METHODS)}"
+            )
         if not (isinstance(max_points, (int, np.integer)) and max_points >= 1):
             raise ValueError(f"flow.jhtdb.max_points must be an integer >= 1, got {max_points!r}")
         self.service = service
@@ -97,7 +112,8 @@ class JHTDBFlow(Flow):
     def kernel_args(self, t_start: float, t_end: float):
         raise NotImplementedError(
             "JHTDBFlow has no kernel-level evaluation (every evaluation is a network request); "
-            "run swimmers with sampling 'paper' through turbnav.jhtdb.driver")
+            "run swimmers with sampling 'paper' through turbnav.jhtdb.driver"
+        )
 
     # -- request planning ----------------------------------------------------------------
     def query_times(self, t: float) -> list[tuple[float, str, float]]:
@@ -114,8 +130,10 @@ class JHTDBFlow(Flow):
             return [(lo + j * self.dt_frame, "none", 1.0)]
         if w >= 1.0 - 1e-9:
             return [(lo + (j + 1) * self.dt_frame, "none", 1.0)]
-        return [(lo + j * self.dt_frame, "none", 1.0 - w),
-                (lo + (j + 1) * self.dt_frame, "none", w)]
+        return [
+            (lo + j * self.dt_frame, "none", 1.0 - w),
+            (lo + (j + 1) * self.dt_frame, "none", w),
+        ]
 
     def requests_per_batch(self, want_grad: bool = True) -> int:
         """Requests per batch of points at a generic time (2 or 4 with gradients)."""
@@ -123,15 +141,22 @@ class JHTDBFlow(Flow):
 
     def wrap(self, x, y, z) -> np.ndarray:
         """Points (N, 3) wrapped into [0, L)."""
-        p = np.stack([np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64),
-                      np.asarray(z, dtype=np.float64)], axis=1)
+        p = np.stack(
+            [
+                np.asarray(x, dtype=np.float64),
+                np.asarray(y, dtype=np.float64),
+                np.asarray(z, dtype=np.float64),
+            ],
+            axis=1,
+        )
         p = np.mod(p, self._L)
         p[p >= self._L] = 0.0  # mod of a tiny negative number can round to L
         return p
 
     # -- fetching --------------------------------------------------------------------------
-    def _fetch(self, operator: str, method: str, tq: float, tmeth: str, pts: np.ndarray,
-               columns) -> np.ndarray:
+    def _fetch(
+        self, operator: str, method: str, tq: float, tmeth: str, pts: np.ndarray, columns
+    ) -> np.ndarray:
         """One batch through the cache; on ServiceUnavailable split it in halves and retry."""
         key, desc = request_key(self.service.dataset, "velocity", operator, method, tmeth, tq, pts)
         hit = self.cache.get(key)
@@ -144,8 +169,12 @@ class JHTDBFlow(Flow):
             if pts.shape[0] <= max(1, self.service.retry.min_split_points):
                 raise
             h = pts.shape[0] // 2
-            vals = np.concatenate([self._fetch(operator, method, tq, tmeth, pts[:h], columns),
-                                   self._fetch(operator, method, tq, tmeth, pts[h:], columns)])
+            vals = np.concatenate(
+                [
+                    self._fetch(operator, method, tq, tmeth, pts[:h], columns),
+                    self._fetch(operator, method, tq, tmeth, pts[h:], columns),
+                ]
+            )
         self.fetch_seconds += _time.perf_counter() - t0
         self.cache.put(key, desc, vals)
         self.batches_fetched += 1
@@ -155,8 +184,10 @@ class JHTDBFlow(Flow):
     def _quantity(self, operator, method, columns, t, pts):
         out = None
         for tq, tmeth, w in self.query_times(t):
-            parts = [self._fetch(operator, method, tq, tmeth, pts[a:a + self.max_points], columns)
-                     for a in range(0, pts.shape[0], self.max_points)]
+            parts = [
+                self._fetch(operator, method, tq, tmeth, pts[a : a + self.max_points], columns)
+                for a in range(0, pts.shape[0], self.max_points)
+            ]
             v = np.concatenate(parts).astype(np.float64)
             out = w * v if out is None else out + w * v
         return out
@@ -173,14 +204,16 @@ class JHTDBFlow(Flow):
         for it, tv in enumerate(times):
             sel = np.nonzero(inv == it)[0]
             p = pts[sel]
-            u[:, sel] = self._quantity("field", self.velocity_method, VELOCITY_COLUMNS,
-                                       float(tv), p).T
+            u[:, sel] = self._quantity(
+                "field", self.velocity_method, VELOCITY_COLUMNS, float(tv), p
+            ).T
             if want_grad:
-                g = self._quantity("gradient", self.gradient_method, GRADIENT_COLUMNS,
-                                   float(tv), p)
+                g = self._quantity("gradient", self.gradient_method, GRADIENT_COLUMNS, float(tv), p)
                 A[:, :, sel] = g.reshape(-1, 3, 3).transpose(1, 2, 0)
         return u, A
 
     def __repr__(self) -> str:
-        return (f"JHTDBFlow({self.service.dataset!r}, {self.velocity_method}/"
-                f"{self.gradient_method}, time {self.time_method})")
+        return (
+            f"JHTDBFlow({self.service.dataset!r}, {self.velocity_method}/"
+            f"{self.gradient_method}, time {self.time_method})"
+        )

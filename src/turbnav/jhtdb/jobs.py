@@ -1,4 +1,5 @@
 """The JHTDB workflow jobs as library calls (the Snakemake scripts only unpack arguments)."""
+
 from __future__ import annotations
 
 import json
@@ -40,8 +41,16 @@ def card_job(config: dict, out_json) -> dict:
     return card
 
 
-def speed_job(config: dict, outputs, cache_path, client=None, environ=None,
-              progress=True, log=print, **service_kw) -> list:
+def speed_job(
+    config: dict,
+    outputs,
+    cache_path,
+    client=None,
+    environ=None,
+    progress=True,
+    log=print,
+    **service_kw,
+) -> list:
     """Local runs in lockstep through one :class:`JHTDBFlow`: every control time is one
     batched query for all their swimmers (the workflow groups one speed, or all speeds).
 
@@ -60,31 +69,50 @@ def speed_job(config: dict, outputs, cache_path, client=None, environ=None,
     specs = []
     for p in outputs:
         vs, strategy, param = parse_run_path(p)
-        specs.append(RunSpec(strategy=strategy, v_s=vs, param=param,
-                             n_swimmers=sw["n_swimmers"], seed=sw["seed"],
-                             dt_ctrl_tau_eta=sw["dt_ctrl_tau_eta"], substeps=sw["substeps"],
-                             sampling=sw["sampling"], duration_tau_eta=sw.get("duration_tau_eta")))
+        specs.append(
+            RunSpec(
+                strategy=strategy,
+                v_s=vs,
+                param=param,
+                n_swimmers=sw["n_swimmers"],
+                seed=sw["seed"],
+                dt_ctrl_tau_eta=sw["dt_ctrl_tau_eta"],
+                substeps=sw["substeps"],
+                sampling=sw["sampling"],
+                duration_tau_eta=sw.get("duration_tau_eta"),
+            )
+        )
     dss = run_speed_group(flow, card, specs, progress=progress)
     for ds, p in zip(dss, outputs):
-        ds.attrs["flow_source"] = (f"FAKE offline double of jhtdb:{block['dataset']} (analytic "
-                                   "flow, flow.jhtdb.fake_client)" if block["fake_client"]
-                                   and client is None else f"jhtdb:{block['dataset']}")
-        ds.attrs["jhtdb_query"] = json.dumps({"velocity_method": block["velocity_method"],
-                                              "gradient_method": block["gradient_method"],
-                                              "time_method": block["time_method"]})
+        ds.attrs["flow_source"] = (
+            f"FAKE offline double of jhtdb:{block['dataset']} (analytic "
+            "flow, flow.jhtdb.fake_client)"
+            if block["fake_client"] and client is None
+            else f"jhtdb:{block['dataset']}"
+        )
+        ds.attrs["jhtdb_query"] = json.dumps(
+            {
+                "velocity_method": block["velocity_method"],
+                "gradient_method": block["gradient_method"],
+                "time_method": block["time_method"],
+            }
+        )
         write_dataset_atomic(ds, p)
     if log:
         st = flow.cache.stats()
         speeds = sorted({sp.v_s for sp in specs})
-        log(f"[jhtdb] v_s {speeds}: {len(specs)} runs, {flow.batches_fetched} batches fetched "
+        log(
+            f"[jhtdb] v_s {speeds}: {len(specs)} runs, {flow.batches_fetched} batches fetched "
             f"({flow.points_fetched} points, {service.requests} client calls, "
-            f"{service.retries} retries); cache: {st['answers']} answers, {st['hits']} hits")
+            f"{service.retries} retries); cache: {st['answers']} answers, {st['hits']} hits"
+        )
     flow.cache.close()
     return dss
 
 
-def cutout_job(config: dict, store_path, parts_dir, client=None, environ=None, log=print,
-               **service_kw) -> dict:
+def cutout_job(
+    config: dict, store_path, parts_dir, client=None, environ=None, log=print, **service_kw
+) -> dict:
     from .cutout import download_cutout
 
     block = jhtdb_block(config)
@@ -94,11 +122,20 @@ def cutout_job(config: dict, store_path, parts_dir, client=None, environ=None, l
     except KeyError as e:
         from ..config import ConfigError
 
-        raise ConfigError(f"config key flow.jhtdb.cutout.{e.args[0]}: required in cutout mode "
-                          "([first, last], 1-based inclusive grid / time indices)") from None
+        raise ConfigError(
+            f"config key flow.jhtdb.cutout.{e.args[0]}: required in cutout mode "
+            "([first, last], 1-based inclusive grid / time indices)"
+        ) from None
     strides = [cut.get("stride", 1)] * 3 + [cut.get("t_stride", 1)]
     service = build_service(block, client=client, environ=environ, log=log, **service_kw)
     Path(parts_dir).mkdir(parents=True, exist_ok=True)
-    return download_cutout(service, store_path, ranges, strides, parts_dir, block["constants"],
-                           max_points_per_request=cut.get("max_points_per_request", 200 ** 3),
-                           log=log)
+    return download_cutout(
+        service,
+        store_path,
+        ranges,
+        strides,
+        parts_dir,
+        block["constants"],
+        max_points_per_request=cut.get("max_points_per_request", 200**3),
+        log=log,
+    )

@@ -3,6 +3,7 @@
 Nothing here imports the client at module import; :func:`check_startup` imports it only when
 ``flow.source`` is ``jhtdb``.
 """
+
 from __future__ import annotations
 
 import copy
@@ -27,27 +28,44 @@ __all__ = [
 #: dataset constants of isotropic1024coarse (JHTDB README-isotropic and the values used by
 #: public codes; see docs/readings.md). u_prime is the rms of one component.
 ISOTROPIC1024COARSE = {
-    "nu": 1.85e-4, "u_prime": 0.686, "epsilon": 0.103, "eta": 0.00280, "tau_eta": 0.0424,
-    "taylor_lambda": 0.113, "Re_lambda": 418.0, "integral_length": 1.364, "T_L": 1.99,
-    "T_E": None, "grid_n": 1024, "box_size": 2 * math.pi, "dt_frame": 0.002,
-    "t_start": 0.0, "t_end": 10.056, "time_steps": 5024,
+    "nu": 1.85e-4,
+    "u_prime": 0.686,
+    "epsilon": 0.103,
+    "eta": 0.00280,
+    "tau_eta": 0.0424,
+    "taylor_lambda": 0.113,
+    "Re_lambda": 418.0,
+    "integral_length": 1.364,
+    "T_L": 1.99,
+    "T_E": None,
+    "grid_n": 1024,
+    "box_size": 2 * math.pi,
+    "dt_frame": 0.002,
+    "t_start": 0.0,
+    "t_end": 10.056,
+    "time_steps": 5024,
     # phase-shift dealiasing with truncation at sqrt(2) n / 3 (k_max eta ~ 1.35)
     "k_max": math.sqrt(2.0) * 1024 / 3.0,
 }
 
 DEFAULTS = {
     "dataset": "isotropic1024coarse",
-    "mode": "points",                  # points (JHTDBFlow) | cutout (download into a store)
+    "mode": "points",  # points (JHTDBFlow) | cutout (download into a store)
     "token_env": DEFAULT_TOKEN_ENV,
     "velocity_method": "lag4",
     "gradient_method": "fd4lag4",
     "time_method": "pchip",
     "max_points": 2_000_000,
-    "cache_dir": None,                 # default: results/jhtdb/<flow.name>/
-    "retry": {"max_attempts": 6, "base_delay_s": 2.0, "max_delay_s": 120.0, "jitter": 0.5,
-              "min_split_points": 64},
+    "cache_dir": None,  # default: results/jhtdb/<flow.name>/
+    "retry": {
+        "max_attempts": 6,
+        "base_delay_s": 2.0,
+        "max_delay_s": 120.0,
+        "jitter": 0.5,
+        "min_split_points": 64,
+    },
     "rates_points_per_s": [100, 1000, 10000],
-    "lockstep": "speed",               # speed: one job per speed carries its runs; all: one job
+    "lockstep": "speed",  # speed: one job per speed carries its runs; all: one job
     "constants": ISOTROPIC1024COARSE,
     "cutout": None,
     # tests and offline demos only: answers come from an analytic flow (turbnav.jhtdb.fake),
@@ -83,15 +101,29 @@ def card_from_constants(block: dict) -> dict:
     T_E = float("nan") if c.get("T_E") is None else float(c["T_E"])
     return {
         "source": f"jhtdb:{block['dataset']} (dataset constants, not computed)",
-        "u_rms": u_rms, "u_prime": c["u_prime"], "epsilon": c["epsilon"], "eta": c["eta"],
-        "tau_eta": c["tau_eta"], "u_eta": c["eta"] / c["tau_eta"],
-        "taylor_lambda": c["taylor_lambda"], "Re_lambda": c["Re_lambda"],
-        "integral_length": c["integral_length"], "T_L": c["T_L"], "T_E": T_E,
-        "T_E_tau_eta": T_E / c["tau_eta"], "nu": c["nu"], "box_size": c["box_size"],
-        "grid_n": c["grid_n"], "k_max": c["k_max"], "k_max_eta": c["k_max"] * c["eta"],
-        "L_box_over_eta": c["box_size"] / c["eta"], "duration": duration,
-        "duration_tau_eta": duration / c["tau_eta"], "duration_T_L": duration / c["T_L"],
-        "frame_interval": c["dt_frame"], "frame_interval_tau_eta": c["dt_frame"] / c["tau_eta"],
+        "u_rms": u_rms,
+        "u_prime": c["u_prime"],
+        "epsilon": c["epsilon"],
+        "eta": c["eta"],
+        "tau_eta": c["tau_eta"],
+        "u_eta": c["eta"] / c["tau_eta"],
+        "taylor_lambda": c["taylor_lambda"],
+        "Re_lambda": c["Re_lambda"],
+        "integral_length": c["integral_length"],
+        "T_L": c["T_L"],
+        "T_E": T_E,
+        "T_E_tau_eta": T_E / c["tau_eta"],
+        "nu": c["nu"],
+        "box_size": c["box_size"],
+        "grid_n": c["grid_n"],
+        "k_max": c["k_max"],
+        "k_max_eta": c["k_max"] * c["eta"],
+        "L_box_over_eta": c["box_size"] / c["eta"],
+        "duration": duration,
+        "duration_tau_eta": duration / c["tau_eta"],
+        "duration_T_L": duration / c["T_L"],
+        "frame_interval": c["dt_frame"],
+        "frame_interval_tau_eta": c["dt_frame"] / c["tau_eta"],
         "n_frames": c["time_steps"],
     }
 
@@ -107,26 +139,34 @@ def check_startup(config: dict, environ=None) -> None:
     block = jhtdb_block(config)
     problems = []
     if block["mode"] == "points" and (config.get("swimmers") or {}).get("sampling") != "paper":
-        problems.append("config key swimmers.sampling: must be 'paper' with flow.source 'jhtdb' "
-                        "in point mode (u and A at control times only: every other evaluation "
-                        "would be a network round trip)")
+        problems.append(
+            "config key swimmers.sampling: must be 'paper' with flow.source 'jhtdb' "
+            "in point mode (u and A at control times only: every other evaluation "
+            "would be a network round trip)"
+        )
     if block["mode"] == "points" and (config.get("guided") or {}).get("strategies"):
-        problems.append("config key guided.strategies: guided runs are not available on the "
-                        "JHTDB point-query source yet (turbnav.runs.run_guided samples the flow "
-                        "inside numba kernels, a JHTDBFlow answers only evaluate()); set "
-                        "guided.strategies: [] (config/paper.yaml does) or use "
-                        "flow.jhtdb.mode: cutout")
+        problems.append(
+            "config key guided.strategies: guided runs are not available on the "
+            "JHTDB point-query source yet (turbnav.runs.run_guided samples the flow "
+            "inside numba kernels, a JHTDBFlow answers only evaluate()); set "
+            "guided.strategies: [] (config/paper.yaml does) or use "
+            "flow.jhtdb.mode: cutout"
+        )
     if block["mode"] == "points" and (config.get("swarm") or {}).get("v_s"):
-        problems.append("config key swarm.v_s: swarms are not available on the JHTDB "
-                        "point-query source yet (they sample the flow inside numba kernels); "
-                        "set swarm.v_s: [] (config/paper.yaml does) or use "
-                        "flow.jhtdb.mode: cutout")
+        problems.append(
+            "config key swarm.v_s: swarms are not available on the JHTDB "
+            "point-query source yet (they sample the flow inside numba kernels); "
+            "set swarm.v_s: [] (config/paper.yaml does) or use "
+            "flow.jhtdb.mode: cutout"
+        )
     if block["mode"] == "cutout":
         problems.extend(_cutout_problems(block))
     if not block["fake_client"] and importlib.util.find_spec("givernylocal") is None:
-        problems.append("config key flow.source: 'jhtdb' needs the JHTDB client package "
-                        "'givernylocal', which is not installed; install the extra: "
-                        "pip install -e \".[jhtdb]\"")
+        problems.append(
+            "config key flow.source: 'jhtdb' needs the JHTDB client package "
+            "'givernylocal', which is not installed; install the extra: "
+            'pip install -e ".[jhtdb]"'
+        )
     try:
         read_token(block["token_env"], environ)
     except MissingTokenError as e:
@@ -141,8 +181,11 @@ def _cutout_problems(block: dict) -> list[str]:
     cut = block.get("cutout") or {}
     missing = [k for k in ("x", "y", "z", "t") if k not in cut]
     if missing:
-        return [f"config key flow.jhtdb.cutout.{k}: required in cutout mode ([first, last], "
-                "1-based inclusive index)" for k in missing]
+        return [
+            f"config key flow.jhtdb.cutout.{k}: required in cutout mode ([first, last], "
+            "1-based inclusive index)"
+            for k in missing
+        ]
     r = [cut["x"], cut["y"], cut["z"], cut["t"]]
     s = [cut.get("stride", 1)] * 3 + [cut.get("t_stride", 1)]
     try:
@@ -151,16 +194,20 @@ def _cutout_problems(block: dict) -> list[str]:
         return [str(e)]
     out = []
     if not (n[0] == n[1] == n[2]):
-        out.append(f"config key flow.jhtdb.cutout: the strided sub-box is {n[0]} x {n[1]} x {n[2]}; "
-                   "the flow store needs a cube")
+        out.append(
+            f"config key flow.jhtdb.cutout: the strided sub-box is {n[0]} x {n[1]} x {n[2]}; "
+            "the flow store needs a cube"
+        )
     if n[3] < 2:
         out.append("config key flow.jhtdb.cutout.t: at least two time indices")
     if not is_periodic(r, s, block["constants"]["grid_n"]):
-        out.append("config key flow.jhtdb.cutout: the sub-box does not cover the whole periodic "
-                   f"grid ({block['constants']['grid_n']} points per axis), so swimmers in it would "
-                   "wrap around a box that is not periodic; as the workflow's flow use the whole "
-                   "grid with a stride (x, y, z = [1, 1024], stride 8 gives 128^3), and download "
-                   "sub-boxes (flagged periodic=False) with turbnav.jhtdb.cutout.download_cutout")
+        out.append(
+            "config key flow.jhtdb.cutout: the sub-box does not cover the whole periodic "
+            f"grid ({block['constants']['grid_n']} points per axis), so swimmers in it would "
+            "wrap around a box that is not periodic; as the workflow's flow use the whole "
+            "grid with a stride (x, y, z = [1, 1024], stride 8 gives 128^3), and download "
+            "sub-boxes (flagged periodic=False) with turbnav.jhtdb.cutout.download_cutout"
+        )
     return out
 
 
@@ -171,11 +218,17 @@ def fake_client_for(block: dict):
     from .fake import FakeGiverny
 
     c = block["constants"]
-    modes = random_modes(12, 3, seed=20261214, L=c["box_size"],
-                         amplitude=math.sqrt(3.0) * c["u_prime"], omega=1.0)
-    return FakeGiverny(ModeFlow(modes, c["box_size"]), dataset=block["dataset"],
-                       t_range=(c["t_start"], c["t_end"]), dt_frame=c["dt_frame"],
-                       n=c["grid_n"], time_steps=c["time_steps"])
+    modes = random_modes(
+        12, 3, seed=20261214, L=c["box_size"], amplitude=math.sqrt(3.0) * c["u_prime"], omega=1.0
+    )
+    return FakeGiverny(
+        ModeFlow(modes, c["box_size"]),
+        dataset=block["dataset"],
+        t_range=(c["t_start"], c["t_end"]),
+        dt_frame=c["dt_frame"],
+        n=c["grid_n"],
+        time_steps=c["time_steps"],
+    )
 
 
 def build_service(block: dict, client=None, environ=None, **kw) -> JHTDBService:
@@ -195,10 +248,17 @@ def build_flow(block: dict, service: JHTDBService, cache_path=None):
     from .flow import JHTDBFlow
 
     c = block["constants"]
-    return JHTDBFlow(service, AnswerCache(cache_path), velocity_method=block["velocity_method"],
-                     gradient_method=block["gradient_method"], time_method=block["time_method"],
-                     t_range=(c["t_start"], c["t_end"]), dt_frame=c["dt_frame"],
-                     box_size=c["box_size"], max_points=int(block["max_points"]))
+    return JHTDBFlow(
+        service,
+        AnswerCache(cache_path),
+        velocity_method=block["velocity_method"],
+        gradient_method=block["gradient_method"],
+        time_method=block["time_method"],
+        t_range=(c["t_start"], c["t_end"]),
+        dt_frame=c["dt_frame"],
+        box_size=c["box_size"],
+        max_points=int(block["max_points"]),
+    )
 
 
 def preflight(config: dict, client=None, environ=None, **kw) -> dict:
@@ -212,5 +272,3 @@ def preflight(config: dict, client=None, environ=None, **kw) -> dict:
     service.client  # noqa: B018 - MissingClientError here, before any query
     service.check(t=block["constants"]["t_start"], method=block["velocity_method"])
     return {"dataset": block["dataset"], "ok": True, "requests": service.requests}
-
-
