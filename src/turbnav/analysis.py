@@ -461,6 +461,19 @@ def headline_table(
                         f"swarm {sb['mean']:.3f} at p_target = {sb.p_target:g} vs "
                         f"{gm.strategy} {gm['mean']:.3f}",
                     )
+                    # the same as a share of the guided gain over the baseline: in a flow
+                    # whose baseline is already close to guidance the ratio above says little
+                    bm = float(sb["baseline_mean"])
+                    share = (float(sb["mean"]) - bm) / (float(gm["mean"]) - bm)
+                    rows.append(
+                        {
+                            "quantity": "swarm at v_s = 4: (swarm - baseline) / (guided - baseline)",
+                            "paper": "~0.67 (from the text: 0.75 x 0.4 with a baseline ~0.1)",
+                            "this_run": share,
+                            "se": float("nan"),
+                            "note": f"baseline {bm:.3f}",
+                        }
+                    )
             else:
                 add(
                     5,
