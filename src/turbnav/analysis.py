@@ -182,6 +182,14 @@ def build_target_population(datasets, n_target: int):
     return ds
 
 
+def baseline_stats(optimum: pd.DataFrame, v_s: float) -> tuple[float, float]:
+    """Mean and SE of chi_z of the baseline at ``v_s`` in an optimum table (NaN if absent)."""
+    b = optimum[(optimum["baseline"]) & np.isclose(optimum["v_s"], v_s, rtol=1e-9)]
+    if not len(b):
+        return float("nan"), float("nan")
+    return float(b["mean"].iloc[0]), float(b["se"].iloc[0])
+
+
 def guided_summary(datasets, optimum: pd.DataFrame) -> pd.DataFrame:
     """One row per guided run: chi_z statistics beside the baseline of that speed.
 
@@ -198,9 +206,7 @@ def guided_summary(datasets, optimum: pd.DataFrame) -> pd.DataFrame:
     for ds in datasets:
         st = chi_stats(ds["chi_z"].values)
         v_s = float(ds.attrs["v_s_u_rms"])
-        b = optimum[(optimum["baseline"]) & np.isclose(optimum["v_s"], v_s, rtol=1e-9)]
-        bm = float(b["mean"].iloc[0]) if len(b) else float("nan")
-        bse = float(b["se"].iloc[0]) if len(b) else float("nan")
+        bm, bse = baseline_stats(optimum, v_s)
         mode = ds["mode"].values
         track = mode == MODE_TRACK
         nz = ds["n_z"].values
@@ -285,15 +291,13 @@ def mean_vz_series(ds) -> tuple[np.ndarray, np.ndarray]:
 
 
 def swarm_summary(datasets, optimum: pd.DataFrame) -> pd.DataFrame:
-    """One row per swarm run: chi_z statistics of the whole swarm, of the swimmers that
-    ended as targets and as pursuers, beside the baseline of that speed."""
+    """One row per swarm run: chi_z statistics of the whole swarm beside the baseline of that
+    speed, the difference with its SE, and the time-averaged fraction of targets."""
     rows = []
     for ds in datasets:
         st = chi_stats(ds["chi_z"].values)
         v_s = float(ds.attrs["v_s_u_rms"])
-        b = optimum[(optimum["baseline"]) & np.isclose(optimum["v_s"], v_s, rtol=1e-9)]
-        bm = float(b["mean"].iloc[0]) if len(b) else float("nan")
-        bse = float(b["se"].iloc[0]) if len(b) else float("nan")
+        bm, bse = baseline_stats(optimum, v_s)
         role = ds["role"].values
         rows.append(
             {

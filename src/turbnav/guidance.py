@@ -318,6 +318,18 @@ def smooth_update(prev, new, alpha):
     return prev + alpha * (new - prev)
 
 
+@njit(cache=True)
+def sample_and_smooth(fb, pos, i, t_k, k, row, ubar, alpha):
+    """u and A at swimmer ``i`` at control time ``t_k`` (index ``k``) into ``row[0:12]``,
+    and its smoothed flow velocity ``ubar[:, i]`` updated (set to u at ``k = 0``)."""
+    eval_point(fb, t_k, pos[0, i], pos[1, i], pos[2, i], True, row)
+    for c in range(3):
+        if k == 0:
+            ubar[c, i] = row[c]
+        else:
+            ubar[c, i] = smooth_update(ubar[c, i], row[c], alpha)
+
+
 def smoothing_alpha(dt_ctrl: float, tau_s: float) -> float:
     """Weight of the newest sample for smoothing time ``tau_s`` sampled every ``dt_ctrl``:
     ``1 - exp(-dt_ctrl/tau_s)``; a step input then relaxes as ``exp(-t/tau_s)``."""
@@ -525,12 +537,7 @@ def advance_guided(
         tvb = tvb_all[k]
         for i in prange(n):
             row = ctrl[i]
-            eval_point(fb, t_k, pos[0, i], pos[1, i], pos[2, i], True, row)
-            for c in range(3):
-                if k == 0:
-                    ubar[c, i] = row[c]
-                else:
-                    ubar[c, i] = smooth_update(ubar[c, i], row[c], gp.alpha)
+            sample_and_smooth(fb, pos, i, t_k, k, row, ubar, gp.alpha)
             nb = row[12:15]
             rec4 = rec4_all[i]
             mode = decide(

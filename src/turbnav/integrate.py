@@ -205,15 +205,7 @@ def swimmer_interval(fb, pos, hist, n_hist, i, t_k, t_k1, substeps, v_s, hd, aim
         t = t_k + j * h
         t_next = t_k1 if j == substeps - 1 else t_k + (j + 1) * h
         if reaim and j > 0:
-            s_t = t - t_k
-            px = aim[i, 1] + aim[i, 4] * s_t - x
-            py = aim[i, 2] + aim[i, 5] * s_t - y
-            pz = aim[i, 3] + aim[i, 6] * s_t - z
-            pn = math.sqrt(px * px + py * py + pz * pz)
-            if pn > 0.0:
-                c0 = v_s * px / pn
-                c1 = v_s * py / pn
-                c2 = v_s * pz / pn
+            c0, c1, c2 = _reaimed(aim, i, t - t_k, x, y, z, v_s, c0, c1, c2)
         if j == 0:
             # the control-time sample is u(x_k, t_k) in both modes: no second evaluation
             f0 = row[0]
@@ -288,6 +280,19 @@ def swimmer_interval(fb, pos, hist, n_hist, i, t_k, t_k1, substeps, v_s, hd, aim
 
 
 @njit(cache=True)
+def _reaimed(aim, i, s_t, x, y, z, v_s, c0, c1, c2):
+    """Swimming velocity ``v_s n`` toward the moving aim point ``aim[i, 1:4] + aim[i, 4:7]
+    s_t`` from ``(x, y, z)``; the previous ``(c0, c1, c2)`` if the point is reached."""
+    px = aim[i, 1] + aim[i, 4] * s_t - x
+    py = aim[i, 2] + aim[i, 5] * s_t - y
+    pz = aim[i, 3] + aim[i, 6] * s_t - z
+    pn = math.sqrt(px * px + py * py + pz * pz)
+    if pn > 0.0:
+        return v_s * px / pn, v_s * py / pn, v_s * pz / pn
+    return c0, c1, c2
+
+
+@njit(cache=True)
 def _paper_interval(pos, i, h, substeps, row, c0, c1, c2, v_s, reaim, aim, t_k):
     """Paper sampling: the frozen linear model ``x' = u_k + A_k (x - x_k) + c`` integrated
     exactly, ``y(t + h) = exp(A h) y + h phi(A h) (u_k + c)`` with ``y = x - x_k``, one
@@ -305,15 +310,7 @@ def _paper_interval(pos, i, h, substeps, row, c0, c1, c2, v_s, reaim, aim, t_k):
     y2 = 0.0
     for j in range(substeps):
         if reaim and j > 0:
-            s_t = j * h
-            px = aim[i, 1] + aim[i, 4] * s_t - (xk + y0)
-            py = aim[i, 2] + aim[i, 5] * s_t - (yk + y1)
-            pz = aim[i, 3] + aim[i, 6] * s_t - (zk + y2)
-            pn = math.sqrt(px * px + py * py + pz * pz)
-            if pn > 0.0:
-                c0 = v_s * px / pn
-                c1 = v_s * py / pn
-                c2 = v_s * pz / pn
+            c0, c1, c2 = _reaimed(aim, i, j * h, xk + y0, yk + y1, zk + y2, v_s, c0, c1, c2)
         b0 = h * (row[0] + c0)
         b1 = h * (row[1] + c1)
         b2 = h * (row[2] + c2)

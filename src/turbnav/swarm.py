@@ -26,7 +26,6 @@ import numpy as np
 from numba import njit, prange
 
 from . import strategies as _strat
-from .fields import eval_point
 from .guidance import (
     J_SWARM,
     MODE_BASELINE,
@@ -40,6 +39,7 @@ from .guidance import (
     drive_windows,
     prepare_run,
     record_guided,
+    sample_and_smooth,
     smooth_update,
     wrap_coordinate,
 )
@@ -132,12 +132,7 @@ def advance_swarm(
         t_k1 = t_origin + (k + 1) * dt_ctrl
         for i in prange(n):
             row = ctrl[i]
-            eval_point(fb, t_k, pos[0, i], pos[1, i], pos[2, i], True, row)
-            for c in range(3):
-                if k == 0:
-                    ubar[c, i] = row[c]
-                else:
-                    ubar[c, i] = smooth_update(ubar[c, i], row[c], gp.alpha)
+            sample_and_smooth(fb, pos, i, t_k, k, row, ubar, gp.alpha)
         elect(ubar[2], n_target, role)
         for i in prange(n):
             if role[i] == ROLE_TARGET:
