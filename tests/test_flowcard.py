@@ -163,3 +163,39 @@ def test_column_average_of_uz_closed_form():
     u[:, 0] = 0.7 * np.cos(Z)
     card = flowcard.compute_flow_card(u, np.arange(3) * 0.1, L, 0.01)
     assert card["column_uz_rms_over_u_prime"] == pytest.approx(np.sqrt(1.5), rel=1e-6)
+
+
+def _uz_only_frames(uz_of_t, n=16, nt=41, dt=0.05):
+    """Frames with u = (0, 0, u_z(x, y, t)): solenoidal, and u_z is its own column average."""
+    x = np.arange(n) * (TWO_PI / n)
+    X, Y = np.meshgrid(x, x, indexing="xy")  # (y, x)
+    times = np.arange(nt) * dt
+    frames = np.zeros((nt, 3, n, n, n), np.float32)
+    for it, t in enumerate(times):
+        frames[it, 2] = uz_of_t(X, Y, t)[None, :, :]
+    return frames, times
+
+
+def test_card_gradient_share_of_forced_shells_and_column_persistence():
+    # u_z = A sin(x - w t) + B sin(5 y): grad u_z power A^2/2 in |k| = 1 (forced band
+    # |k| <= 2) and 25 B^2/2 in |k| = 5 -> share of the rms = sqrt(A^2 / (A^2 + 25 B^2))
+    A, B, w = 1.0, 0.3, 2.0
+
+    def uz(X, Y, t):
+        return A * np.sin(X - w * t) + B * np.sin(5 * Y)
+
+    frames, times = _uz_only_frames(uz)
+    card = flowcard.compute_flow_card(frames, times, TWO_PI, 0.05, k_force=2.0)
+    assert card["graduz_rms_share_forced"] == pytest.approx(math.sqrt(A**2 / (A**2 + 25 * B**2)),
+                                                            rel=1e-5)
+    # the column pattern's autocorrelation at fixed (x, y): the steady part B sin(5y) never
+    # decorrelates, the travelling part as cos(w s): R(s) = (A^2 cos(w s) + B^2)/(A^2 + B^2)
+    # (here with A^2 >> B^2 it crosses zero); integral up to its first zero, closed form
+    R = lambda s: (A**2 * np.cos(w * s) + B**2) / (A**2 + B**2)  # noqa: E731
+    s0 = np.arccos(-B**2 / A**2) / w
+    ref = (A**2 * np.sin(w * s0) / w + B**2 * s0) / (A**2 + B**2)
+    assert R(s0) == pytest.approx(0.0, abs=1e-12)
+    assert card["column_persistence_reached_zero"] == 1.0
+    assert card["column_persistence_time"] == pytest.approx(ref, rel=0.02)  # trapezoid, dt
+    assert card["u_rms_over_u_eta"] == pytest.approx(card["u_rms"] / card["u_eta"])
+    assert card["L_over_eta"] == pytest.approx(card["integral_length"] / card["eta"])

@@ -38,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .spectral import frame_statistics
+from .spectral import frame_statistics, gradient_power_split
 
 TWO_PI = 2.0 * math.pi
 
@@ -93,6 +93,7 @@ def compute_flow_card(
     nu: float,
     *,
     k_max: float | None = None,
+    k_force: float = 2.0,
     max_points: int = 8192,
     progress=None,
 ) -> dict:
@@ -103,7 +104,9 @@ def compute_flow_card(
     ``times``: frame times (uniform spacing), ``L``: box side, ``nu``: viscosity. See the module
     docstring for the estimators. Returns a dict of floats plus ``spectrum_k`` /
     ``spectrum_E`` (time-mean shell spectrum, lists) and ``autocorr_lag`` / ``autocorr``
-    (the Eulerian autocorrelation used for T_E, lists).
+    (the Eulerian autocorrelation used for T_E, lists). ``k_force`` (rad per length unit):
+    the forcing band ``|k| <= k_force`` whose share of the rms of grad u_z is reported
+    (``graduz_rms_share_forced``); default 2, the shells JHTDB and the embedded DNS force.
     """
     times = np.asarray(times, dtype=np.float64)
     nt = times.size
@@ -125,7 +128,16 @@ def compute_flow_card(
     sub_shape = first[:, ::stride, ::stride, ::stride].shape
     series = np.empty((nt, int(np.prod(sub_shape))), dtype=np.float32)
 
-    sums = {"mean_u2": 0.0, "epsilon": 0.0, "sum_E_over_k": 0.0, "skewness": 0.0, "column_uz2": 0.0}
+    sums = {
+        "mean_u2": 0.0,
+        "epsilon": 0.0,
+        "sum_E_over_k": 0.0,
+        "skewness": 0.0,
+        "column_uz2": 0.0,
+        "graduz2_forced": 0.0,
+        "graduz2": 0.0,
+    }
+    col_series = None
     E_sum = None
     for it in range(nt):
         u = first if it == 0 else _frame(velocity, it)
@@ -141,7 +153,13 @@ def compute_flow_card(
         # Vertical-column average of u_z (the k_z = 0 part): in a periodic box a swimmer
         # moving up through one column samples it again every box height, so its strength
         # bounds what fast swimmers can gain (see docs/results.md).
-        st["column_uz2"] = float(np.mean(np.mean(u[2], axis=0, dtype=np.float64) ** 2))
+        column = np.mean(u[2], axis=0, dtype=np.float64)
+        st["column_uz2"] = float(np.mean(column**2))
+        st["graduz2_forced"], st["graduz2"] = gradient_power_split(u[2], L, k_force)
+        col_sub = column[::stride, ::stride]
+        if col_series is None:
+            col_series = np.empty((nt, col_sub.size))
+        col_series[it] = col_sub.ravel()
         for key in sums:
             sums[key] += st[key]
         E_sum = st["E"].copy() if E_sum is None else E_sum + st["E"]
@@ -176,9 +194,14 @@ def compute_flow_card(
     if nt > 1:
         R = temporal_autocorrelation(series)
         T_E, T_E_lim, reached = integral_time(R, frame_interval)
+        # persistence of the box columns: integral time of the autocorrelation of the
+        # z-averaged u_z at fixed (x, y) (up to its first zero, or the whole record)
+        R_col = temporal_autocorrelation(col_series)
+        T_col, _, col_reached = integral_time(R_col, frame_interval)
     else:
         R = np.array([1.0])
         T_E, T_E_lim, reached = float("nan"), float("nan"), False
+        T_col, col_reached = float("nan"), False
     duration = float(times[-1] - times[0])
 
     card = {
@@ -201,6 +224,15 @@ def compute_flow_card(
         "k_max_eta": float(k_max) * eta,
         "L_box_over_eta": L / eta,
         "column_uz_rms_over_u_prime": math.sqrt(m["column_uz2"]) / u_prime,
+        "column_persistence_time": T_col,
+        "column_persistence_T_L": T_col / T_L,
+        "column_persistence_reached_zero": 1.0 if col_reached else 0.0,
+        "graduz_rms_share_forced": math.sqrt(m["graduz2_forced"] / m["graduz2"])
+        if m["graduz2"] > 0
+        else float("nan"),
+        "k_force": float(k_force),
+        "u_rms_over_u_eta": u_rms / u_eta,
+        "L_over_eta": L_int / eta,
         "duration": duration,
         "duration_tau_eta": duration / tau_eta,
         "duration_T_L": duration / T_L,

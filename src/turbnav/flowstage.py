@@ -58,7 +58,7 @@ def make_dns_flow(store_path, params, card_json=None, spectrum_stem=None, progre
         frames = VerifiedFrames(
             w._tmp, times=w.times, crcs=[w._crc[i] for i in range(len(w.times))]
         )
-        card = compute_flow_card(frames, w.times, w.box_size, params.nu)
+        card = compute_flow_card(frames, w.times, w.box_size, params.nu, k_force=params.k_force)
         card["spinup_converged"] = bool(meta.get("spinup_converged", True))
         card["integrity"] = {"frames_verified": frames.checked, "checksums": True}
         w.set_attrs(provenance=provenance, flow_card=card)

@@ -72,6 +72,26 @@ def _mode_energy(u: np.ndarray, L: float):
     return e, kmag
 
 
+def gradient_power_split(f, L: float, k_cut: float) -> tuple[float, float]:
+    """``(<|grad f|^2> from modes |k| <= k_cut, <|grad f|^2> from all modes)`` of a periodic
+    scalar field ``f[n, n, n]`` on a box of side ``L`` (``k_cut`` in rad per length unit),
+    exact by Parseval over the real-FFT half spectrum."""
+    f = np.asarray(f, dtype=np.float64)
+    n = f.shape[0]
+    c = np.fft.rfftn(f) / float(n) ** 3
+    m = np.fft.fftfreq(n, 1.0 / n)
+    mx = np.arange(c.shape[2], dtype=np.float64)
+    w = np.full(c.shape[2], 2.0)
+    w[0] = 1.0
+    if n % 2 == 0:
+        w[-1] = 1.0
+    dk = TWO_PI / L
+    k2 = (m[:, None, None] ** 2 + m[None, :, None] ** 2 + mx[None, None, :] ** 2) * dk**2
+    p = w[None, None, :] * (c.real**2 + c.imag**2) * k2
+    low = float(np.sum(p[k2 <= k_cut**2 * (1.0 + 1e-9)]))
+    return low, float(np.sum(p))
+
+
 def energy_spectrum(u, L: float = TWO_PI) -> tuple[np.ndarray, np.ndarray]:
     """Shell-summed kinetic-energy spectrum.
 
