@@ -186,13 +186,14 @@ def test_card_gradient_share_of_forced_shells_and_column_persistence():
 
     frames, times = _uz_only_frames(uz)
     card = flowcard.compute_flow_card(frames, times, TWO_PI, 0.05, k_force=2.0)
-    assert card["graduz_rms_share_forced"] == pytest.approx(math.sqrt(A**2 / (A**2 + 25 * B**2)),
-                                                            rel=1e-5)
+    assert card["graduz_rms_share_forced"] == pytest.approx(
+        math.sqrt(A**2 / (A**2 + 25 * B**2)), rel=1e-5
+    )
     # the column pattern's autocorrelation at fixed (x, y): the steady part B sin(5y) never
     # decorrelates, the travelling part as cos(w s): R(s) = (A^2 cos(w s) + B^2)/(A^2 + B^2)
     # (here with A^2 >> B^2 it crosses zero); integral up to its first zero, closed form
     R = lambda s: (A**2 * np.cos(w * s) + B**2) / (A**2 + B**2)  # noqa: E731
-    s0 = np.arccos(-B**2 / A**2) / w
+    s0 = np.arccos(-(B**2) / A**2) / w
     ref = (A**2 * np.sin(w * s0) / w + B**2 * s0) / (A**2 + B**2)
     assert R(s0) == pytest.approx(0.0, abs=1e-12)
     assert card["column_persistence_reached_zero"] == 1.0
