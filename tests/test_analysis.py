@@ -123,3 +123,27 @@ def test_target_population_refuses_mixed_speeds():
 def test_summary_rows():
     df = summarize_runs([fake_run("up", 0), fake_run("cga", 30, seed=1)])
     assert list(df.strategy) == ["cga", "up"] and (df.n == 50).all()
+
+
+def test_half_split_optimum_is_unbiased_where_max_over_grid_is_not():
+    # six parameters with the same true mean 0.3 and noise 0.3, 200 trajectories each: the
+    # max over the grid is biased upward by about E[max of 6 normals] * 0.3/sqrt(200) = 0.027,
+    # the half-split estimate is unbiased (0.3 within its sampling error over 400 repeats)
+    from turbnav.analysis import half_split_optimum
+
+    rng = np.random.default_rng(0)
+    plain, split = [], []
+    for rep in range(400):
+        chi = {p: 0.3 + 0.3 * rng.normal(size=200) for p in (10, 20, 30, 45, 60, 75)}
+        r = half_split_optimum(chi, seed=rep)
+        plain.append(r["plain_max_mean"])
+        split.append(r["mean"])
+    plain, split = np.array(plain), np.array(split)
+    se_split = split.std(ddof=1) / np.sqrt(split.size)
+    assert abs(split.mean() - 0.3) < 3 * se_split
+    expected_bias = 1.2672 * 0.3 / np.sqrt(200)  # E[max of 6 iid standard normals] = 1.2672
+    assert plain.mean() - 0.3 == pytest.approx(expected_bias, rel=0.15)
+    # with one clearly better parameter both find it
+    chi = {p: 0.3 + 0.3 * rng.normal(size=1000) for p in (10, 20, 30)}
+    chi[20] = chi[20] + 0.2
+    assert half_split_optimum(chi)["param_opt"] == 20

@@ -517,3 +517,33 @@ def table_markdown(df: pd.DataFrame) -> str:
     lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
     lines += ["| " + " | ".join(fmt(r[c]) for c in cols) + " |" for _, r in df.iterrows()]
     return "\n".join(lines) + "\n"
+
+
+def half_split_optimum(chi_by_param: dict, seed=0) -> dict:
+    """Optimum without selection bias: choose the parameter on one half of the swimmers and
+    report its <chi_z> on the other half.
+
+    ``chi_by_param``: ``{param: chi_z array}`` of one strategy at one speed (independent
+    runs). Each run's trajectories are split at random (``seed``) into halves A and B; the
+    parameter with the largest mean on A is chosen and its mean and SE on B are returned,
+    beside the plain max-over-grid mean of all trajectories (biased upward: it picks the
+    parameter whose noise happened to be high) and their difference ``bias_estimate``.
+    """
+    rng = np.random.default_rng(seed)
+    params = sorted(chi_by_param)
+    halves = {}
+    for p in params:
+        chi = np.asarray(chi_by_param[p], dtype=np.float64)
+        perm = rng.permutation(chi.size)
+        halves[p] = (chi[perm[: chi.size // 2]], chi[perm[chi.size // 2 :]])
+    best = max(params, key=lambda p: (halves[p][0].mean(), -params.index(p)))
+    held_out = chi_stats(halves[best][1])
+    plain = max(float(np.mean(chi_by_param[p])) for p in params)
+    return {
+        "param_opt": best,
+        "mean": held_out["mean"],
+        "se": held_out["se"],
+        "n": held_out["n"],
+        "plain_max_mean": plain,
+        "bias_estimate": plain - held_out["mean"],
+    }
