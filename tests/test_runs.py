@@ -176,3 +176,40 @@ def test_guided_run_dataset(flow_and_card, tmp_path):
     table = guided_summary([g, p], optimum)
     assert list(table.strategy) == ["greedy", "pred"]
     assert np.allclose(table["mean"], [g.chi_z.mean(), p.chi_z.mean()])
+
+
+def test_swarm_run_dataset(flow_and_card):
+    from turbnav.analysis import optimum_table, summarize_runs, swarm_summary
+    from turbnav.runs import SwarmRunSpec, run_swarm
+
+    flow, card = flow_and_card
+    card = {**card, "integral_length": 1.0, "T_L": 0.5}
+    runs = [
+        run_ensemble(flow, card, spec(s, p), progress=False)
+        for s, p in (("up", 0), ("cga", 30), ("surf", 1.0))
+    ]
+    optimum = optimum_table(summarize_runs(runs))
+    variant = {
+        "r_track_eta": 4,
+        "image_dz_eta": 100,
+        "aim_margin_eta": 4,
+        "smoothing_tau_eta": 1.0,
+        "n_candidates": 10,
+    }
+    ds = run_swarm(
+        flow,
+        card,
+        SwarmRunSpec(
+            0.5, 0.25, 1.0, "t", variant, n_swimmers=40, seed=11, dt_ctrl_tau_eta=0.5, substeps=4
+        ),
+        optimum,
+        progress=False,
+    )
+    assert ds.sizes == {"trajectory": 40, "time": runs[0].sizes["time"]}
+    assert (ds["role"].values.sum(axis=0) == 10).all() and ds.attrs["n_target"] == 10
+    chi = chi_z(
+        ds.z.values[:, 0], ds.z.values[:, -1], ds.attrs["v_s"], ds.attrs["T"], ds.attrs["u_rms"]
+    )
+    np.testing.assert_allclose(chi, ds.chi_z.values, rtol=0, atol=1e-14)
+    table = swarm_summary([ds], optimum)
+    assert table["p_target"].tolist() == [0.25] and np.isfinite(table["diff"]).all()

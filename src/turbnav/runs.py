@@ -287,28 +287,39 @@ def baseline_of(optimum, v_s: float, units: Units):
     return code, (np.deg2rad(p) if name == "cga" else units.time(p)), name, p
 
 
+def _guided_setup(flow, card, spec, optimum, seed_key):
+    """What a guided or swarm run needs from paper units: ``(units, GuidedParams, baseline
+    (code, param, name, paper param), seed sequence, initial positions, t_start, T)``."""
+    from .guidance import GuidedParams
+
+    units = Units.from_card(card)
+    params = GuidedParams.from_config(
+        spec.variant_params, card, where=f"guided.variants.{spec.variant}"
+    )
+    baseline = baseline_of(optimum, spec.v_s, units)
+    seq = run_seed(spec.seed, seed_key)
+    pos0 = initial_positions(spec.n_swimmers, flow.box_size, seq)
+    t0, T = run_window(flow, spec, units)
+    return units, params, baseline, seq, pos0, t0, T
+
+
 def run_guided(
     flow, card: dict, spec: GuidedRunSpec, targets_ds, optimum, threads=None, progress=True
 ):
     """Integrate one guided ensemble and return its trajectory ``xarray.Dataset``."""
-    from .guidance import GUIDED_NAMES, GuidedParams, TargetPaths, simulate_guided
+    from .guidance import GUIDED_NAMES, TargetPaths, simulate_guided
 
     if spec.strategy not in GUIDED_NAMES:
         raise ValueError(
             f"guided strategy {spec.strategy!r} unknown (allowed: {', '.join(GUIDED_NAMES)})"
         )
-    units = Units.from_card(card)
-    params = GuidedParams.from_config(
-        spec.variant_params, card, where=f"guided.variants.{spec.variant}"
-    )
     targets = TargetPaths.from_dataset(targets_ds)
     tv = float(targets_ds.attrs["v_s_u_rms"])
     if not np.isclose(tv, spec.v_s, rtol=1e-9):
         raise ValueError(f"targets are for v_s = {tv} u_rms, the guided run for {spec.v_s}")
-    code, param, base_name, base_param = baseline_of(optimum, spec.v_s, units)
-    seq = run_seed(spec.seed, spec.seed_key())
-    pos0 = initial_positions(spec.n_swimmers, flow.box_size, seq)
-    t0, T = run_window(flow, spec, units)
+    units, params, (code, param, base_name, base_param), seq, pos0, t0, T = _guided_setup(
+        flow, card, spec, optimum, spec.seed_key()
+    )
     res = simulate_guided(
         flow,
         pos0,
@@ -493,17 +504,11 @@ class SwarmRunSpec:
 def run_swarm(flow, card: dict, spec: SwarmRunSpec, optimum, threads=None, progress=True):
     """Integrate one swarm and return its trajectory ``xarray.Dataset`` (the guided layout
     plus ``role``; ``target`` holds swimmer indices)."""
-    from .guidance import GuidedParams
     from .swarm import ROLE_PURSUER, ROLE_TARGET, simulate_swarm
 
-    units = Units.from_card(card)
-    params = GuidedParams.from_config(
-        spec.variant_params, card, where=f"guided.variants.{spec.variant}"
+    units, params, (code, param, base_name, base_param), seq, pos0, t0, T = _guided_setup(
+        flow, card, spec, optimum, f"vs{fmt_value(spec.v_s)}/swarm"
     )
-    code, param, base_name, base_param = baseline_of(optimum, spec.v_s, units)
-    seq = run_seed(spec.seed, f"vs{fmt_value(spec.v_s)}/swarm")
-    pos0 = initial_positions(spec.n_swimmers, flow.box_size, seq)
-    t0, T = run_window(flow, spec, units)
     res = simulate_swarm(
         flow,
         pos0,
