@@ -1,6 +1,7 @@
 # turbnav: regenerate every figure of "Guided navigation in turbulence" (Qiu & Gustavsson).
 #   snakemake --cores 2                                  # default config (embedded DNS flow)
 #   snakemake --cores 2 --configfile config/smoke.yaml   # tiny end-to-end run (CI)
+#   snakemake --cores 2 --configfile config/ensemble.yaml  # 8 flows: ensemble statistics
 from pathlib import Path
 
 import turbnav
@@ -36,15 +37,17 @@ if config["flow"]["source"] == "jhtdb":
 
 include: "workflow/rules/figures.smk"
 include: "workflow/rules/swarm.smk"
+include: "workflow/rules/ensemble.smk"
 
 
 rule all:
     default_target: True
     input:
-        FLOW_CARD,
+        [card_of(n) for n in FLOWS],
         FIGURES,
-        TARGETS,
-        f"{LOCAL_DIR}/optimum.csv",
-        f"{GUIDED_DIR}/summary.csv",
-        [f"{SWARM_DIR}/summary.csv"] if ALL_SWARM_RUNS else [],
-        [f"results/headline/{FLOW}/headline.csv"] if GUIDED_STRATEGIES else [],
+        [f"{local_dir(n)}/optimum.csv" for n in FLOWS],
+        [f"{target_dir(n)}/vs{vs}.zarr" for n in GUIDED_FLOWS for vs in GUIDED_V_S],
+        [f"{guided_dir(n)}/summary.csv" for n in GUIDED_FLOWS],
+        [f"{swarm_dir(n)}/summary.csv" for n in SWARM_FLOWS],
+        [f"results/headline/{n}/headline.csv" for n in GUIDED_FLOWS],
+        ENSEMBLE_OUTPUTS,

@@ -35,10 +35,11 @@ swimmers:
   duration_tau_eta: null  # null: the whole stored flow
 
 local:
-  v_s: [0.22, 0.44, 0.89, 1.33, 2.0, 3.0, 4.0]          # u_rms
+  # speeds carry their unit: u_rms (3-D rms velocity, the paper's) or u_eta (Kolmogorov)
+  v_s: [0.22 u_rms, 0.44 u_rms, 0.89 u_rms, 1.33 u_rms, 2 u_rms, 3 u_rms, 4 u_rms]
   theta_c_deg: [10, 20, 30, 45, 60, 75]                  # clamped gradient ascent
   tau_surf_tau_eta: [0.25, 0.5, 1.0, 2.0, 4.0, 8.0]     # surfing
-  distributions_at: [0.22, 2.0]                          # Fig. 1 c, d
+  distributions_at: [0.22 u_rms, 2 u_rms]      # Fig. 1 c, d
 
 targets:
   n_target: 1000          # targets per v_s (paper ~1000)
@@ -73,15 +74,15 @@ guided:
       heading: reaim
   figures:
     variant: paper          # drawn in Figs. 3 and 4
-    vz_at: [0.89, 2.0]      # Fig. 3c, d
-    p_chi_at: 2.0           # Fig. 3b
-    stats_at: 0.89          # Fig. 4
+    vz_at: [0.89 u_rms, 2 u_rms]  # Fig. 3c, d
+    p_chi_at: 2 u_rms           # Fig. 3b
+    stats_at: 0.89 u_rms          # Fig. 4
 
 swarm:
-  v_s: [2.0, 4.0]                          # u_rms (paper: 2 and 4)
+  v_s: [2 u_rms, 4 u_rms]                  # paper: 2 and 4
   p_target: [0.1, 0.25, 0.5, 0.75, 0.9, 1.0]   # fraction of targets; 1.0 = all baseline
   T_p_T_E: [1.0, 0.5]                      # prediction horizon in T_E
   variant: paper                           # guided parameters of the pursuers
   j_stay: horizon                          # horizon | remaining (docs/readings.md)
   n_swimmers: null                         # null: swimmers.n_swimmers (paper: 1000)
-  fig5b: {v_s: 4.0, p_target: 0.5, T_p_T_E: 1.0}
+  fig5b: {v_s: 4 u_rms, p_target: 0.5, T_p_T_E: 1.0}

@@ -56,10 +56,11 @@ swimmers:
   duration_tau_eta: null      # the whole dataset, t in [0, 10.056]
 
 local:
-  v_s: [0.22, 0.44, 0.89, 1.33, 2.0, 3.0, 4.0]          # u_rms
+  # speeds carry their unit: u_rms (3-D rms velocity, the paper's) or u_eta (Kolmogorov)
+  v_s: [0.22 u_rms, 0.44 u_rms, 0.89 u_rms, 1.33 u_rms, 2 u_rms, 3 u_rms, 4 u_rms]
   theta_c_deg: [10, 20, 30, 45, 60, 75]
   tau_surf_tau_eta: [0.25, 0.5, 1.0, 2.0, 4.0, 8.0]
-  distributions_at: [0.22, 2.0]
+  distributions_at: [0.22 u_rms, 2.0 u_rms]
 
 targets:
   n_target: 1000

@@ -26,10 +26,10 @@ swimmers:
   duration_tau_eta: null
 
 local:
-  v_s: [0.5, 2.0]
+  v_s: [0.5 u_rms, 2.0 u_rms]
   theta_c_deg: [30, 60]
   tau_surf_tau_eta: [0.5, 2.0]
-  distributions_at: [0.5, 2.0]
+  distributions_at: [0.5 u_rms, 2.0 u_rms]
 
 targets:
   n_target: 20
@@ -44,13 +44,13 @@ guided:
   variants:
     paper: {r_track_eta: 10, image_dz_eta: 100, aim_margin_eta: 10, smoothing_tau_eta: 3.5, n_candidates: 50, heading: reaim}
     rescaled: {r_track_L: 0.0205, image_dz_L_box: 0.0446, aim_margin_L: 0.0205, smoothing_T_L: 0.075, n_candidates: 10, heading: held}
-  figures: {variant: paper, vz_at: [0.5, 2.0], p_chi_at: 2.0, stats_at: 0.5}
+  figures: {variant: paper, vz_at: [0.5 u_rms, 2.0 u_rms], p_chi_at: 2.0 u_rms, stats_at: 0.5 u_rms}
 
 swarm:
-  v_s: [2.0]
+  v_s: [2.0 u_rms]
   p_target: [0.5, 1.0]
   T_p_T_E: [1.0]
   variant: paper
   j_stay: horizon
   n_swimmers: null
-  fig5b: {v_s: 2.0, p_target: 0.5, T_p_T_E: 1.0}
+  fig5b: {v_s: 2.0 u_rms, p_target: 0.5, T_p_T_E: 1.0}

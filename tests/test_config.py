@@ -43,7 +43,7 @@ def test_shipped_configs_are_valid():
         (lambda c: c.update(colour="red"), "<top level>", "known keys"),
         (lambda c: c["targets"].update(n_target=10**9), "targets.n_target", "pool"),
         (
-            lambda c: c["local"].update(distributions_at=[0.3]),
+            lambda c: c["local"].update(distributions_at=["0.3 u_rms"]),
             "local.distributions_at",
             "not in local.v_s",
         ),
@@ -112,7 +112,7 @@ from turbnav.config import check_flow  # noqa: E402
             "both map to the file name '30'",
         ),
         (
-            lambda c: c["local"].update(v_s=[0.5, 0.50000001, 2.0]),
+            lambda c: c["local"].update(v_s=["0.5 u_rms", "0.50000001 u_rms", "2 u_rms"]),
             "local.v_s",
             "both map to the file name '0.5'",
         ),
@@ -156,14 +156,14 @@ def test_yaml11_exponent_strings_accepted_as_numbers():
 flow: {name: x, source: dns, dns: {n: 16, nu: 5e-2, power: 0.1, k_force: 2, cfl: 0.5, seed: 1,
        dt_store_tau_eta: 0.15, duration_T_L: 2}}
 swimmers: {n_swimmers: 1e3, seed: 0, dt_ctrl_tau_eta: 5.0e-2, substeps: 10, sampling: paper}
-local: {v_s: [1.0e0, 2], theta_c_deg: [30], tau_surf_tau_eta: [1]}
+local: {v_s: [1.0e0 u_rms, 2 u_rms], theta_c_deg: [30], tau_surf_tau_eta: [1]}
 targets: {n_target: 10}
 """)
     assert cfg["flow"]["dns"]["nu"] == "5e-2"  # what YAML 1.1 gives
     validate_config(cfg, SCHEMA)
     assert cfg["flow"]["dns"]["nu"] == 0.05 and cfg["swimmers"]["n_swimmers"] == 1000
     assert isinstance(cfg["swimmers"]["n_swimmers"], int)
-    assert cfg["local"]["v_s"] == [1.0, 2] and cfg["swimmers"]["dt_ctrl_tau_eta"] == 0.05
+    assert cfg["swimmers"]["dt_ctrl_tau_eta"] == 0.05
 
 
 def test_short_flow_override_accepted():
@@ -224,3 +224,100 @@ def test_flow_check_override_is_recorded():
     with pytest.raises(ConfigError, match="swimmers.duration_tau_eta"):
         check_flow(card, cfg)
     assert check_flow(GOOD_CARD, {"flow": {}, "swimmers": {}})["overrides"] == []
+
+
+# ---------------------------------------------------------------------------------------
+# speeds with units, flow ensembles
+# ---------------------------------------------------------------------------------------
+from turbnav.config import Speed, flow_groups, flows_config  # noqa: E402
+
+
+@pytest.mark.parametrize("bad", [0.89, "0.89", "0.89 m/s", "-1 u_rms", "u_eta"])
+def test_speed_without_unit_is_refused(bad):
+    cfg = copy.deepcopy(default())
+    cfg["local"]["v_s"] = ["2 u_rms", bad]
+    with pytest.raises(ConfigError) as e:
+        validate_config(cfg, SCHEMA)
+    assert "config key local.v_s[1]" in str(e.value)
+    assert "u_rms or u_eta" in str(e.value) or "u_eta" in str(e.value)
+
+
+def test_speed_units_convert_through_the_card():
+    card = {"u_rms": 1.0454756926953206, "u_eta": 0.18791419586302277}  # default flow card
+    assert Speed.parse("0.89 u_rms").in_u_rms(card) == 0.89
+    # 1 u_eta = u_eta / u_rms in units of u_rms: 0.17974 for the default flow
+    assert Speed.parse("1 u_eta").in_u_rms(card) == pytest.approx(
+        0.18791419586302277 / 1.0454756926953206, rel=1e-14
+    )
+    assert Speed.parse(" 4e0  u_eta ").in_u_rms(card) == pytest.approx(4 * 0.179740, 1e-5)
+    # tokens: u_rms keeps the plain value (old file names), u_eta is marked
+    assert Speed.parse("2.0 u_rms").token == "2" and Speed.parse("1 u_eta").token == "1ueta"
+    for text in ("0.22 u_rms", "1 u_eta", "4.5 u_eta"):
+        sp = Speed.parse(text)
+        assert Speed.from_token(sp.token) == sp
+
+
+def test_u_eta_speed_named_in_guided_must_exist_locally():
+    cfg = copy.deepcopy(default())
+    cfg["guided"]["v_s"] = ["1 u_eta"]
+    with pytest.raises(ConfigError, match="config key guided.v_s.*not in local.v_s"):
+        validate_config(cfg, SCHEMA)
+    cfg["local"]["v_s"].append("1 u_eta")
+    validate_config(cfg, SCHEMA)
+
+
+def test_ensemble_entries_merge_over_flow():
+    cfg = copy.deepcopy(default())
+    cfg["flows"] = [
+        {"name": "a", "group": "g"},
+        {"name": "b", "group": "g", "dns": {"seed": 7}},
+        {"name": "c", "dns": {"n": 32, "nu": 0.03}},
+    ]
+    validate_config(cfg, SCHEMA)
+    flows = flows_config(cfg)
+    assert list(flows) == ["a", "b", "c"]
+    assert flows["b"]["dns"]["seed"] == 7 and flows["b"]["dns"]["nu"] == cfg["flow"]["dns"]["nu"]
+    assert flows["a"]["dns"] == cfg["flow"]["dns"]
+    assert flows["c"]["dns"]["n"] == 32 and flows["c"]["group"] == "ensemble"
+    assert flow_groups(cfg) == {"g": ["a", "b"], "ensemble": ["c"]}
+    # a single flow: unchanged, its group is its name
+    one = flows_config(default())
+    assert list(one) == [default()["flow"]["name"]]
+
+
+@pytest.mark.parametrize(
+    "flows, key, why",
+    [
+        ([{"name": "a"}, {"name": "a"}], "flows", "more than once"),
+        ([{"name": "a"}, {"name": "b", "dns": {"n": 7}}], "flows[1].dns.n", "multiple of 2"),
+        ([{"name": "a", "dns": {"colour": 1}}], "flows[0].dns", "colour"),
+        ([{"name": "a", "dns": {"n": 24, "nu": 0.0005}}], "flows[0].dns.nu", "k_max eta"),
+        ([{"name": "a", "source": "store"}], "flows[0].store.path", "required"),
+    ],
+)
+def test_bad_ensemble_entries_name_the_key(flows, key, why):
+    cfg = copy.deepcopy(default())
+    cfg["flows"] = flows
+    with pytest.raises(ConfigError) as e:
+        validate_config(cfg, SCHEMA)
+    assert f"config key {key}" in str(e.value), str(e.value)
+    assert why in str(e.value), str(e.value)
+
+
+def test_guided_flows_must_name_flows():
+    cfg = copy.deepcopy(default())
+    cfg["flows"] = [{"name": "a"}, {"name": "b"}]
+    cfg["guided"]["flows"] = ["a", "z"]
+    with pytest.raises(ConfigError, match="config key guided.flows: 'z' is not a flow"):
+        validate_config(cfg, SCHEMA)
+
+
+def test_shipped_ensemble_configs_are_valid():
+    from snakemake.utils import update_config
+
+    for extra in (["ensemble.yaml"], ["smoke.yaml", "smoke_ensemble.yaml"], ["reynolds.yaml"]):
+        cfg = default()
+        for name in extra:
+            update_config(cfg, yaml.safe_load((ROOT / "config" / name).read_text()))
+        validate_config(cfg, SCHEMA)
+        assert len(flows_config(cfg)) >= 2

@@ -128,10 +128,67 @@ def test_smoke_workflow_end_to_end(tmp_path):
 
     # one more speed: only its runs, its targets, its guided runs and the aggregates
     extra = tmp_path / "extra.yaml"
-    extra.write_text(yaml.safe_dump({"local": {"v_s": [0.5, 1.0, 2.0]}}))
+    extra.write_text(yaml.safe_dump({"local": {"v_s": ["0.5 u_rms", "1 u_rms", "2 u_rms"]}}))
     dry = snakemake(tmp_path, "-n", extra_config=[extra])
     counts = job_counts(dry.stdout + dry.stderr)
     assert counts.get("local_run") == 5, counts
     assert counts.get("targets") == 1 and counts.get("local_summary") == 1, counts
     assert counts.get("speed_optimum") == 1 and counts.get("guided_run") == 4, counts
     assert "flow_dns" not in counts and "swarm_run" not in counts, counts
+
+
+def test_smoke_ensemble_end_to_end(tmp_path):
+    """Two flows of the smoke config, one speed in u_eta: every stage per flow, then the
+    ensemble tables (checked against the per-flow tables by hand) and Figs. 1, 3, 5."""
+    import json
+
+    import numpy as np
+
+    from turbnav.store import open_dataset
+    from turbnav.tables import read_table
+
+    ens = ROOT / "config" / "smoke_ensemble.yaml"
+    dry = snakemake(tmp_path, "-n", extra_config=[ens])
+    counts = job_counts(dry.stdout + dry.stderr)
+    assert counts.get("flow_dns") == 2 and counts.get("local_run") == 2 * 3 * 5, counts
+    assert counts.get("ensemble_tables") == 1 and counts.get("ensemble_figure") == 3, counts
+
+    snakemake(tmp_path, extra_config=[ens])
+    flows = ("smoke24", "smoke24-s4")
+    cards = {
+        f: json.loads((tmp_path / f"results/flow/{f}/flow_card.json").read_text()) for f in flows
+    }
+    # the u_eta speed: the same config speed, each flow's own u_rms speed
+    for f in flows:
+        ds = open_dataset(tmp_path / f"results/local/{f}/vs4ueta/up-0.zarr")
+        assert ds.attrs["speed"] == "4ueta"
+        assert np.isclose(
+            ds.attrs["v_s_u_rms"], 4 * cards[f]["u_eta"] / cards[f]["u_rms"], rtol=1e-12
+        )
+        assert np.isclose(ds.attrs["v_s_u_eta"], 4.0, rtol=1e-12)
+    assert cards["smoke24"]["u_eta"] != cards["smoke24-s4"]["u_eta"]
+
+    best = read_table(tmp_path / "results/ensemble/smoke/best.csv")
+    opt = {f: read_table(tmp_path / f"results/local/{f}/optimum.csv") for f in flows}
+    for speed in ("0.5", "2", "4ueta"):
+        row = best[
+            (best.speed == speed) & (best.strategy == "surf") & (best.estimator == "max_over_grid")
+        ]
+        assert len(row) == 1 and int(row.n_flows.iloc[0]) == 2
+        a, b = (
+            float(opt[f][(opt[f].speed == speed) & (opt[f].strategy == "surf")]["mean"].iloc[0])
+            for f in flows
+        )
+        assert np.isclose(row["mean"].iloc[0], (a + b) / 2, rtol=1e-6)
+        # two flows: sd = |a - b| / sqrt(2), se of the mean = sd / sqrt(2) = |a - b| / 2
+        assert np.isclose(row["sd_flows"].iloc[0], abs(a - b) / np.sqrt(2), rtol=1e-6)
+        assert np.isclose(row["se_mean"].iloc[0], abs(a - b) / 2, rtol=1e-6)
+    assert (best.estimator == "half_split").any()
+    paired = read_table(tmp_path / "results/ensemble/smoke/paired.csv")
+    assert {"surf - cga", "paper:pred - baseline"} <= set(paired["pair"])
+    for k in (1, 3, 5):
+        for ext in ("pdf", "png"):
+            assert (tmp_path / f"results/figures/smoke/fig{k}.{ext}").stat().st_size > 0
+    assert not (tmp_path / "results/figures/fig1.pdf").exists()  # no single-flow figures
+    again = snakemake(tmp_path, "-n", extra_config=[ens])
+    assert "Nothing to be done" in again.stdout + again.stderr

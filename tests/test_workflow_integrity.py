@@ -75,10 +75,10 @@ def user_config(tmp_path, store, **swimmers):
             **swimmers,
         },
         "local": {
-            "v_s": [1.0],
+            "v_s": ["1 u_rms"],
             "theta_c_deg": [30],
             "tau_surf_tau_eta": [1.0],
-            "distributions_at": [1.0],
+            "distributions_at": ["1 u_rms"],
         },
         "targets": {"n_target": 4},
         "guided": {"strategies": ["greedy"]},  # the fewest guided jobs the config allows

@@ -23,14 +23,28 @@ def chi_stats(chi) -> dict:
     }
 
 
+def speed_columns(ds) -> dict:
+    """``speed`` (the config token, e.g. "0.89" or "1ueta"), ``v_s`` [u_rms] and
+    ``v_s_u_eta`` of a run dataset (runs written before speeds had units: from v_s)."""
+    from .config import fmt_value
+
+    v_s = float(ds.attrs["v_s_u_rms"])
+    if "v_s_u_eta" in ds.attrs:
+        v_eta = float(ds.attrs["v_s_u_eta"])
+    else:  # u_eta = eta / tau_eta
+        v_eta = v_s * ds.attrs["u_rms"] * ds.attrs["tau_eta"] / ds.attrs["eta"]
+    return {"speed": str(ds.attrs.get("speed") or fmt_value(v_s)), "v_s": v_s, "v_s_u_eta": v_eta}
+
+
 def summarize_runs(datasets) -> pd.DataFrame:
-    """One row per run: v_s [u_rms], strategy, param [deg or tau_eta], chi_z statistics."""
+    """One row per run: speed token, v_s [u_rms], v_s_u_eta, strategy, param [deg or
+    tau_eta], chi_z statistics."""
     rows = []
     for ds in datasets:
         st = chi_stats(ds["chi_z"].values)
         rows.append(
             {
-                "v_s": float(ds.attrs["v_s_u_rms"]),
+                **speed_columns(ds),
                 "strategy": ds.attrs["strategy"],
                 "param": float(ds.attrs["param"]),
                 **st,
@@ -62,6 +76,9 @@ def optimum_table(summary: pd.DataFrame, z: float = 2.0) -> pd.DataFrame:
         rows.append(
             {
                 "v_s": v_s,
+                **(
+                    {"speed": best["speed"], "v_s_u_eta": best["v_s_u_eta"]} if "speed" in g else {}
+                ),
                 "strategy": strat,
                 "param_opt": best["param"],
                 "mean": best["mean"],
@@ -205,7 +222,8 @@ def guided_summary(datasets, optimum: pd.DataFrame) -> pd.DataFrame:
     rows = []
     for ds in datasets:
         st = chi_stats(ds["chi_z"].values)
-        v_s = float(ds.attrs["v_s_u_rms"])
+        sc = speed_columns(ds)
+        v_s = sc["v_s"]
         bm, bse = baseline_stats(optimum, v_s)
         mode = ds["mode"].values
         track = mode == MODE_TRACK
@@ -215,7 +233,7 @@ def guided_summary(datasets, optimum: pd.DataFrame) -> pd.DataFrame:
             {
                 "variant": ds.attrs["variant"],
                 "heading": ds.attrs.get("heading", ""),
-                "v_s": v_s,
+                **sc,
                 "strategy": ds.attrs["strategy"],
                 **st,
                 "baseline_strategy": ds.attrs["baseline_strategy"],
@@ -296,14 +314,15 @@ def swarm_summary(datasets, optimum: pd.DataFrame) -> pd.DataFrame:
     rows = []
     for ds in datasets:
         st = chi_stats(ds["chi_z"].values)
-        v_s = float(ds.attrs["v_s_u_rms"])
+        sc = speed_columns(ds)
+        v_s = sc["v_s"]
         bm, bse = baseline_stats(optimum, v_s)
         role = ds["role"].values
         rows.append(
             {
                 "variant": ds.attrs["variant"],
                 "j_stay": ds.attrs["j_stay"],
-                "v_s": v_s,
+                **sc,
                 "p_target": float(ds.attrs["p_target"]),
                 "T_p_T_E": float(ds.attrs["T_p_T_E"]),
                 **st,
@@ -547,3 +566,45 @@ def half_split_optimum(chi_by_param: dict, seed=0) -> dict:
         "plain_max_mean": plain,
         "bias_estimate": plain - held_out["mean"],
     }
+
+
+def split_optimum_columns(datasets, optimum: pd.DataFrame, seed: int = 0) -> pd.DataFrame:
+    """``optimum`` with the optimum chosen without selection bias beside the plain one.
+
+    Per (speed, strategy) of the optimum table (``cga``, ``surf``): ``split_param``,
+    ``split_mean``, ``split_se`` of :func:`half_split_optimum` over that strategy's runs,
+    and ``split_bias`` (plain max-over-grid mean minus the held-out mean). Per speed, on
+    every row: ``best_split_mean``, ``best_split_se``, ``best_split_choice`` of the best
+    local strategy chosen the same way over the runs of both strategies (the baseline's
+    unbiased value). ``datasets``: the local runs (chi_z and attrs), any order.
+    """
+    chi: dict = {}
+    for ds in datasets:
+        if ds.attrs["strategy"] not in ("cga", "surf"):
+            continue
+        sc = speed_columns(ds)
+        key = (ds.attrs["strategy"], float(ds.attrs["param"]))
+        chi.setdefault(sc["speed"], {})[key] = np.asarray(ds["chi_z"].values, np.float64)
+    out = optimum.copy()
+    for col in ("split_param", "split_mean", "split_se", "split_bias"):
+        out[col] = np.nan
+    out["best_split_mean"] = np.nan
+    out["best_split_se"] = np.nan
+    out["best_split_choice"] = ""
+    for i, row in out.iterrows():
+        runs = chi.get(str(row["speed"]), {})
+        mine = {p: c for (s, p), c in runs.items() if s == row["strategy"]}
+        if mine:
+            r = half_split_optimum(mine, seed=seed)
+            out.loc[i, ["split_param", "split_mean", "split_se", "split_bias"]] = [
+                r["param_opt"],
+                r["mean"],
+                r["se"],
+                r["bias_estimate"],
+            ]
+        if runs:
+            r = half_split_optimum(runs, seed=seed)
+            out.loc[i, "best_split_mean"] = r["mean"]
+            out.loc[i, "best_split_se"] = r["se"]
+            out.loc[i, "best_split_choice"] = f"{r['param_opt'][0]}-{r['param_opt'][1]:g}"
+    return out

@@ -89,7 +89,7 @@ def validate_config(config: dict, schema: dict) -> dict:
             + (f" (allowed: {allowed})" if allowed else "")
         )
     if not problems:
-        problems.extend(_cross_checks(config))
+        problems.extend(_cross_checks(config, schema))
     if problems:
         raise ConfigError("invalid configuration:\n  " + "\n  ".join(problems))
     return config
@@ -108,10 +108,13 @@ def _wants_number(schema) -> bool:
     return bool(t & {"number", "integer"}) and "string" not in t
 
 
-def _coerce_numbers(node, schema, path):
+def _coerce_numbers(node, schema, path, root=None):
     """Replace numeric strings by numbers where ``schema`` expects a number (in place)."""
     if not isinstance(schema, dict):
         return
+    root = schema if root is None else root
+    if "$ref" in schema and schema["$ref"].startswith("#/$defs/"):
+        schema = root["$defs"][schema["$ref"].split("/")[-1]]
     if isinstance(node, dict):
         props = schema.get("properties", {})
         for k, v in list(node.items()):
@@ -119,11 +122,11 @@ def _coerce_numbers(node, schema, path):
             if sub is None:
                 continue
             node[k] = _coerced(v, sub)
-            _coerce_numbers(node[k], sub, path + (k,))
+            _coerce_numbers(node[k], sub, path + (k,), root)
     elif isinstance(node, list) and isinstance(schema.get("items"), dict):
         for i, v in enumerate(node):
             node[i] = _coerced(v, schema["items"])
-            _coerce_numbers(node[i], schema["items"], path + (i,))
+            _coerce_numbers(node[i], schema["items"], path + (i,), root)
 
 
 def _coerced(v, schema):
@@ -155,7 +158,6 @@ FILE_NAMED_LISTS = (
     ("local", "v_s"),
     ("local", "theta_c_deg"),
     ("local", "tau_surf_tau_eta"),
-    ("local", "distributions_at"),
     ("guided", "v_s"),
     ("swarm", "v_s"),
     ("swarm", "p_target"),
@@ -171,21 +173,60 @@ FLOW_CHECKS = {
 DEFAULT_CHECKS = {"min_duration_T_L": 1.0, "min_k_max_eta": 1.0, "override": []}
 
 
-def flow_checks_config(cfg: dict) -> dict:
-    """``flow.checks`` with defaults filled in."""
-    return {**DEFAULT_CHECKS, **(cfg.get("flow", {}).get("checks") or {})}
+def flow_checks_config(cfg: dict, name: str | None = None) -> dict:
+    """``flow.checks`` with defaults filled in (of flow ``name`` in an ensemble)."""
+    flow = flows_config(cfg)[name] if name is not None else cfg.get("flow", {})
+    return {**DEFAULT_CHECKS, **(flow.get("checks") or {})}
 
 
-def _cross_checks(cfg: dict) -> list[str]:
+def flows_config(cfg: dict) -> dict[str, dict]:
+    """The flows of a config, ``{name: flow block}`` in config order.
+
+    With no ``flows:`` list, the one ``flow:`` block (its group is its name). With a list,
+    each entry is merged over ``flow:`` (nested blocks such as ``dns`` key by key), so an
+    ensemble entry names only what differs, typically ``{name, group, dns: {seed: 2}}``;
+    ``group`` (default ``ensemble``) names the set of flows whose statistics are pooled.
+    """
+    base = cfg["flow"]
+    items = cfg.get("flows") or []
+    if not items:
+        return {base["name"]: {**base, "group": base.get("group") or base["name"]}}
+    out = {}
+    for it in items:
+        merged = _merged(base, it)
+        merged["group"] = it.get("group") or "ensemble"
+        out[merged["name"]] = merged
+    return out
+
+
+def flow_groups(cfg: dict) -> dict[str, list[str]]:
+    """``{group: [flow names]}`` in config order."""
+    groups: dict[str, list[str]] = {}
+    for name, f in flows_config(cfg).items():
+        groups.setdefault(f["group"], []).append(name)
+    return groups
+
+
+def flow_config(cfg: dict, name: str) -> dict:
+    """The config as one flow sees it: ``flow:`` replaced by that flow's merged block."""
+    return {**cfg, "flow": flows_config(cfg)[name]}
+
+
+def _merged(base: dict, over: dict) -> dict:
+    out = dict(base)
+    for k, v in over.items():
+        out[k] = _merged(base[k], v) if isinstance(v, dict) and isinstance(base.get(k), dict) else v
+    return out
+
+
+def _cross_checks(cfg: dict, schema: dict | None = None) -> list[str]:
     out = []
-    flow = cfg["flow"]
-    if flow["source"] == "dns" and "dns" not in flow:
-        out.append("config key flow.dns: required when flow.source is 'dns'")
-    if flow["source"] == "store" and not (flow.get("store") or {}).get("path"):
-        out.append(
-            "config key flow.store.path: required when flow.source is 'store' "
-            "(path of a turbnav flow store)"
-        )
+    out.extend(_ensemble_checks(cfg, schema))
+    if out:
+        return out
+    for name, flow in flows_config(cfg).items():
+        i = [f["name"] for f in cfg.get("flows") or []].index(name) if cfg.get("flows") else None
+        out.extend(_flow_checks(flow, "flow" if i is None else f"flows[{i}]"))
     loc = cfg["local"]
     pool = cfg["swimmers"]["n_swimmers"] * (
         1 + len(loc["theta_c_deg"]) + len(loc["tau_surf_tau_eta"])
@@ -196,18 +237,16 @@ def _cross_checks(cfg: dict) -> list[str]:
             f"pool of baseline trajectories per v_s ({pool} = swimmers.n_swimmers x "
             "(1 + len(theta_c_deg) + len(tau_surf_tau_eta)); allowed: 1..pool)"
         )
-    out.extend(_guided_checks(cfg))
-    for v in loc.get("distributions_at", []):
-        if not any(math.isclose(v, w, rel_tol=1e-9) for w in loc["v_s"]):
-            out.append(
-                f"config key local.distributions_at: {v} is not in local.v_s "
-                f"(allowed: {loc['v_s']})"
-            )
+    speeds, problems, parsed = _speed_checks(cfg)
+    out.extend(problems)
+    if not parsed:
+        return out
+    out.extend(_guided_checks(cfg, speeds))
     for keys in FILE_NAMED_LISTS:
         values = (cfg.get(keys[0]) or {}).get(keys[1]) or []
         seen = {}
         for i, v in enumerate(values):
-            name = fmt_value(v)
+            name = speeds[keys][i] if keys in speeds else fmt_value(v)
             if name in seen:
                 j = seen[name]
                 out.append(
@@ -217,7 +256,119 @@ def _cross_checks(cfg: dict) -> list[str]:
                 )
             else:
                 seen[name] = i
-    checks = flow_checks_config(cfg)
+    return out
+
+
+#: config keys that hold speeds (lists, then single values); each needs its unit
+SPEED_LISTS = (
+    ("local", "v_s"),
+    ("local", "distributions_at"),
+    ("guided", "v_s"),
+    ("swarm", "v_s"),
+)
+SPEED_VALUES = (
+    ("guided", "figures", "vz_at"),
+    ("guided", "figures", "p_chi_at"),
+    ("guided", "figures", "stats_at"),
+    ("swarm", "fig5b", "v_s"),
+)
+
+
+def _speed_checks(cfg: dict):
+    """Parse every speed of the config: ``({keys: [tokens]}, problems, all parsed)``; picks
+    such as ``local.distributions_at`` must name speeds of ``local.v_s``."""
+    tokens, problems = {}, []
+
+    def get(keys):
+        node = cfg
+        for k in keys:
+            node = (node or {}).get(k) if isinstance(node, dict) else None
+        return node
+
+    for keys in SPEED_LISTS + SPEED_VALUES:
+        v = get(keys)
+        if v is None:
+            continue
+        single = not isinstance(v, list)
+        got = []
+        for i, t in enumerate([v] if single else v):
+            key = ".".join(keys) + ("" if single else f"[{i}]")
+            try:
+                got.append(Speed.parse(t, key).token)
+            except ConfigError as e:
+                problems.append(str(e))
+        tokens[keys] = got
+    if problems:
+        return tokens, problems, False
+    local = tokens[("local", "v_s")]
+    labels = ", ".join(repr(t) for t in cfg["local"]["v_s"])
+    for keys, why in (
+        (("local", "distributions_at"), ""),
+        (("guided", "v_s"), " (targets exist only there)"),
+        (("swarm", "v_s"), " (the baseline of a speed comes from there)"),
+    ):  # guided.figures speeds not simulated are named in the figure instead
+        v = get(keys)
+        for tok, text in zip(tokens.get(keys, []), v if isinstance(v, list) else [v]):
+            if tok not in local:
+                problems.append(
+                    f"config key {'.'.join(keys)}: {text!r} is not in local.v_s{why} "
+                    f"(allowed: {labels})"
+                )
+    return tokens, problems, True
+
+
+def _ensemble_checks(cfg: dict, schema: dict | None) -> list[str]:
+    """``flows:``: unique names, each merged flow valid as a ``flow:`` block, no JHTDB in a
+    list (its rules serve one flow), and ``guided.flows`` / ``swarm.flows`` naming flows."""
+    items = cfg.get("flows") or []
+    out = []
+    names = [it["name"] for it in items]
+    for n in sorted({n for n in names if names.count(n) > 1}):
+        out.append(f"config key flows: the name {n!r} appears more than once (names are folders)")
+    if out:
+        return out
+    flows = flows_config(cfg)
+    if items and schema is not None and "$defs" in schema:
+        import jsonschema
+
+        sub = {**schema["$defs"]["flow"], "$defs": schema["$defs"]}
+        validator = jsonschema.Draft202012Validator(sub)
+        for i, name in enumerate(names):
+            flow = flows[name]
+            flow = {k: v for k, v in flow.items() if k != "group"}
+            for err in validator.iter_errors(flow):
+                out.append(
+                    f"config key {_key(('flows', i) + tuple(err.absolute_path))}: {err.message} "
+                    f"(the entry merged over flow:; allowed: {_allowed(err)})"
+                )
+            if flow["source"] == "jhtdb":
+                out.append(
+                    f"config key flows[{i}].source: 'jhtdb' serves a single flow (allowed in "
+                    "flows: dns, store; put a JHTDB flow in flow: with no flows list)"
+                )
+    for stage in ("guided", "swarm"):
+        sel = (cfg.get(stage) or {}).get("flows")
+        for n in sel or []:
+            if n not in flows:
+                out.append(
+                    f"config key {stage}.flows: {n!r} is not a flow (allowed: "
+                    + ", ".join(flows)
+                    + ")"
+                )
+    return out
+
+
+def _flow_checks(flow: dict, key: str) -> list[str]:
+    """Cross-key checks of one flow block; ``key``: its config key (``flow``, ``flows[i]``)."""
+    out = []
+    if flow["source"] == "dns" and "dns" not in flow:
+        out.append(f"config key {key}.dns: required when {key}.source is 'dns'")
+    if flow["source"] == "store" and not (flow.get("store") or {}).get("path"):
+        out.append(
+            f"config key {key}.store.path: required when {key}.source is 'store' "
+            "(path of a turbnav flow store)"
+        )
+    checks = {**DEFAULT_CHECKS, **(flow.get("checks") or {})}
     if (
         flow["source"] == "dns"
         and "dns" in flow
@@ -225,21 +376,21 @@ def _cross_checks(cfg: dict) -> list[str]:
         and flow["dns"]["duration_T_L"] < checks["min_duration_T_L"]
     ):
         out.append(
-            f"config key flow.dns.duration_T_L: {flow['dns']['duration_T_L']} is shorter "
-            f"than flow.checks.min_duration_T_L = {checks['min_duration_T_L']} (allowed: "
-            ">= the minimum, or add 'short_flow' to flow.checks.override)"
+            f"config key {key}.dns.duration_T_L: {flow['dns']['duration_T_L']} is shorter "
+            f"than {key}.checks.min_duration_T_L = {checks['min_duration_T_L']} (allowed: "
+            f">= the minimum, or add 'short_flow' to {key}.checks.override)"
         )
     if flow["source"] == "dns" and "dns" in flow and "under_resolved" not in checks["override"]:
         kme = predicted_k_max_eta(flow["dns"])
         if kme < checks["min_k_max_eta"]:
             out.append(
-                f"config key flow.dns.nu: with n = {flow['dns']['n']}, nu = "
+                f"config key {key}.dns.nu: with n = {flow['dns']['n']}, nu = "
                 f"{flow['dns']['nu']} and power = {flow['dns']['power']} the DNS will "
                 f"have k_max eta = {kme:.3g} (eta = (nu^3/power)^(1/4): the stationary "
                 f"dissipation equals the injected power), below "
-                f"flow.checks.min_k_max_eta = {checks['min_k_max_eta']} (allowed: raise "
-                "flow.dns.nu or flow.dns.n, or add 'under_resolved' to "
-                "flow.checks.override)"
+                f"{key}.checks.min_k_max_eta = {checks['min_k_max_eta']} (allowed: raise "
+                f"{key}.dns.nu or {key}.dns.n, or add 'under_resolved' to "
+                f"{key}.checks.override)"
             )
     return out
 
@@ -354,18 +505,11 @@ GUIDED_UNIT_KEYS = {
 }
 
 
-def _guided_checks(cfg: dict) -> list[str]:
+def _guided_checks(cfg: dict, speeds: dict) -> list[str]:
     out = []
     g = cfg.get("guided")
     if not g:
         return out
-    local = cfg["local"]["v_s"]
-    for v in g.get("v_s") or []:
-        if not any(math.isclose(v, w, rel_tol=1e-9) for w in local):
-            out.append(
-                f"config key guided.v_s: {v} is not in local.v_s (targets exist only "
-                f"there; allowed: {local})"
-            )
     for name, var in g["variants"].items():
         for stem, units in GUIDED_UNIT_KEYS.items():
             given = [f"{stem}_{u}" for u in units if f"{stem}_{u}" in var]
@@ -382,15 +526,14 @@ def _guided_checks(cfg: dict) -> list[str]:
                 f"config key swarm.variant: {sw.get('variant', 'paper')!r} is not a "
                 f"guided variant (allowed: {', '.join(g['variants'])})"
             )
-        for v in sw["v_s"]:
-            if not any(math.isclose(v, w, rel_tol=1e-9) for w in local):
-                out.append(
-                    f"config key swarm.v_s: {v} is not in local.v_s (the baseline of "
-                    f"a speed comes from there; allowed: {local})"
-                )
         f5 = sw.get("fig5b")
         if f5 and sw["v_s"]:
-            for key, lst in (("v_s", "v_s"), ("p_target", "p_target"), ("T_p_T_E", "T_p_T_E")):
+            if speeds[("swarm", "fig5b", "v_s")][0] not in speeds[("swarm", "v_s")]:
+                out.append(
+                    f"config key swarm.fig5b.v_s: {f5['v_s']!r} is not in swarm.v_s "
+                    f"(allowed: {sw['v_s']})"
+                )
+            for key, lst in (("p_target", "p_target"), ("T_p_T_E", "T_p_T_E")):
                 if not any(math.isclose(f5[key], w, rel_tol=1e-9) for w in sw[lst]):
                     out.append(
                         f"config key swarm.fig5b.{key}: {f5[key]} is not in swarm.{lst} "
@@ -408,6 +551,72 @@ def _guided_checks(cfg: dict) -> list[str]:
 def fmt_value(v: float) -> str:
     """Stable text of a parameter value for file names (no float noise: 0.1+0.2 -> '0.3')."""
     return f"{float(v):.6g}"
+
+
+#: units a swimming speed may be given in: the 3-D rms velocity and the Kolmogorov velocity
+SPEED_UNITS = ("u_rms", "u_eta")
+_SPEED_TEXT = re.compile(r"^\s*(\+?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?)\s*(u_rms|u_eta)\s*$")
+_SPEED_TOKEN = re.compile(r"^(\+?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?)(ueta)?$")
+
+
+@dataclass(frozen=True)
+class Speed:
+    """A swimming speed as the config gives it: a value and its unit (``u_rms`` or
+    ``u_eta``). The flow card converts it to u_rms (:meth:`in_u_rms`), so one config speed
+    in u_eta is a different u_rms speed in every flow of an ensemble.
+
+    ``token`` names files and seeds: the plain value for u_rms (``"0.89"``, as before
+    speeds had units) and the value with ``ueta`` for u_eta (``"1ueta"``).
+    """
+
+    value: float
+    unit: str
+
+    @classmethod
+    def parse(cls, text, key: str = "speed") -> "Speed":
+        """From config text such as ``"0.89 u_rms"`` or ``"1 u_eta"``; a bare number is
+        refused (:class:`ConfigError` naming ``key``)."""
+        m = _SPEED_TEXT.match(text) if isinstance(text, str) else None
+        if m is None:
+            raise ConfigError(
+                f"config key {key}: {text!r} is not a speed with its unit (allowed: a "
+                "positive number followed by u_rms or u_eta, e.g. '0.89 u_rms' or '1 u_eta')"
+            )
+        value = float(m.group(1))
+        if not (math.isfinite(value) and value > 0):
+            raise ConfigError(f"config key {key}: {text!r} must be a positive finite speed")
+        return cls(value, m.group(2))
+
+    @classmethod
+    def from_token(cls, token: str) -> "Speed":
+        """Inverse of :attr:`token` (a file-name wildcard)."""
+        m = _SPEED_TOKEN.match(token)
+        if m is None:
+            raise ValueError(f"{token!r} is not a speed token (e.g. '0.89' or '1ueta')")
+        return cls(float(m.group(1)), "u_eta" if m.group(2) else "u_rms")
+
+    @property
+    def token(self) -> str:
+        return fmt_value(self.value) + ("ueta" if self.unit == "u_eta" else "")
+
+    @property
+    def label(self) -> str:
+        return f"{self.value:g} {self.unit}"
+
+    def in_u_rms(self, card: dict) -> float:
+        """The speed in units of the card's u_rms."""
+        if self.unit == "u_rms":
+            return float(self.value)
+        return float(self.value) * float(card["u_eta"]) / float(card["u_rms"])
+
+
+def speed_tokens(texts, key: str) -> list[str]:
+    """File-name tokens of a config speed list (each parsed, messages naming ``key[i]``)."""
+    return [Speed.parse(t, f"{key}[{i}]").token for i, t in enumerate(texts or [])]
+
+
+def speed_token(text, key: str) -> str:
+    return Speed.parse(text, key).token
 
 
 @dataclass(frozen=True)

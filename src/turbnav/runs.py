@@ -43,10 +43,14 @@ class RunSpec:
     sampling: str = "every_step"
     duration_tau_eta: float | None = None
     extra: dict = field(default_factory=dict)
+    #: the config's speed token (``turbnav.config.Speed.token``: "0.89", "1ueta"); None:
+    #: the u_rms value. It names the run (file names, seeds), so "1ueta" and the equal speed
+    #: in u_rms are different runs.
+    speed: str | None = None
 
     def key(self) -> str:
         p = "0" if self.strategy == "up" else fmt_value(self.param)
-        return f"vs{fmt_value(self.v_s)}/{self.strategy}-{p}"
+        return f"vs{speed_text(self)}/{self.strategy}-{p}"
 
     def validate(self) -> None:
         if self.strategy not in STRATEGY_NAMES:
@@ -61,6 +65,20 @@ class RunSpec:
             raise ValueError(f"tau_surf = {self.param} tau_eta: must be >= 0")
         if int(self.n_swimmers) < 1:
             raise ValueError(f"n_swimmers = {self.n_swimmers}: must be >= 1")
+
+
+def speed_text(spec) -> str:
+    """The speed part of a run's key: the config token, or the u_rms value."""
+    return spec.speed if spec.speed else fmt_value(spec.v_s)
+
+
+def speed_attrs(spec, units: Units) -> dict:
+    """Speed attributes of a run dataset: u_rms and u_eta units and the config token."""
+    return {
+        "v_s_u_rms": float(spec.v_s),
+        "v_s_u_eta": float(spec.v_s) * units.u_rms / units.u_eta,
+        "speed": speed_text(spec),
+    }
 
 
 def run_seed(base_seed: int, key: str) -> np.random.SeedSequence:
@@ -207,7 +225,7 @@ def trajectory_dataset(res, spec: RunSpec, units: Units, card: dict, seed_entrop
         "param_units": {"cga": "degree (theta_c)", "surf": "tau_eta (tau_surf)", "up": "none"}[
             spec.strategy
         ],
-        "v_s_u_rms": float(spec.v_s),
+        **speed_attrs(spec, units),
         "v_s": float(v_s),
         "u_rms": units.u_rms,
         "tau_eta": units.tau_eta,
@@ -259,12 +277,13 @@ class GuidedRunSpec:
     substeps: int = 10
     sampling: str = "every_step"
     duration_tau_eta: float | None = None
+    speed: str | None = None  # config token, as RunSpec.speed
 
     def key(self) -> str:
-        return f"{self.variant}/vs{fmt_value(self.v_s)}/{self.strategy}"
+        return f"{self.variant}/vs{speed_text(self)}/{self.strategy}"
 
     def seed_key(self) -> str:
-        return f"vs{fmt_value(self.v_s)}/guided"
+        return f"vs{speed_text(self)}/guided"
 
 
 def baseline_of(optimum, v_s: float, units: Units):
@@ -344,7 +363,7 @@ def run_guided(
             "strategy": spec.strategy,
             "variant": spec.variant,
             "guided_params": params.describe,
-            "v_s_u_rms": float(spec.v_s),
+            **speed_attrs(spec, units),
             "baseline_strategy": base_name,
             "baseline_param": base_param,
             "n_targets": int(targets.n_targets),
@@ -493,10 +512,11 @@ class SwarmRunSpec:
     substeps: int = 10
     sampling: str = "every_step"
     duration_tau_eta: float | None = None
+    speed: str | None = None  # config token, as RunSpec.speed
 
     def key(self) -> str:
         return (
-            f"{self.variant}-{self.j_stay}/vs{fmt_value(self.v_s)}/"
+            f"{self.variant}-{self.j_stay}/vs{speed_text(self)}/"
             f"p{fmt_value(self.p_target)}-Tp{fmt_value(self.T_p_T_E)}"
         )
 
@@ -507,7 +527,7 @@ def run_swarm(flow, card: dict, spec: SwarmRunSpec, optimum, threads=None, progr
     from .swarm import ROLE_PURSUER, ROLE_TARGET, simulate_swarm
 
     units, params, (code, param, base_name, base_param), seq, pos0, t0, T = _guided_setup(
-        flow, card, spec, optimum, f"vs{fmt_value(spec.v_s)}/swarm"
+        flow, card, spec, optimum, f"vs{speed_text(spec)}/swarm"
     )
     res = simulate_swarm(
         flow,
@@ -546,7 +566,7 @@ def run_swarm(flow, card: dict, spec: SwarmRunSpec, optimum, threads=None, progr
             "strategy": "swarm",
             "variant": spec.variant,
             "guided_params": params.describe,
-            "v_s_u_rms": float(spec.v_s),
+            **speed_attrs(spec, units),
             "p_target": float(spec.p_target),
             "n_target": int(res["n_target"]),
             "T_p_T_E": float(spec.T_p_T_E),

@@ -11,9 +11,9 @@ swimmers:
   substeps: 5
   duration_tau_eta: 2.0
 local:
-  v_s: [0.5, 2.0]
+  v_s: [0.5 u_rms, 2 u_rms]
   theta_c_deg: [30, 60]
   tau_surf_tau_eta: [0.5, 2.0]
-  distributions_at: [0.5, 2.0]
+  distributions_at: [0.5 u_rms, 2 u_rms]
 targets:
   n_target: 10

@@ -1,16 +1,18 @@
-# Figures: thin rules over turbnav.figures.
+# Figures: thin rules over turbnav.figures. The paper's figures are drawn for one flow
+# (results/figures/fig*.pdf); an ensemble draws Figs. 1, 3 and 5 per group from the
+# ensemble tables instead (workflow/rules/ensemble.smk).
 
-DIST_AT = [fmt_value(v) for v in LOCAL.get("distributions_at", [])]
-FIGURES = ["results/figures/fig1.pdf", "results/figures/fig1.png"]
+DIST_AT = speed_tokens(LOCAL.get("distributions_at", []), "local.distributions_at")
+FIGURES = [] if ENSEMBLE else ["results/figures/fig1.pdf", "results/figures/fig1.png"]
 
 
 rule figure1:
     input:
-        summary=f"{LOCAL_DIR}/summary.csv",
-        optimum=f"{LOCAL_DIR}/optimum.csv",
+        summary=f"{local_dir(FLOW)}/summary.csv",
+        optimum=f"{local_dir(FLOW)}/optimum.csv",
         card=FLOW_CARD,
-        runs=[r for vs in DIST_AT for r in local_runs_at(vs)],
-        targets=[f"{TARGET_DIR}/vs{vs}.zarr" for vs in DIST_AT],
+        runs=[r for vs in DIST_AT for r in local_runs_at(FLOW, vs)],
+        targets=[f"{target_dir(FLOW)}/vs{vs}.zarr" for vs in DIST_AT],
     output:
         pdf="results/figures/fig1.pdf",
         png=report(
@@ -37,15 +39,24 @@ GFIG = GUIDED.get("figures", {})
 GFIG_VARIANT = GFIG.get("variant") or (GUIDED_VARIANTS[0] if GUIDED_VARIANTS else "")
 
 
-FIG3_VZ, FIG3_VZ_MISSING = speeds_present(GFIG.get("vz_at", []), GUIDED_V_S)
+FIG3_VZ, FIG3_VZ_MISSING = speeds_present(GFIG.get("vz_at", []), "guided.figures.vz_at", GUIDED_V_S)
 FIG3_P, FIG3_P_MISSING = speeds_present(
-    [GFIG["p_chi_at"]] if "p_chi_at" in GFIG else [], GUIDED_V_S
+    [GFIG["p_chi_at"]] if "p_chi_at" in GFIG else [], "guided.figures.p_chi_at", GUIDED_V_S
 )
-FIG4_AT, FIG4_MISSING = speeds_present([GFIG["stats_at"]] if "stats_at" in GFIG else [], GUIDED_V_S)
-FIG3_SPEEDS = sorted(set(FIG3_VZ + FIG3_P), key=float)
+FIG4_AT, FIG4_MISSING = speeds_present(
+    [GFIG["stats_at"]] if "stats_at" in GFIG else [], "guided.figures.stats_at", GUIDED_V_S
+)
+FIG3_SPEEDS = [v for v in GUIDED_V_S if v in FIG3_VZ + FIG3_P]
 if GUIDED_STRATEGIES:
-    FIGURES += [f"results/figures/fig{k}.{ext}" for k in (2, 3) for ext in ("pdf", "png")]
-if set(GUIDED_STRATEGIES) == {"greedy", "pred"} and FIG4_AT:
+    FIGURES += ["results/figures/fig2.pdf", "results/figures/fig2.png"]
+if FLOW in GUIDED_FLOWS and not ENSEMBLE:
+    FIGURES += ["results/figures/fig3.pdf", "results/figures/fig3.png"]
+if (
+    FLOW in GUIDED_FLOWS
+    and not ENSEMBLE
+    and set(GUIDED_STRATEGIES) == {"greedy", "pred"}
+    and FIG4_AT
+):
     FIGURES += [f"results/figures/fig4.{ext}" for ext in ("pdf", "png")]
 
 
@@ -71,16 +82,16 @@ rule figure2:
 
 rule figure3:
     input:
-        summary=f"{GUIDED_DIR}/summary.csv",
-        optimum=f"{LOCAL_DIR}/optimum.csv",
+        summary=f"{guided_dir(FLOW)}/summary.csv",
+        optimum=f"{local_dir(FLOW)}/optimum.csv",
         card=FLOW_CARD,
         guided=[
-            f"{GUIDED_DIR}/{GFIG_VARIANT}/vs{vs}/{s}.zarr"
+            f"{guided_dir(FLOW)}/{GFIG_VARIANT}/vs{vs}/{s}.zarr"
             for vs in FIG3_SPEEDS
             for s in GUIDED_STRATEGIES
         ],
-        local=[r for vs in FIG3_SPEEDS for r in local_runs_at(vs)],
-        targets=[f"{TARGET_DIR}/vs{vs}.zarr" for vs in FIG3_VZ],
+        local=[r for vs in FIG3_SPEEDS for r in local_runs_at(FLOW, vs)],
+        targets=[f"{target_dir(FLOW)}/vs{vs}.zarr" for vs in FIG3_VZ],
     output:
         pdf="results/figures/fig3.pdf",
         png=report(
@@ -108,7 +119,7 @@ rule figure4:
     input:
         card=FLOW_CARD,
         guided=[
-            f"{GUIDED_DIR}/{GFIG_VARIANT}/vs{vs}/{s}.zarr"
+            f"{guided_dir(FLOW)}/{GFIG_VARIANT}/vs{vs}/{s}.zarr"
             for vs in FIG4_AT
             for s in ("greedy", "pred")
         ],

@@ -1,69 +1,84 @@
-# Flow stage: the flow store, its flow card and the energy-spectrum figure; then the flow
-# checks, which write the card every later stage reads.
+# Flow stage, per flow: the flow store, its flow card and the energy-spectrum figure; then
+# the flow checks, which write the card every later stage reads.
+
+DNS_FLOWS = [n for n, f in FLOWS.items() if f["source"] == "dns"]
+STORE_FLOWS = [n for n, f in FLOWS.items() if f["source"] == "store"]
 
 
-if config["flow"]["source"] == "dns":
+if DNS_FLOWS:
 
     rule flow_dns:
         output:
-            store=directory(f"{FLOW_DIR}/store.zarr"),
-            card=FLOW_CARD_MEASURED,
-            spectrum_pdf=f"{FLOW_DIR}/spectrum.pdf",
+            store=directory("results/flow/{flow}/store.zarr"),
+            card="results/flow/{flow}/flow_card.measured.json",
+            spectrum_pdf="results/flow/{flow}/spectrum.pdf",
             spectrum_png=report(
-                f"{FLOW_DIR}/spectrum.png",
+                "results/flow/{flow}/spectrum.png",
                 caption="../report/spectrum.rst",
                 category="Flow",
+                subcategory="{flow}",
             ),
         log:
-            f"{LOGS}/flow_dns_{FLOW}.log",
+            f"{LOGS}/flow_dns_{{flow}}.log",
+        wildcard_constraints:
+            flow="|".join(re.escape(n) for n in DNS_FLOWS),
         conda:
             CONDA_ENV
         threads: THREADS_FLOW
         params:
-            dns=config["flow"]["dns"],
+            dns=lambda wc: FLOWS[wc.flow]["dns"],
             version=VERSION,
             code=code("flow_dns.py"),
         script:
             "../scripts/flow_dns.py"
 
-else:
+
+if STORE_FLOWS:
 
     rule flow_card:
         input:
-            store=FLOW_STORE,
+            store=store_input,
         output:
-            card=FLOW_CARD_MEASURED,
-            spectrum_pdf=f"{FLOW_DIR}/spectrum.pdf",
+            card="results/flow/{flow}/flow_card.measured.json",
+            spectrum_pdf="results/flow/{flow}/spectrum.pdf",
             spectrum_png=report(
-                f"{FLOW_DIR}/spectrum.png",
+                "results/flow/{flow}/spectrum.png",
                 caption="../report/spectrum.rst",
                 category="Flow",
+                subcategory="{flow}",
             ),
         log:
-            f"{LOGS}/flow_card_{FLOW}.log",
+            f"{LOGS}/flow_card_{{flow}}.log",
+        wildcard_constraints:
+            flow="|".join(re.escape(n) for n in STORE_FLOWS),
         conda:
             CONDA_ENV
         threads: THREADS_FLOW
         params:
             version=VERSION,
             code=code("flow_card.py"),
-            store_fingerprint=STORE_FINGERPRINT,
-            fingerprint_cache=f"{FLOW_DIR}/.store_fingerprint_cache.json",
+            store_fingerprint=lambda wc: STORE_FINGERPRINTS[wc.flow],
+            fingerprint_cache=lambda wc: f"{flow_dir(wc.flow)}/.store_fingerprint_cache.json",
         script:
             "../scripts/flow_card.py"
 
 
 rule flow_check:
     input:
-        card=FLOW_CARD_MEASURED,
+        card="results/flow/{flow}/flow_card.measured.json",
     output:
-        card=report(FLOW_CARD, caption="../report/flow_card.rst", category="Flow"),
+        card=report(
+            "results/flow/{flow}/flow_card.json",
+            caption="../report/flow_card.rst",
+            category="Flow",
+            subcategory="{flow}",
+        ),
     log:
-        f"{LOGS}/flow_check_{FLOW}.log",
+        f"{LOGS}/flow_check_{{flow}}.log",
     conda:
         CONDA_ENV
     params:
-        checks=FLOW_CHECKS,
+        checks=lambda wc: flow_checks_config(config, wc.flow),
         duration_tau_eta=config["swimmers"].get("duration_tau_eta"),
         version=VERSION,
         code=code("flow_check.py"),

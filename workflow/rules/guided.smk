@@ -1,34 +1,29 @@
-# Guided navigation (paper Sec. III): one job per (variant, v_s, strategy) against the
-# target population of that speed, and the guided summary table. A variant is a named set
-# of guided parameters (config guided.variants); adding a speed, strategy or variant runs
-# only the new jobs and the summary.
+# Guided navigation (paper Sec. III), per flow: one job per (variant, v_s, strategy) against
+# the target population of that speed, and the guided summary table. A variant is a named
+# set of guided parameters (config guided.variants); adding a speed, strategy or variant
+# runs only the new jobs and the summary. guided.flows picks the flows that run it.
 
 GUIDED = config.get("guided", {})
-GUIDED_DIR = f"results/guided/{FLOW}"
-GUIDED_V_S = [fmt_value(v) for v in (GUIDED.get("v_s") or LOCAL["v_s"])]
+GUIDED_V_S = speed_tokens(GUIDED.get("v_s") or LOCAL["v_s"], "guided.v_s")
 GUIDED_STRATEGIES = GUIDED.get("strategies", [])
 GUIDED_VARIANTS = list(GUIDED.get("variants", {}))
-ALL_GUIDED_RUNS = [
-    f"{GUIDED_DIR}/{var}/vs{vs}/{s}.zarr"
-    for var in GUIDED_VARIANTS
-    for vs in GUIDED_V_S
-    for s in GUIDED_STRATEGIES
-]
+GUIDED_FLOWS = [n for n in FLOWS if n in (GUIDED.get("flows") or FLOWS)]
+if not (GUIDED_STRATEGIES and GUIDED_VARIANTS):
+    GUIDED_FLOWS = []
 
 
 rule guided_run:
     input:
-        store=FLOW_STORE,
-        card=FLOW_CARD,
-        targets=f"{TARGET_DIR}/vs{{vs}}.zarr",
-        optimum=f"{LOCAL_DIR}/vs{{vs}}/optimum.csv",
+        store=store_input,
+        card=card_input,
+        targets="results/targets/{flow}/vs{vs}.zarr",
+        optimum="results/local/{flow}/vs{vs}/optimum.csv",
     output:
-        directory(f"{GUIDED_DIR}/{{variant}}/vs{{vs}}/{{strategy}}.zarr"),
+        directory("results/guided/{flow}/{variant}/vs{vs}/{strategy}.zarr"),
     log:
-        f"{LOGS}/guided/{FLOW}/{{variant}}/vs{{vs}}/{{strategy}}.log",
+        f"{LOGS}/guided/{{flow}}/{{variant}}/vs{{vs}}/{{strategy}}.log",
     wildcard_constraints:
         strategy="greedy|pred",
-        vs=r"[0-9.e+-]+",
         variant=r"[A-Za-z0-9_-]+",
     conda:
         CONDA_ENV
@@ -44,14 +39,17 @@ rule guided_run:
 
 rule guided_summary:
     input:
-        runs=ALL_GUIDED_RUNS,
-        optimum=f"{LOCAL_DIR}/optimum.csv",
+        runs=lambda wc: guided_runs(wc.flow),
+        optimum="results/local/{flow}/optimum.csv",
     output:
         report(
-            f"{GUIDED_DIR}/summary.csv", caption="../report/guided_summary.rst", category="Tables"
+            "results/guided/{flow}/summary.csv",
+            caption="../report/guided_summary.rst",
+            category="Tables",
+            subcategory="{flow}",
         ),
     log:
-        f"{LOGS}/guided/{FLOW}/summary.log",
+        f"{LOGS}/guided/{{flow}}/summary.log",
     conda:
         CONDA_ENV
     params:

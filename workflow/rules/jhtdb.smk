@@ -92,7 +92,7 @@ else:
                 check=JHTDB_CHECK,
                 card=FLOW_CARD,
             output:
-                [directory(p) for p in ALL_LOCAL_RUNS],
+                [directory(p) for p in local_runs(FLOW)],
             log:
                 f"{LOGS}/jhtdb/{FLOW}/all.log",
             conda:
@@ -114,11 +114,9 @@ else:
                 check=JHTDB_CHECK,
                 card=FLOW_CARD,
             output:
-                [directory(p) for p in local_runs_at("{vs}")],
+                [directory(p) for p in local_runs_at(FLOW, "{vs}")],
             log:
                 f"{LOGS}/jhtdb/{FLOW}/vs{{vs}}.log",
-            wildcard_constraints:
-                vs=r"[0-9.e+-]+",
             conda:
                 CONDA_ENV
             threads: 1

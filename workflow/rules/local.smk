@@ -1,22 +1,18 @@
-# Local strategies: one job per (v_s, strategy, parameter), the summary and optimum tables,
-# and the target population per v_s. Adding one value to a list in the config runs only the
-# new jobs and the aggregates that read them.
-
-ALL_LOCAL_RUNS = [r for vs in V_S for r in local_runs_at(vs)]
-TARGETS = [f"{TARGET_DIR}/vs{vs}.zarr" for vs in V_S]
+# Local strategies, per flow: one job per (v_s, strategy, parameter), the summary and
+# optimum tables, and the target population per v_s. Adding one value to a list in the
+# config runs only the new jobs and the aggregates that read them.
 
 
 rule local_run:
     input:
-        store=FLOW_STORE,
-        card=FLOW_CARD,
+        store=store_input,
+        card=card_input,
     output:
-        directory(f"{LOCAL_DIR}/vs{{vs}}/{{strategy}}-{{param}}.zarr"),
+        directory("results/local/{flow}/vs{vs}/{strategy}-{param}.zarr"),
     log:
-        f"{LOGS}/local/{FLOW}/vs{{vs}}/{{strategy}}-{{param}}.log",
+        f"{LOGS}/local/{{flow}}/vs{{vs}}/{{strategy}}-{{param}}.log",
     wildcard_constraints:
         strategy="up|cga|surf",
-        vs=r"[0-9.e+-]+",
         param=r"[0-9.e+-]+",
     conda:
         CONDA_ENV
@@ -31,17 +27,21 @@ rule local_run:
 
 rule local_summary:
     input:
-        runs=ALL_LOCAL_RUNS,
+        runs=lambda wc: local_runs(wc.flow),
     output:
-        summary=f"{LOCAL_DIR}/summary.csv",
+        summary="results/local/{flow}/summary.csv",
         optimum=report(
-            f"{LOCAL_DIR}/optimum.csv", caption="../report/optimum.rst", category="Tables"
+            "results/local/{flow}/optimum.csv",
+            caption="../report/optimum.rst",
+            category="Tables",
+            subcategory="{flow}",
         ),
     log:
-        f"{LOGS}/local/{FLOW}/summary.log",
+        f"{LOGS}/local/{{flow}}/summary.log",
     conda:
         CONDA_ENV
     params:
+        half_split=HALF_SPLIT,
         version=VERSION,
         code=code("local_summary.py"),
     script:
@@ -52,13 +52,11 @@ rule local_summary:
 # baseline here, so adding a speed (which rewrites optimum.csv) reruns none of them.
 rule speed_optimum:
     input:
-        runs=lambda wc: local_runs_at(wc.vs),
+        runs=lambda wc: local_runs_at(wc.flow, wc.vs),
     output:
-        f"{LOCAL_DIR}/vs{{vs}}/optimum.csv",
+        "results/local/{flow}/vs{vs}/optimum.csv",
     log:
-        f"{LOGS}/local/{FLOW}/vs{{vs}}/optimum.log",
-    wildcard_constraints:
-        vs=r"[0-9.e+-]+",
+        f"{LOGS}/local/{{flow}}/vs{{vs}}/optimum.log",
     conda:
         CONDA_ENV
     params:
@@ -70,13 +68,11 @@ rule speed_optimum:
 
 rule targets:
     input:
-        runs=lambda wc: local_runs_at(wc.vs),
+        runs=lambda wc: local_runs_at(wc.flow, wc.vs),
     output:
-        directory(f"{TARGET_DIR}/vs{{vs}}.zarr"),
+        directory("results/targets/{flow}/vs{vs}.zarr"),
     log:
-        f"{LOGS}/targets/{FLOW}/vs{{vs}}.log",
-    wildcard_constraints:
-        vs=r"[0-9.e+-]+",
+        f"{LOGS}/targets/{{flow}}/vs{{vs}}.log",
     conda:
         CONDA_ENV
     params:

@@ -3,35 +3,36 @@
 
 SWARM = config.get("swarm", {})
 SWARM_LABEL = f"{SWARM.get('variant', 'paper')}-{SWARM.get('j_stay', 'horizon')}"
-SWARM_DIR = f"results/swarm/{FLOW}/{SWARM_LABEL}"
-SWARM_V_S = [fmt_value(v) for v in SWARM.get("v_s", [])]
+SWARM_V_S = speed_tokens(SWARM.get("v_s", []), "swarm.v_s")
 SWARM_P = [fmt_value(p) for p in SWARM.get("p_target", [])]
 SWARM_TP = [fmt_value(t) for t in SWARM.get("T_p_T_E", [])]
-ALL_SWARM_RUNS = [
-    f"{SWARM_DIR}/vs{vs}/p{p}-Tp{tp}.zarr" for vs in SWARM_V_S for p in SWARM_P for tp in SWARM_TP
-]
+SWARM_FLOWS = [n for n in FLOWS if n in (SWARM.get("flows") or FLOWS)]
+if not (SWARM_V_S and GUIDED_VARIANTS):
+    SWARM_FLOWS = []
+
+
 FIG5B = SWARM.get("fig5b", {})
+FIG5B_VS = speed_token(FIG5B["v_s"], "swarm.fig5b.v_s") if FIG5B else None
 FIG5B_RUN = (
-    f"{SWARM_DIR}/vs{fmt_value(FIG5B['v_s'])}/p{fmt_value(FIG5B['p_target'])}"
+    f"{swarm_dir(FLOW)}/vs{FIG5B_VS}/p{fmt_value(FIG5B['p_target'])}"
     f"-Tp{fmt_value(FIG5B['T_p_T_E'])}.zarr"
     if FIG5B
     else None
 )
-if ALL_SWARM_RUNS:
+if FLOW in SWARM_FLOWS and not ENSEMBLE:
     FIGURES += [f"results/figures/fig5.{ext}" for ext in ("pdf", "png")]
 
 
 rule swarm_run:
     input:
-        store=FLOW_STORE,
-        card=FLOW_CARD,
-        optimum=f"{LOCAL_DIR}/vs{{vs}}/optimum.csv",
+        store=store_input,
+        card=card_input,
+        optimum="results/local/{flow}/vs{vs}/optimum.csv",
     output:
-        directory(f"{SWARM_DIR}/vs{{vs}}/p{{p}}-Tp{{tp}}.zarr"),
+        directory(f"results/swarm/{{flow}}/{SWARM_LABEL}/vs{{vs}}/p{{p}}-Tp{{tp}}.zarr"),
     log:
-        f"{LOGS}/swarm/{FLOW}/{SWARM_LABEL}/vs{{vs}}/p{{p}}-Tp{{tp}}.log",
+        f"{LOGS}/swarm/{{flow}}/{SWARM_LABEL}/vs{{vs}}/p{{p}}-Tp{{tp}}.log",
     wildcard_constraints:
-        vs=r"[0-9.e+-]+",
         p=r"[0-9.e+-]+",
         tp=r"[0-9.e+-]+",
     conda:
@@ -51,12 +52,17 @@ rule swarm_run:
 
 rule swarm_summary:
     input:
-        runs=ALL_SWARM_RUNS,
-        optimum=f"{LOCAL_DIR}/optimum.csv",
+        runs=lambda wc: swarm_runs(wc.flow),
+        optimum="results/local/{flow}/optimum.csv",
     output:
-        report(f"{SWARM_DIR}/summary.csv", caption="../report/swarm_summary.rst", category="Tables"),
+        report(
+            f"results/swarm/{{flow}}/{SWARM_LABEL}/summary.csv",
+            caption="../report/swarm_summary.rst",
+            category="Tables",
+            subcategory="{flow}",
+        ),
     log:
-        f"{LOGS}/swarm/{FLOW}/{SWARM_LABEL}/summary.log",
+        f"{LOGS}/swarm/{{flow}}/{SWARM_LABEL}/summary.log",
     conda:
         CONDA_ENV
     params:
@@ -68,11 +74,11 @@ rule swarm_summary:
 
 rule figure5:
     input:
-        summary=f"{SWARM_DIR}/summary.csv",
-        guided=f"{GUIDED_DIR}/summary.csv",
-        optimum=f"{LOCAL_DIR}/optimum.csv",
+        summary=f"{swarm_dir(FLOW)}/summary.csv",
+        guided=f"{guided_dir(FLOW)}/summary.csv",
+        optimum=f"{local_dir(FLOW)}/optimum.csv",
         fig5b=[FIG5B_RUN] if FIG5B_RUN else [],
-        local=local_runs_at(fmt_value(FIG5B["v_s"])) if FIG5B else [],
+        local=local_runs_at(FLOW, FIG5B_VS) if FIG5B else [],
     output:
         pdf="results/figures/fig5.pdf",
         png=report(
@@ -88,6 +94,7 @@ rule figure5:
     params:
         variant=SWARM.get("variant", "paper"),
         fig5b=FIG5B,
+        fig5b_speed=FIG5B_VS,
         version=VERSION,
         code=code("figure5.py"),
     script:
@@ -96,19 +103,20 @@ rule figure5:
 
 rule headline:
     input:
-        optimum=f"{LOCAL_DIR}/optimum.csv",
-        guided=f"{GUIDED_DIR}/summary.csv",
-        swarm=f"{SWARM_DIR}/summary.csv" if ALL_SWARM_RUNS else [],
-        card=FLOW_CARD,
+        optimum="results/local/{flow}/optimum.csv",
+        guided="results/guided/{flow}/summary.csv",
+        swarm=lambda wc: [f"{swarm_dir(wc.flow)}/summary.csv"] if wc.flow in SWARM_FLOWS else [],
+        card=card_input,
     output:
         csv=report(
-            f"results/headline/{FLOW}/headline.csv",
+            "results/headline/{flow}/headline.csv",
             caption="../report/headline.rst",
             category="Tables",
+            subcategory="{flow}",
         ),
-        md=f"results/headline/{FLOW}/headline.md",
+        md="results/headline/{flow}/headline.md",
     log:
-        f"{LOGS}/headline/{FLOW}.log",
+        f"{LOGS}/headline/{{flow}}.log",
     conda:
         CONDA_ENV
     params:

@@ -4,7 +4,12 @@ description: Units are the paper's (u_rms, eta, tau_eta, T_E) unless a key says 
 type: object
 required: [flow, swimmers, local, targets]
 additionalProperties: false
-properties:
+$defs:
+  speed:
+    type: string
+    pattern: "^\\s*\\+?([0-9]+(\\.[0-9]*)?|\\.[0-9]+)([eE][+-]?[0-9]+)?\\s*(u_rms|u_eta)\\s*$"
+    description: "a speed with its unit: '0.89 u_rms' (3-D rms velocity) or '1 u_eta' (Kolmogorov velocity); a bare number is refused"
+  speeds: {type: array, uniqueItems: true, items: {$ref: "#/$defs/speed"}}
   flow:
     type: object
     required: [name, source]
@@ -99,6 +104,25 @@ properties:
             uniqueItems: true
             description: "checks to waive; recorded in the flow card and shown in figure titles"
             items: {enum: [short_flow, under_resolved, spinup_not_converged]}
+properties:
+  flow:
+    $ref: "#/$defs/flow"
+    description: "the flow (or, with flows:, the defaults every entry of flows is merged over)"
+  flows:
+    type: array
+    minItems: 1
+    description: "an ensemble: each entry merged over flow: (name required; dns etc. only what differs)"
+    items:
+      type: object
+      required: [name]
+      additionalProperties: false
+      properties:
+        name: {type: string, pattern: "^[A-Za-z0-9_.-]+$", description: "folder name under results/flow"}
+        group: {type: string, pattern: "^[A-Za-z0-9_.-]+$", description: "ensemble group whose statistics are pooled (default: ensemble)"}
+        source: {enum: [dns, store], description: "where the flow comes from"}
+        dns: {type: object}
+        store: {type: object}
+        checks: {type: object}
   swimmers:
     type: object
     required: [n_swimmers, seed, dt_ctrl_tau_eta, substeps, sampling]
@@ -115,10 +139,11 @@ properties:
     required: [v_s, theta_c_deg, tau_surf_tau_eta]
     additionalProperties: false
     properties:
-      v_s: {type: array, minItems: 1, uniqueItems: true, items: {type: number, exclusiveMinimum: 0}}
+      v_s: {$ref: "#/$defs/speeds", minItems: 1, description: "speeds with units, e.g. ['0.89 u_rms', '1 u_eta']"}
+      half_split: {type: ["boolean", "null"], description: "also report the optimum chosen on one half of the swimmers and measured on the other (null: on for an ensemble of several flows)"}
       theta_c_deg: {type: array, minItems: 1, uniqueItems: true, items: {type: number, minimum: 0, maximum: 90}}
       tau_surf_tau_eta: {type: array, minItems: 1, uniqueItems: true, items: {type: number, minimum: 0}}
-      distributions_at: {type: array, items: {type: number, exclusiveMinimum: 0}}
+      distributions_at: {$ref: "#/$defs/speeds", description: "Fig. 1c, d speeds (in local.v_s)"}
   targets:
     type: object
     required: [n_target]
@@ -137,7 +162,8 @@ properties:
     required: [strategies, variants]
     additionalProperties: false
     properties:
-      v_s: {type: ["array", "null"], items: {type: number, exclusiveMinimum: 0}, uniqueItems: true, description: "speeds in u_rms (a subset of local.v_s; null: all of them)"}
+      v_s: {type: ["array", "null"], items: {$ref: "#/$defs/speed"}, uniqueItems: true, description: "speeds with units (a subset of local.v_s; null: all of them)"}
+      flows: {type: ["array", "null"], items: {type: string}, uniqueItems: true, description: "flows that run guided navigation (null: all)"}
       strategies: {type: array, uniqueItems: true, items: {enum: [greedy, pred]}}
       variants:
         type: object
@@ -166,16 +192,17 @@ properties:
         additionalProperties: false
         properties:
           variant: {type: string, description: "the variant drawn in Figs. 3 and 4"}
-          vz_at: {type: array, items: {type: number, exclusiveMinimum: 0}, description: "Fig. 3c, d speeds"}
-          p_chi_at: {type: number, exclusiveMinimum: 0, description: "Fig. 3b speed"}
-          stats_at: {type: number, exclusiveMinimum: 0, description: "Fig. 4 speed"}
+          vz_at: {$ref: "#/$defs/speeds", description: "Fig. 3c, d speeds"}
+          p_chi_at: {$ref: "#/$defs/speed", description: "Fig. 3b speed"}
+          stats_at: {$ref: "#/$defs/speed", description: "Fig. 4 speed"}
   swarm:
     type: object
     description: "swarm navigation (paper Sec. IV)"
     required: [v_s, p_target, T_p_T_E]
     additionalProperties: false
     properties:
-      v_s: {type: array, uniqueItems: true, items: {type: number, exclusiveMinimum: 0}, description: "speeds in u_rms (each must be in local.v_s: the baseline comes from there)"}
+      v_s: {$ref: "#/$defs/speeds", description: "speeds with units (each must be in local.v_s: the baseline comes from there)"}
+      flows: {type: ["array", "null"], items: {type: string}, uniqueItems: true, description: "flows that run swarms (null: all)"}
       p_target: {type: array, minItems: 1, uniqueItems: true, items: {type: number, exclusiveMinimum: 0, maximum: 1}, description: "fractions of targets"}
       T_p_T_E: {type: array, minItems: 1, uniqueItems: true, items: {type: number, exclusiveMinimum: 0}, description: "horizons in units of T_E"}
       variant: {type: string, description: "the guided variant whose parameters (radii, smoothing, candidates, heading) the pursuers use"}
@@ -186,6 +213,6 @@ properties:
         required: [v_s, p_target, T_p_T_E]
         additionalProperties: false
         properties:
-          v_s: {type: number, exclusiveMinimum: 0}
+          v_s: {$ref: "#/$defs/speed"}
           p_target: {type: number, exclusiveMinimum: 0, maximum: 1}
           T_p_T_E: {type: number, exclusiveMinimum: 0}

@@ -6,7 +6,7 @@ from pathlib import Path
 from turbnav.progress import tee_output
 
 with tee_output(snakemake.log[0]):
-    import pandas as pd
+    from turbnav.tables import read_table
 
     from turbnav.config import fmt_value
     from turbnav.figures import figure1
@@ -14,23 +14,23 @@ with tee_output(snakemake.log[0]):
 
     clean_stale_outputs(snakemake.output)
 
-    summary = pd.read_csv(snakemake.input.summary)
-    optimum = pd.read_csv(snakemake.input.optimum)
+    summary = read_table(snakemake.input.summary)
+    optimum = read_table(snakemake.input.optimum)
     with open(snakemake.input.card) as fh:
         card = json.load(fh)
     runs = {Path(p).parent.name + "/" + Path(p).stem: p for p in snakemake.input.runs}
     distributions, thresholds = {}, {}
     for vs, tpath in zip(snakemake.params.dist_at, snakemake.input.targets):
-        opt = optimum[optimum.v_s == float(vs)].set_index("strategy")["param_opt"]
+        here = optimum[optimum.speed == vs]
+        v_s = float(here.v_s.iloc[0])  # the token's value in u_rms in this flow
+        opt = here.set_index("strategy")["param_opt"]
         keys = {
             "up": f"vs{vs}/up-0",
             "cga": f"vs{vs}/cga-{fmt_value(opt['cga'])}",
             "surf": f"vs{vs}/surf-{fmt_value(opt['surf'])}",
         }
-        distributions[float(vs)] = {
-            s: open_dataset(runs[k])["chi_z"].values for s, k in keys.items()
-        }
-        thresholds[float(vs)] = open_dataset(tpath).attrs["threshold_chi_z"]
+        distributions[v_s] = {s: open_dataset(runs[k])["chi_z"].values for s, k in keys.items()}
+        thresholds[v_s] = open_dataset(tpath).attrs["threshold_chi_z"]
     figure1(
         summary,
         optimum,

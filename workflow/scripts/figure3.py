@@ -9,24 +9,27 @@ with tee_output(snakemake.log[0]):
     from turbnav.store import clean_stale_outputs
 
     clean_stale_outputs(snakemake.output)
-    import pandas as pd
+    from turbnav.tables import read_table
 
     from turbnav.analysis import mean_vz_series
-    from turbnav.config import fmt_value
+    from turbnav.config import Speed, fmt_value
     from turbnav.figures import figure3
     from turbnav.store import open_dataset
 
-    summary = pd.read_csv(snakemake.input.summary)
+    summary = read_table(snakemake.input.summary)
     summary = summary[summary.variant == snakemake.params.variant]
-    optimum = pd.read_csv(snakemake.input.optimum)
+    optimum = read_table(snakemake.input.optimum)
     with open(snakemake.input.card) as fh:
         card = json.load(fh)
     guided = {(Path(p).parent.name[2:], Path(p).stem): p for p in snakemake.input.guided}
     local = {Path(p).parent.name[2:] + "/" + Path(p).stem: p for p in snakemake.input.local}
     targets = dict(zip(snakemake.params.vz_at, snakemake.input.targets))
 
+    def v_of(vs):  # the speed token's value in u_rms in this flow
+        return float(optimum[optimum.speed == vs].v_s.iloc[0])
+
     def baseline_run(vs):
-        b = optimum[(optimum.baseline) & (optimum.v_s == float(vs))].iloc[0]
+        b = optimum[(optimum.baseline) & (optimum.speed == vs)].iloc[0]
         return open_dataset(local[f"{vs}/{b.strategy}-{fmt_value(b.param_opt)}"])
 
     strategies = sorted({s for _, s in guided})
@@ -34,13 +37,13 @@ with tee_output(snakemake.log[0]):
     for vs in snakemake.params.p_chi_at:
         d = {s: open_dataset(guided[(vs, s)])["chi_z"].values for s in strategies}
         d["baseline"] = baseline_run(vs)["chi_z"].values
-        distributions[float(vs)] = d
+        distributions[v_of(vs)] = d
     vz = {}
     for vs in snakemake.params.vz_at:
         d = {s: mean_vz_series(open_dataset(guided[(vs, s)])) for s in strategies}
         d["baseline"] = mean_vz_series(baseline_run(vs))
         d["targets"] = mean_vz_series(open_dataset(targets[vs]))
-        vz[float(vs)] = d
+        vz[v_of(vs)] = d
     figure3(
         summary,
         optimum,
@@ -48,6 +51,6 @@ with tee_output(snakemake.log[0]):
         vz,
         Path(snakemake.output.pdf).with_suffix(""),
         card=card,
-        missing=[float(v) for v in snakemake.params.missing],
+        missing=[Speed.from_token(v).label for v in snakemake.params.missing],
         variant=snakemake.params.variant,
     )

@@ -22,7 +22,7 @@ with tee_output(snakemake.log[0]):
         window = max(1, round(1.0 / ds.attrs["dt_ctrl_tau_eta"]))  # one tau_eta
     figure4(
         series,
-        float(snakemake.params.stats_at[0]),
+        float(ds.attrs["v_s_u_rms"]),  # the stats_at speed in u_rms in this flow
         Path(snakemake.output.pdf).with_suffix(""),
         smooth_samples=window,
         variant=snakemake.params.variant,

@@ -5,28 +5,28 @@ from pathlib import Path
 from turbnav.progress import tee_output
 
 with tee_output(snakemake.log[0]):
-    import pandas as pd
+    from turbnav.tables import read_table
 
     from turbnav.analysis import baseline_split_series, role_vz_series
     from turbnav.config import fmt_value
     from turbnav.figures import figure5
     from turbnav.store import open_dataset
 
-    swarm = pd.read_csv(snakemake.input.summary)
-    guided = pd.read_csv(snakemake.input.guided)
+    swarm = read_table(snakemake.input.summary)
+    guided = read_table(snakemake.input.guided)
     guided = guided[guided.variant == snakemake.params.variant]
-    optimum = pd.read_csv(snakemake.input.optimum)
+    optimum = read_table(snakemake.input.optimum)
     roles = split = None
     label = ""
     f5 = snakemake.params.fig5b
     if snakemake.input.fig5b:
         roles = role_vz_series(open_dataset(snakemake.input.fig5b[0]))
-        b = optimum[(optimum.baseline) & (optimum.v_s == float(f5["v_s"]))].iloc[0]
+        b = optimum[(optimum.baseline) & (optimum.speed == snakemake.params.fig5b_speed)].iloc[0]
         key = f"{b.strategy}-{fmt_value(b.param_opt)}"
         base = [p for p in snakemake.input.local if Path(p).stem == key][0]
         split = baseline_split_series(open_dataset(base))
         label = (
-            f"$v_{{\\rm s}}={f5['v_s']:g}$, $p_{{\\rm target}}={f5['p_target']:g}$, "
+            f"$v_{{\\rm s}}$ = {f5['v_s']}, $p_{{\\rm target}}={f5['p_target']:g}$, "
             f"$T_{{\\rm p}}={f5['T_p_T_E']:g}T_{{\\rm E}}$"
         )
     figure5(

@@ -6,8 +6,9 @@ from turbnav._numba import set_threads
 from turbnav.progress import tee_output
 
 with tee_output(snakemake.log[0]):
-    import pandas as pd
+    from turbnav.tables import read_table
 
+    from turbnav.config import Speed
     from turbnav.runs import GuidedRunSpec, run_guided
     from turbnav.store import (
         StoreFlow,
@@ -21,9 +22,12 @@ with tee_output(snakemake.log[0]):
     threads = set_threads(snakemake.threads)
     sw = snakemake.params.swimmers
     wc = snakemake.wildcards
+    with open(snakemake.input.card) as fh:
+        card = json.load(fh)
     spec = GuidedRunSpec(
         strategy=wc.strategy,
-        v_s=float(wc.vs),
+        v_s=Speed.from_token(wc.vs).in_u_rms(card),
+        speed=wc.vs,
         variant=wc.variant,
         variant_params=dict(snakemake.params.variant),
         n_swimmers=sw["n_swimmers"],
@@ -38,14 +42,12 @@ with tee_output(snakemake.log[0]):
     print(
         f"[guided] store verified: {check['frames']} frames in {check['seconds']:.2f} s", flush=True
     )
-    with open(snakemake.input.card) as fh:
-        card = json.load(fh)
     ds = run_guided(
         StoreFlow(snakemake.input.store),
         card,
         spec,
         open_dataset(snakemake.input.targets),
-        pd.read_csv(snakemake.input.optimum),
+        read_table(snakemake.input.optimum),
         threads=threads,
     )
     write_dataset_atomic(ds, snakemake.output[0])

@@ -6,17 +6,17 @@ from pathlib import Path
 from turbnav.progress import tee_output
 
 with tee_output(snakemake.log[0]):
-    import pandas as pd
+    from turbnav.tables import read_table
 
     from turbnav.analysis import headline_table, table_markdown
     from turbnav.tables import write_csv_atomic
 
     with open(snakemake.input.card) as fh:
         card = json.load(fh)
-    swarm = pd.read_csv(snakemake.input.swarm) if snakemake.input.swarm else None
+    swarm = read_table(snakemake.input.swarm[0]) if snakemake.input.swarm else None
     table = headline_table(
-        pd.read_csv(snakemake.input.optimum),
-        pd.read_csv(snakemake.input.guided),
+        read_table(snakemake.input.optimum),
+        read_table(snakemake.input.guided),
         swarm,
         card,
         snakemake.params.variant,

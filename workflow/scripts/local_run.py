@@ -6,6 +6,7 @@ from turbnav._numba import set_threads
 from turbnav.progress import tee_output
 
 with tee_output(snakemake.log[0]):
+    from turbnav.config import Speed
     from turbnav.runs import RunSpec, run_ensemble
     from turbnav.store import (
         StoreFlow,
@@ -18,9 +19,12 @@ with tee_output(snakemake.log[0]):
     threads = set_threads(snakemake.threads)
     sw = snakemake.params.swimmers
     wc = snakemake.wildcards
+    with open(snakemake.input.card) as fh:
+        card = json.load(fh)
     spec = RunSpec(
         strategy=wc.strategy,
-        v_s=float(wc.vs),
+        v_s=Speed.from_token(wc.vs).in_u_rms(card),
+        speed=wc.vs,
         param=float(wc.param),
         n_swimmers=sw["n_swimmers"],
         seed=sw["seed"],
@@ -35,8 +39,6 @@ with tee_output(snakemake.log[0]):
         f"[local] store verified: {check['frames']} frames in {check['seconds']:.2f} s", flush=True
     )
     flow = StoreFlow(snakemake.input.store)
-    with open(snakemake.input.card) as fh:
-        card = json.load(fh)
     ds = run_ensemble(flow, card, spec, threads=threads)
     ds.attrs["flow_store"] = str(snakemake.input.store)
     ds.attrs["flow_checks_overridden"] = ",".join(card.get("overrides") or []) or "none"

@@ -3,15 +3,19 @@
 from turbnav.progress import tee_output
 
 with tee_output(snakemake.log[0]):
-    from turbnav.analysis import optimum_table, summarize_runs
+    from turbnav.analysis import optimum_table, split_optimum_columns, summarize_runs
     from turbnav.store import open_dataset
     from turbnav.tables import write_csv_atomic
     from turbnav.store import clean_stale_outputs
 
     clean_stale_outputs(snakemake.output)
 
-    summary = summarize_runs(open_dataset(p) for p in snakemake.input.runs)
+    runs = [open_dataset(p) for p in snakemake.input.runs]
+    summary = summarize_runs(runs)
     optimum = optimum_table(summary)
+    if snakemake.params.half_split:
+        # the optimum chosen on one half of the swimmers, measured on the other
+        optimum = split_optimum_columns(runs, optimum)
     write_csv_atomic(summary, snakemake.output.summary)
     write_csv_atomic(optimum, snakemake.output.optimum)
     print(optimum.to_string(), flush=True)

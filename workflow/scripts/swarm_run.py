@@ -6,16 +6,20 @@ from turbnav._numba import set_threads
 from turbnav.progress import tee_output
 
 with tee_output(snakemake.log[0]):
-    import pandas as pd
+    from turbnav.tables import read_table
 
+    from turbnav.config import Speed
     from turbnav.runs import SwarmRunSpec, run_swarm
     from turbnav.store import StoreFlow, write_dataset_atomic
 
     threads = set_threads(snakemake.threads)
     sw = snakemake.params.swimmers
     wc = snakemake.wildcards
+    with open(snakemake.input.card) as fh:
+        card = json.load(fh)
     spec = SwarmRunSpec(
-        v_s=float(wc.vs),
+        v_s=Speed.from_token(wc.vs).in_u_rms(card),
+        speed=wc.vs,
         p_target=float(wc.p),
         T_p_T_E=float(wc.tp),
         variant=snakemake.params.variant_name,
@@ -28,13 +32,11 @@ with tee_output(snakemake.log[0]):
         sampling=sw["sampling"],
         duration_tau_eta=sw.get("duration_tau_eta"),
     )
-    with open(snakemake.input.card) as fh:
-        card = json.load(fh)
     ds = run_swarm(
         StoreFlow(snakemake.input.store),
         card,
         spec,
-        pd.read_csv(snakemake.input.optimum),
+        read_table(snakemake.input.optimum),
         threads=threads,
     )
     write_dataset_atomic(ds, snakemake.output[0])

@@ -3,14 +3,14 @@
 from turbnav.progress import tee_output
 
 with tee_output(snakemake.log[0]):
-    import pandas as pd
+    from turbnav.tables import read_table
 
     from turbnav.analysis import swarm_summary
     from turbnav.store import open_dataset
     from turbnav.tables import write_csv_atomic
 
     table = swarm_summary(
-        (open_dataset(p) for p in snakemake.input.runs), pd.read_csv(snakemake.input.optimum)
+        (open_dataset(p) for p in snakemake.input.runs), read_table(snakemake.input.optimum)
     )
     write_csv_atomic(table, snakemake.output[0])
     print(table.to_string(), flush=True)

@@ -17,15 +17,18 @@ from .settings import (
 
 __all__ = ["card_job", "check_job", "cutout_job", "parse_run_path", "speed_job"]
 
-_RUN = re.compile(r"vs(?P<vs>[0-9.e+-]+)/(?P<strategy>up|cga|surf)-(?P<param>[0-9.e+-]+)\.zarr/?$")
+_RUN = re.compile(
+    r"vs(?P<vs>[0-9.e+-]+(ueta)?)/(?P<strategy>up|cga|surf)-(?P<param>[0-9.e+-]+)\.zarr/?$"
+)
 
 
-def parse_run_path(path) -> tuple[float, str, float]:
-    """``(v_s, strategy, param)`` of a local run path ``.../vs<v_s>/<strategy>-<param>.zarr``."""
+def parse_run_path(path) -> tuple[str, str, float]:
+    """``(speed token, strategy, param)`` of a local run path
+    ``.../vs<token>/<strategy>-<param>.zarr`` (token: :class:`turbnav.config.Speed`)."""
     m = _RUN.search(str(path))
     if not m:
         raise ValueError(f"not a local run path (.../vs<v_s>/<strategy>-<param>.zarr): {path}")
-    return float(m.group("vs")), m.group("strategy"), float(m.group("param"))
+    return m.group("vs"), m.group("strategy"), float(m.group("param"))
 
 
 def check_job(config: dict, out_json, client=None, environ=None, **kw) -> dict:
@@ -57,6 +60,7 @@ def speed_job(
     ``outputs``: the run store paths (``.../vs<v_s>/<strategy>-<param>.zarr``, which give
     each run's speed, strategy and parameter), each written atomically. Returns the datasets.
     """
+    from ..config import Speed
     from ..runs import RunSpec
     from ..store import write_dataset_atomic
     from .driver import run_speed_group
@@ -72,7 +76,8 @@ def speed_job(
         specs.append(
             RunSpec(
                 strategy=strategy,
-                v_s=vs,
+                v_s=Speed.from_token(vs).in_u_rms(card),
+                speed=vs,
                 param=param,
                 n_swimmers=sw["n_swimmers"],
                 seed=sw["seed"],

@@ -1,0 +1,206 @@
+"""The tables of a flow ensemble, from the per-flow workflow tables.
+
+Every stage of the workflow writes per-flow tables (local summary and optimum, guided and
+swarm summaries). For a group of flows this module lines them up in one long per-flow table
+and reduces it with :mod:`turbnav.ensemble`: for every statistic the mean over flows, the
+flow-to-flow standard deviation, the standard error of the ensemble mean and the mean
+within-flow standard error (over swimmers), and paired differences per flow (surf - CGA,
+guided - baseline, swarm - baseline), whose flow-to-flow scatter is much smaller than that
+of either side because both sides see the same flow.
+
+All <chi_z> are in units of each flow's own u_rms.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from .ensemble import ensemble_stats, paired_differences
+
+#: flow-card keys carried into the per-flow table (NaN where a card lacks one)
+CARD_KEYS = (
+    "Re_lambda",
+    "u_rms",
+    "u_eta",
+    "u_rms_over_u_eta",
+    "column_uz_rms_over_u_prime",
+    "graduz_rms_share_forced",
+    "L_over_eta",
+    "k_max_eta",
+    "duration_T_L",
+)
+
+
+def _card_columns(card: dict) -> dict:
+    out = {k: float(card.get(k, np.nan)) for k in CARD_KEYS}
+    if not np.isfinite(out["u_rms_over_u_eta"]):
+        out["u_rms_over_u_eta"] = float(card["u_rms"]) / float(card["u_eta"])
+    return out
+
+
+def per_flow_table(flows: dict) -> pd.DataFrame:
+    """One long table, one row per (flow, speed, strategy[, variant, p_target, T_p_T_E]).
+
+    ``flows``: ``{name: {"group", "card", "summary", "optimum", "guided" (or None),
+    "swarm" (or None)}}`` with the per-flow tables as DataFrames. Strategies: ``up``,
+    ``cga`` and ``surf`` at their best parameter (max over the grid), ``baseline`` (the
+    better of those two), guided ``greedy``/``pred`` per variant, ``swarm`` per
+    (p_target, T_p_T_E). Where the optimum table has the half-split columns, ``split_mean``
+    and ``split_se`` give the unbiased best of cga, surf and the baseline.
+    """
+    rows = []
+    for name, f in flows.items():
+        base = {"flow": name, "group": f["group"], **_card_columns(f["card"])}
+        s = f["summary"]
+        for _, r in s[s.strategy == "up"].iterrows():
+            rows.append({**base, **_speed(r), "strategy": "up", "param": 0.0, **_stat(r)})
+        o = f["optimum"]
+        split = "split_mean" in o
+        for _, r in o.iterrows():
+            row = {**base, **_speed(r), "strategy": r["strategy"], "param": r["param_opt"]}
+            row.update(_stat(r))
+            if split:
+                row.update(split_mean=r["split_mean"], split_se=r["split_se"])
+            rows.append(row)
+            if r["baseline"]:
+                b = {**row, "strategy": "baseline", "baseline_strategy": r["strategy"]}
+                if split:
+                    b.update(split_mean=r["best_split_mean"], split_se=r["best_split_se"])
+                rows.append(b)
+        g = f.get("guided")
+        if g is not None and len(g):
+            for _, r in g.iterrows():
+                rows.append(
+                    {
+                        **base,
+                        **_speed(r),
+                        "strategy": r["strategy"],
+                        "variant": r["variant"],
+                        **_stat(r),
+                        "baseline_mean": r["baseline_mean"],
+                    }
+                )
+        w = f.get("swarm")
+        if w is not None and len(w):
+            for _, r in w.iterrows():
+                rows.append(
+                    {
+                        **base,
+                        **_speed(r),
+                        "strategy": "swarm",
+                        "variant": r["variant"],
+                        "p_target": r["p_target"],
+                        "T_p_T_E": r["T_p_T_E"],
+                        **_stat(r),
+                        "baseline_mean": r["baseline_mean"],
+                    }
+                )
+    df = pd.DataFrame(rows)
+    for col in ("variant", "baseline_strategy"):
+        if col not in df:
+            df[col] = ""
+        df[col] = df[col].fillna("")
+    for col in ("p_target", "T_p_T_E"):
+        if col not in df:
+            df[col] = np.nan
+    return df
+
+
+def _speed(r) -> dict:
+    return {"speed": str(r["speed"]), "v_s": float(r["v_s"]), "v_s_u_eta": float(r["v_s_u_eta"])}
+
+
+def _stat(r) -> dict:
+    return {"mean": float(r["mean"]), "se": float(r["se"]), "n": int(r["n"])}
+
+
+def _with_speeds(stats: pd.DataFrame, per_flow: pd.DataFrame, by) -> pd.DataFrame:
+    """Mean v_s (u_rms) and v_s/u_eta over the flows of each row (a speed given in u_eta
+    is a different u_rms speed in every flow)."""
+    sp = per_flow.groupby("speed")[["v_s", "v_s_u_eta"]].mean().reset_index()
+    sp = sp.rename(columns={"v_s": "v_s_mean", "v_s_u_eta": "v_s_u_eta_mean"})
+    return stats.merge(sp, on="speed", how="left") if "speed" in by else stats
+
+
+def best_table(per_flow: pd.DataFrame) -> pd.DataFrame:
+    """Ensemble statistics of the local strategies (up, best cga, best surf, baseline) per
+    speed; ``estimator``: ``max_over_grid`` (the plain optimum, biased upward) or
+    ``half_split`` (chosen on one half of the swimmers, measured on the other)."""
+    loc = per_flow[per_flow.strategy.isin(["up", "cga", "surf", "baseline"])]
+    out = [ensemble_stats(loc, ["speed", "strategy"]).assign(estimator="max_over_grid")]
+    if "split_mean" in loc and loc["split_mean"].notna().any():
+        sp = loc[loc.strategy != "up"].drop(columns=["mean", "se"])
+        sp = sp.rename(columns={"split_mean": "mean", "split_se": "se"})
+        out.append(ensemble_stats(sp, ["speed", "strategy"]).assign(estimator="half_split"))
+    return _with_speeds(pd.concat(out, ignore_index=True), per_flow, ["speed"])
+
+
+def paired_table(per_flow: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Paired differences per flow and their ensemble statistics: ``surf - cga`` (best of
+    each), ``<variant>:<strategy> - baseline`` (guided) and ``swarm p<p> Tp<T> - baseline``.
+    Returns ``(per-flow differences, ensemble statistics)``, both with a ``pair`` column."""
+    per, stats = [], []
+
+    def add(df, label):
+        d, s = paired_differences(df, ["speed"], "strategy", "a", "b")
+        per.append(d.assign(pair=label))
+        stats.append(s.assign(pair=label))
+
+    loc = per_flow[per_flow.strategy.isin(["cga", "surf"])].copy()
+    loc["strategy"] = loc["strategy"].map({"surf": "a", "cga": "b"})
+    add(loc, "surf - cga")
+    base = per_flow[per_flow.strategy == "baseline"]
+    guided = per_flow[per_flow.strategy.isin(["greedy", "pred"])]
+    for (variant, strat), g in guided.groupby(["variant", "strategy"]):
+        df = pd.concat([g.assign(strategy="a"), base.assign(strategy="b")])
+        add(df, f"{variant}:{strat} - baseline")
+    swarm = per_flow[per_flow.strategy == "swarm"]
+    for (p, tp), g in swarm.groupby(["p_target", "T_p_T_E"]):
+        df = pd.concat([g.assign(strategy="a"), base.assign(strategy="b")])
+        add(df, f"swarm p{p:g} Tp{tp:g} - baseline")
+    if not per:
+        return pd.DataFrame(), pd.DataFrame()
+    return pd.concat(per, ignore_index=True), _with_speeds(
+        pd.concat(stats, ignore_index=True), per_flow, ["speed"]
+    )
+
+
+def ensemble_tables(flows: dict) -> dict[str, pd.DataFrame]:
+    """Every table of a group: ``per_flow``, ``local`` (the whole parameter grid), ``best``,
+    ``paired`` (ensemble statistics; per-flow differences in ``paired_per_flow``),
+    ``guided`` and ``swarm`` (ensemble statistics, empty where no flow ran them)."""
+    per_flow = per_flow_table(flows)
+    grid = pd.concat(
+        [f["summary"].assign(flow=n, group=f["group"]) for n, f in flows.items()],
+        ignore_index=True,
+    )
+    local = _with_speeds(ensemble_stats(grid, ["speed", "strategy", "param"]), per_flow, ["speed"])
+    guided_rows = per_flow[per_flow.strategy.isin(["greedy", "pred"])]
+    guided = (
+        _with_speeds(
+            ensemble_stats(guided_rows, ["variant", "speed", "strategy"]), per_flow, ["speed"]
+        )
+        if len(guided_rows)
+        else pd.DataFrame()
+    )
+    swarm_rows = per_flow[per_flow.strategy == "swarm"]
+    swarm = (
+        _with_speeds(
+            ensemble_stats(swarm_rows, ["variant", "speed", "p_target", "T_p_T_E"]),
+            per_flow,
+            ["speed"],
+        )
+        if len(swarm_rows)
+        else pd.DataFrame()
+    )
+    paired_per_flow, paired = paired_table(per_flow)
+    return {
+        "per_flow": per_flow,
+        "local": local,
+        "best": best_table(per_flow),
+        "paired": paired,
+        "paired_per_flow": paired_per_flow,
+        "guided": guided,
+        "swarm": swarm,
+    }

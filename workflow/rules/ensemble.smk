@@ -1,0 +1,61 @@
+# Flow ensembles (config flows:): per group of flows, the per-flow tables side by side and
+# their ensemble statistics (mean over flows, flow-to-flow SD, SE of the ensemble mean,
+# mean within-flow SE), paired differences per flow, and Figs. 1, 3 and 5 drawn from them.
+# With the reynolds: block, the scaling figure and fit over every flow of every group.
+
+ENSEMBLE_GROUPS = list(GROUPS) if ENSEMBLE else []
+ENSEMBLE_TABLES = ("per_flow", "local", "best", "paired", "paired_flows", "guided", "swarm")
+
+
+rule ensemble_tables:
+    input:
+        unpack(group_inputs),
+    output:
+        **{t: f"results/ensemble/{{group}}/{t}.csv" for t in ENSEMBLE_TABLES},
+        md="results/ensemble/{group}/tables.md",
+    log:
+        f"{LOGS}/ensemble/{{group}}.log",
+    wildcard_constraints:
+        group="|".join(re.escape(g) for g in GROUPS),
+    conda:
+        CONDA_ENV
+    params:
+        flows=lambda wc: GROUPS[wc.group],
+        guided_flows=lambda wc: [n for n in GROUPS[wc.group] if n in GUIDED_FLOWS],
+        swarm_flows=lambda wc: [n for n in GROUPS[wc.group] if n in SWARM_FLOWS],
+        half_split=HALF_SPLIT,
+        version=VERSION,
+        code=code("ensemble_tables.py"),
+    script:
+        "../scripts/ensemble_tables.py"
+
+
+rule ensemble_figure:
+    input:
+        **{t: f"results/ensemble/{{group}}/{t}.csv" for t in ENSEMBLE_TABLES},
+    output:
+        pdf="results/figures/{group}/fig{k}.pdf",
+        png=report(
+            "results/figures/{group}/fig{k}.png",
+            caption="../report/ensemble_figure.rst",
+            category="Ensemble figures",
+            subcategory="{group}",
+        ),
+    log:
+        f"{LOGS}/ensemble/{{group}}_fig{{k}}.log",
+    wildcard_constraints:
+        group="|".join(re.escape(g) for g in GROUPS),
+        k="1|3|5",
+    conda:
+        CONDA_ENV
+    params:
+        variant=GFIG_VARIANT,
+        version=VERSION,
+        code=code("ensemble_figure.py"),
+    script:
+        "../scripts/ensemble_figure.py"
+
+
+ENSEMBLE_OUTPUTS = [
+    f"results/ensemble/{g}/{t}.csv" for g in ENSEMBLE_GROUPS for t in ENSEMBLE_TABLES
+] + [p for g in ENSEMBLE_GROUPS for p in ensemble_figures(g)]
