@@ -99,7 +99,7 @@ def eval_point(fb, t, x, y, z, want_grad, out):
 CHUNK = 256
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, nogil=True)
 def eval_points(fb, t, x, y, z, want_grad, u, A):
     """u (3, N) and A (3, 3, N) at N points of any flow, in parallel over chunks of points.
 

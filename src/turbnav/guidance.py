@@ -491,7 +491,7 @@ def record_guided(i, k, pos, u, v_s, n, mode, rec4, ub, rec):
     rec_tau[k, i] = np.float32(rec4[3])
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, nogil=True)
 def advance_guided(
     fb,
     pos,

@@ -325,7 +325,7 @@ def _paper_interval(pos, i, h, substeps, row, c0, c1, c2, v_s, reaim, aim, t_k):
     pos[2, i] = zk + y2
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, nogil=True)
 def advance_local(
     fb,
     pos,
@@ -388,14 +388,14 @@ def advance_local(
             )
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, nogil=True)
 def sample_swimmers(fb, pos, t, ctrl):
     """u and A at every swimmer at time ``t`` into ``ctrl[:, 0:12]`` (guided-strategy hook)."""
     for i in prange(pos.shape[1]):
         eval_point(fb, t, pos[0, i], pos[1, i], pos[2, i], True, ctrl[i])
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, nogil=True)
 def advance_interval(
     fb,
     pos,
@@ -430,7 +430,7 @@ def advance_interval(
         )
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, nogil=True)
 def record_control(
     fb, pos, t, strategy_code, strategy_param, v_s, sampling, ctrl, hd, rec_pos, rec_vel, rec_nz, k
 ):

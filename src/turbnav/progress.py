@@ -64,6 +64,21 @@ class Progress:
         self.update(self.total, force=True)
 
 
+class ProgressTo:
+    """A ``progress`` argument for :func:`turbnav.integrate.simulate` (a callable
+    ``(done, total)``) that reports through a :class:`Progress` writing to ``sink``, e.g. a
+    job's own log (:class:`turbnav.jobs.JobLog`) instead of the process-wide stderr."""
+
+    def __init__(self, label: str, unit: str = "it", every_s: float = 5.0, sink=None):
+        self.label, self.unit, self.every_s, self.sink = label, unit, every_s, sink
+        self._p = None
+
+    def __call__(self, done: float, total: float) -> None:
+        if self._p is None:
+            self._p = Progress(total, self.label, self.unit, self.every_s, sink=self.sink)
+        self._p.update(done, force=done >= total)
+
+
 class _Tee:
     def __init__(self, *streams):
         self.streams = streams

@@ -79,7 +79,7 @@ def elect(ubar_z, n_target, role):
         role[order[j]] = ROLE_TARGET
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, nogil=True)
 def advance_swarm(
     fb,
     pos,

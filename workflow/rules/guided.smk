@@ -12,29 +12,60 @@ if not (GUIDED_STRATEGIES and GUIDED_VARIANTS):
     GUIDED_FLOWS = []
 
 
-rule guided_run:
-    input:
+GUIDED_RUN = {
+    "input": dict(
         store=store_input,
         card=card_input,
         targets="results/targets/{flow}/vs{vs}.zarr",
         optimum="results/local/{flow}/vs{vs}/optimum.csv",
-    output:
-        directory("results/guided/{flow}/{variant}/vs{vs}/{strategy}.zarr"),
-    log:
-        f"{LOGS}/guided/{{flow}}/{{variant}}/vs{{vs}}/{{strategy}}.log",
-    wildcard_constraints:
-        strategy="greedy|pred",
-        variant=r"[A-Za-z0-9_-]+",
-    conda:
-        CONDA_ENV
-    threads: THREADS_SWIM
-    params:
+    ),
+    "output": "results/guided/{flow}/{variant}/vs{vs}/{strategy}.zarr",
+    "log": f"{LOGS}/guided/{{flow}}/{{variant}}/vs{{vs}}/{{strategy}}.log",
+    "wildcards": dict(strategy="greedy|pred", variant=r"[A-Za-z0-9_-]+"),
+    "params": dict(
         swimmers=config["swimmers"],
         variant=lambda wc: GUIDED["variants"][wc.variant],
         version=VERSION,
         code=code("guided_run.py"),
-    script:
-        "../scripts/guided_run.py"
+    ),
+}
+
+# the two forms of a swimmer job: see execution.swimmer_jobs in local.smk
+if IN_PROCESS:
+
+    rule guided_run:
+        input:
+            **GUIDED_RUN["input"],
+        output:
+            directory(GUIDED_RUN["output"]),
+        log:
+            GUIDED_RUN["log"],
+        wildcard_constraints:
+            **GUIDED_RUN["wildcards"],
+        threads: THREADS_SWIM
+        params:
+            **GUIDED_RUN["params"],
+        run:
+            guided_job(input, output, params, wildcards, threads, log, in_process=True)
+
+else:
+
+    rule guided_run:
+        input:
+            **GUIDED_RUN["input"],
+        output:
+            directory(GUIDED_RUN["output"]),
+        log:
+            GUIDED_RUN["log"],
+        wildcard_constraints:
+            **GUIDED_RUN["wildcards"],
+        conda:
+            CONDA_ENV
+        threads: THREADS_SWIM
+        params:
+            **GUIDED_RUN["params"],
+        script:
+            "../scripts/guided_run.py"
 
 
 rule guided_summary:

@@ -3,26 +3,62 @@
 # config runs only the new jobs and the aggregates that read them.
 
 
-rule local_run:
-    input:
-        store=store_input,
-        card=card_input,
-    output:
-        directory("results/local/{flow}/vs{vs}/{strategy}-{param}.zarr"),
-    log:
-        f"{LOGS}/local/{{flow}}/vs{{vs}}/{{strategy}}-{{param}}.log",
-    wildcard_constraints:
-        strategy="up|cga|surf",
-        param=r"[0-9.e+-]+",
-    conda:
-        CONDA_ENV
-    threads: THREADS_SWIM
-    params:
-        swimmers=config["swimmers"],
-        version=VERSION,
-        code=code("local_run.py"),
-    script:
-        "../scripts/local_run.py"
+# How swimmer jobs (local_run, guided_run, swarm_run) run, config execution.swimmer_jobs:
+# in_process (default): a `run:` job in a thread of this Snakemake process, which imported
+# turbnav and loaded every numba kernel in onstart, so a job costs its integration and I/O
+# only; it needs --force-use-threads (set by the workflow profile profiles/default; without
+# it Snakemake spawns each `run:` job as a new Snakemake process). script: a fresh Python
+# process per job (the `conda:` environment applies; for cluster executors). Both call the
+# same turbnav.jobs function.
+SWIMMER_JOBS = config.get("execution", {}).get("swimmer_jobs", "in_process")
+IN_PROCESS = SWIMMER_JOBS == "in_process"
+if IN_PROCESS:
+    from turbnav.jobs import guided_job, local_job, swarm_job
+
+
+LOCAL_RUN = {
+    "input": dict(store=store_input, card=card_input),
+    "output": "results/local/{flow}/vs{vs}/{strategy}-{param}.zarr",
+    "log": f"{LOGS}/local/{{flow}}/vs{{vs}}/{{strategy}}-{{param}}.log",
+    "wildcards": dict(strategy="up|cga|surf", param=r"[0-9.e+-]+"),
+    "params": dict(swimmers=config["swimmers"], version=VERSION, code=code("local_run.py")),
+}
+
+if IN_PROCESS:
+
+    rule local_run:
+        input:
+            **LOCAL_RUN["input"],
+        output:
+            directory(LOCAL_RUN["output"]),
+        log:
+            LOCAL_RUN["log"],
+        wildcard_constraints:
+            **LOCAL_RUN["wildcards"],
+        threads: THREADS_SWIM
+        params:
+            **LOCAL_RUN["params"],
+        run:
+            local_job(input, output, params, wildcards, threads, log, in_process=True)
+
+else:
+
+    rule local_run:
+        input:
+            **LOCAL_RUN["input"],
+        output:
+            directory(LOCAL_RUN["output"]),
+        log:
+            LOCAL_RUN["log"],
+        wildcard_constraints:
+            **LOCAL_RUN["wildcards"],
+        conda:
+            CONDA_ENV
+        threads: THREADS_SWIM
+        params:
+            **LOCAL_RUN["params"],
+        script:
+            "../scripts/local_run.py"
 
 
 rule local_summary:

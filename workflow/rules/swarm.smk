@@ -23,22 +23,16 @@ if FLOW in SWARM_FLOWS and not ENSEMBLE:
     FIGURES += [f"results/figures/fig5.{ext}" for ext in ("pdf", "png")]
 
 
-rule swarm_run:
-    input:
+SWARM_RUN = {
+    "input": dict(
         store=store_input,
         card=card_input,
         optimum="results/local/{flow}/vs{vs}/optimum.csv",
-    output:
-        directory(f"results/swarm/{{flow}}/{SWARM_LABEL}/vs{{vs}}/p{{p}}-Tp{{tp}}.zarr"),
-    log:
-        f"{LOGS}/swarm/{{flow}}/{SWARM_LABEL}/vs{{vs}}/p{{p}}-Tp{{tp}}.log",
-    wildcard_constraints:
-        p=r"[0-9.e+-]+",
-        tp=r"[0-9.e+-]+",
-    conda:
-        CONDA_ENV
-    threads: THREADS_SWIM
-    params:
+    ),
+    "output": f"results/swarm/{{flow}}/{SWARM_LABEL}/vs{{vs}}/p{{p}}-Tp{{tp}}.zarr",
+    "log": f"{LOGS}/swarm/{{flow}}/{SWARM_LABEL}/vs{{vs}}/p{{p}}-Tp{{tp}}.log",
+    "wildcards": dict(p=r"[0-9.e+-]+", tp=r"[0-9.e+-]+"),
+    "params": dict(
         swimmers=config["swimmers"],
         variant_name=SWARM.get("variant", "paper"),
         variant=GUIDED.get("variants", {}).get(SWARM.get("variant", "paper"), {}),
@@ -46,8 +40,45 @@ rule swarm_run:
         n_swimmers=SWARM.get("n_swimmers"),
         version=VERSION,
         code=code("swarm_run.py"),
-    script:
-        "../scripts/swarm_run.py"
+    ),
+}
+
+# the two forms of a swimmer job: see execution.swimmer_jobs in local.smk
+if IN_PROCESS:
+
+    rule swarm_run:
+        input:
+            **SWARM_RUN["input"],
+        output:
+            directory(SWARM_RUN["output"]),
+        log:
+            SWARM_RUN["log"],
+        wildcard_constraints:
+            **SWARM_RUN["wildcards"],
+        threads: THREADS_SWIM
+        params:
+            **SWARM_RUN["params"],
+        run:
+            swarm_job(input, output, params, wildcards, threads, log, in_process=True)
+
+else:
+
+    rule swarm_run:
+        input:
+            **SWARM_RUN["input"],
+        output:
+            directory(SWARM_RUN["output"]),
+        log:
+            SWARM_RUN["log"],
+        wildcard_constraints:
+            **SWARM_RUN["wildcards"],
+        conda:
+            CONDA_ENV
+        threads: THREADS_SWIM
+        params:
+            **SWARM_RUN["params"],
+        script:
+            "../scripts/swarm_run.py"
 
 
 rule swarm_summary:

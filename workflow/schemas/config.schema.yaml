@@ -156,6 +156,11 @@ properties:
     properties:
       flow: {type: integer, minimum: 1, maximum: 256, description: "threads of the flow job"}
       swimmers: {type: integer, minimum: 1, maximum: 256, description: "threads per swimmer job"}
+  execution:
+    type: object
+    additionalProperties: false
+    properties:
+      swimmer_jobs: {enum: [in_process, script], default: in_process, description: "how swimmer jobs (local, guided, swarm runs) run: in_process = in threads of the Snakemake process (needs --force-use-threads, set in profiles/default; no per-job conda environment), script = a fresh Python process per job (use with --sdm conda and cluster executors)"}
   guided:
     type: object
     description: "target-guided navigation (paper Sec. III); lengths in eta, L (integral length) or L_box, times in tau_eta, T_E or T_L"

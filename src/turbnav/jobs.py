@@ -1,0 +1,292 @@
+"""Swimmer jobs of the workflow: one function per Snakemake job (local, guided, swarm run).
+
+Each function does one job from its Snakemake arguments (``input``, ``output``, ``params``,
+``wildcards``, ``threads``, ``log``) and is the one code path of both ways the workflow runs
+it (config ``execution.swimmer_jobs``):
+
+- ``script``: a ``script:`` rule, i.e. a fresh Python process per job
+  (``workflow/scripts/*_run.py`` call these functions with :func:`script_args`);
+- ``in_process``: a ``run:`` rule executed in a thread of the Snakemake main process
+  (Snakemake's local executor runs ``run:`` jobs in its thread pool with
+  ``--force-use-threads``), so interpreter start, imports and numba cache loads are paid once
+  per workflow instead of once per job.
+
+What makes the second form safe:
+
+- every kernel a job calls from Python is ``nogil`` (two jobs run on two cores), numba's
+  thread count is per calling thread (``numba.set_num_threads`` is thread-local), and the
+  threading layer is OpenMP or TBB (both thread-safe; ``workqueue`` is not, and is refused);
+- messages and progress lines go to the job's own log file through a :class:`JobLog`, never
+  through the process-wide ``sys.stdout`` (which parallel jobs would mix);
+- an output is written only by :func:`turbnav.store.write_dataset_atomic` (temporary path,
+  then rename): a failing job raises before anything appears under its output path, and
+  Snakemake marks it failed.
+
+The store check (:func:`turbnav.store.verify_flow_store`, every frame against its write-time
+checksum) is done once per store and process while the store's files are unchanged (same
+size, mtime and inode of every file), instead of once per job.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import threading
+import time
+import traceback
+from pathlib import Path
+
+__all__ = [
+    "JobLog",
+    "script_args",
+    "local_job",
+    "guided_job",
+    "swarm_job",
+    "verified_store",
+    "check_in_process",
+]
+
+
+class JobLog:
+    """Per-job log sink: ``log("text")`` appends a line to the job's log file (and, with
+    ``echo``, to that stream). As a context manager it opens the file (truncating it) and,
+    on an exception, writes the traceback into the file before re-raising, so the log of a
+    failed job says why. Thread-safe per instance; ``path=None`` only echoes."""
+
+    def __init__(self, path=None, echo=None):
+        self.path = None if path is None else Path(path)
+        self.echo = echo
+        self._fh = None
+        self._lock = threading.Lock()
+
+    def __enter__(self):
+        if self.path is not None:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._fh = open(self.path, "w")
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        if exc_type is not None:
+            self("".join(traceback.format_exception(exc_type, exc, tb)).rstrip("\n"))
+        if self._fh is not None:
+            self._fh.close()
+            self._fh = None
+        return False
+
+    def __call__(self, msg: str) -> None:
+        with self._lock:
+            if self._fh is not None:
+                self._fh.write(msg + "\n")
+                self._fh.flush()
+            if self.echo is not None:
+                print(msg, file=self.echo, flush=True)
+
+
+def script_args(snakemake) -> dict:
+    """The keyword arguments of a job function from the ``snakemake`` object of a script."""
+    return {
+        "input": snakemake.input,
+        "output": snakemake.output,
+        "params": snakemake.params,
+        "wildcards": snakemake.wildcards,
+        "threads": snakemake.threads,
+        "log": snakemake.log,
+    }
+
+
+def check_in_process() -> None:
+    """Raise RuntimeError unless numba's threading layer allows parallel kernels launched
+    from several Python threads at once (the ``in_process`` job mode)."""
+    import numba
+
+    layer = numba.config.THREADING_LAYER
+    try:
+        layer = numba.threading_layer()
+    except ValueError:  # no parallel kernel has run yet: ask for a thread-safe layer
+        pass
+    if layer == "workqueue":
+        raise RuntimeError(
+            "config key execution.swimmer_jobs: in_process needs a thread-safe numba "
+            "threading layer (omp or tbb), found workqueue (allowed: in_process with "
+            "omp/tbb installed, or script)"
+        )
+
+
+# the store check of this process: path -> (stat key, result)
+_VERIFIED: dict = {}
+_VERIFIED_LOCK = threading.Lock()
+
+
+def _stat_key(path: Path) -> tuple:
+    key = []
+    for root, dirs, files in os.walk(path):
+        dirs.sort()
+        for f in sorted(files):
+            st = os.stat(os.path.join(root, f))
+            key.append((os.path.join(root, f), st.st_size, st.st_mtime_ns, st.st_ino))
+    return tuple(key)
+
+
+def verified_store(path, log=print) -> dict:
+    """:func:`turbnav.store.verify_flow_store` of ``path``, once per process while its files
+    are unchanged (size, mtime and inode of every file). Returns its result dict plus
+    ``cached`` (bool)."""
+    from .store import verify_flow_store
+
+    p = Path(path).resolve()
+    with _VERIFIED_LOCK:
+        key = _stat_key(p)
+        hit = _VERIFIED.get(str(p))
+        if hit is not None and hit[0] == key:
+            return {**hit[1], "cached": True}
+        res = verify_flow_store(p)
+        _VERIFIED[str(p)] = (key, res)
+    return {**res, "cached": False}
+
+
+def _swimmer_kwargs(sw: dict) -> dict:
+    return {
+        "seed": sw["seed"],
+        "dt_ctrl_tau_eta": sw["dt_ctrl_tau_eta"],
+        "substeps": sw["substeps"],
+        "sampling": sw["sampling"],
+        "duration_tau_eta": sw.get("duration_tau_eta"),
+    }
+
+
+def _progress(log):
+    from .progress import ProgressTo
+
+    return ProgressTo("swimmers", unit="time units", sink=log)
+
+
+def _run_job(tag, output, threads, log, in_process, body):
+    """Common frame of a swimmer job: log, stale temporaries, thread count, timing. In
+    process, messages go to the log only (parallel jobs would mix on the console)."""
+    from ._numba import set_threads
+    from .store import clean_stale_outputs, write_dataset_atomic
+
+    t0 = time.perf_counter()
+    if in_process:
+        check_in_process()
+    with JobLog(log[0] if log else None, echo=None if in_process else sys.stdout) as jl:
+        clean_stale_outputs(output, log=jl)
+        n_threads = set_threads(threads)
+        ds, summary = body(jl, n_threads)
+        write_dataset_atomic(ds, output[0])
+        jl(f"[{tag}] {summary} ({time.perf_counter() - t0:.2f} s, {n_threads} thread(s))")
+    return ds
+
+
+def _card(path) -> dict:
+    with open(path) as fh:
+        return json.load(fh)
+
+
+def local_job(input, output, params, wildcards, threads, log, in_process=False):
+    """One ensemble with a local strategy (rule ``local_run``)."""
+    from .config import Speed
+    from .runs import RunSpec, run_ensemble
+    from .store import StoreFlow
+
+    def body(jl, n_threads):
+        sw = params.swimmers
+        card = _card(input.card)
+        spec = RunSpec(
+            strategy=wildcards.strategy,
+            v_s=Speed.from_token(wildcards.vs).in_u_rms(card),
+            speed=wildcards.vs,
+            param=float(wildcards.param),
+            n_swimmers=sw["n_swimmers"],
+            **_swimmer_kwargs(sw),
+        )
+        # every frame finite and equal to its write-time checksum before any swimmer moves
+        check = verified_store(input.store, log=jl)
+        jl(_verified_text("local", check))
+        ds = run_ensemble(
+            StoreFlow(input.store), card, spec, threads=n_threads, progress=_progress(jl)
+        )
+        ds.attrs["flow_store"] = str(input.store)
+        ds.attrs["flow_checks_overridden"] = ",".join(card.get("overrides") or []) or "none"
+        return ds, f"{spec.key()}: <chi_z> = {float(ds.chi_z.mean()):.4f}"
+
+    return _run_job("local", output, threads, log, in_process, body)
+
+
+def guided_job(input, output, params, wildcards, threads, log, in_process=False):
+    """One guided ensemble, greedy or predictive, at one speed (rule ``guided_run``)."""
+    from .config import Speed
+    from .runs import GuidedRunSpec, run_guided
+    from .store import StoreFlow, open_dataset
+    from .tables import read_table
+
+    def body(jl, n_threads):
+        sw = params.swimmers
+        card = _card(input.card)
+        spec = GuidedRunSpec(
+            strategy=wildcards.strategy,
+            v_s=Speed.from_token(wildcards.vs).in_u_rms(card),
+            speed=wildcards.vs,
+            variant=wildcards.variant,
+            variant_params=dict(params.variant),
+            n_swimmers=sw["n_swimmers"],
+            **_swimmer_kwargs(sw),
+        )
+        check = verified_store(input.store, log=jl)
+        jl(_verified_text("guided", check))
+        ds = run_guided(
+            StoreFlow(input.store),
+            card,
+            spec,
+            open_dataset(input.targets),
+            read_table(input.optimum),
+            threads=n_threads,
+            progress=_progress(jl),
+        )
+        return ds, (
+            f"{spec.key()}: <chi_z> = {float(ds.chi_z.mean()):.4f} "
+            f"(baseline {ds.attrs['baseline_strategy']})"
+        )
+
+    return _run_job("guided", output, threads, log, in_process, body)
+
+
+def swarm_job(input, output, params, wildcards, threads, log, in_process=False):
+    """One swarm: targets elected every control time, pursuers (rule ``swarm_run``)."""
+    from .config import Speed
+    from .runs import SwarmRunSpec, run_swarm
+    from .store import StoreFlow
+    from .tables import read_table
+
+    def body(jl, n_threads):
+        sw = params.swimmers
+        card = _card(input.card)
+        spec = SwarmRunSpec(
+            v_s=Speed.from_token(wildcards.vs).in_u_rms(card),
+            speed=wildcards.vs,
+            p_target=float(wildcards.p),
+            T_p_T_E=float(wildcards.tp),
+            variant=params.variant_name,
+            variant_params=dict(params.variant),
+            j_stay=params.j_stay,
+            n_swimmers=params.n_swimmers or sw["n_swimmers"],
+            **_swimmer_kwargs(sw),
+        )
+        ds = run_swarm(
+            StoreFlow(input.store),
+            card,
+            spec,
+            read_table(input.optimum),
+            threads=n_threads,
+            progress=_progress(jl),
+        )
+        return ds, f"{spec.key()}: <chi_z> = {float(ds.chi_z.mean()):.4f}"
+
+    return _run_job("swarm", output, threads, log, in_process, body)
+
+
+def _verified_text(tag, check) -> str:
+    if check["cached"]:
+        return f"[{tag}] store verified earlier in this process ({check['frames']} frames, unchanged)"
+    return f"[{tag}] store verified: {check['frames']} frames in {check['seconds']:.2f} s"

@@ -1,0 +1,134 @@
+"""Swimmer jobs (turbnav.jobs): the in-process form (threads of one process) gives the same
+outputs as running the jobs one after another, keeps each job's messages in its own log,
+fails without leaving an output, and checks a store once while its files are unchanged."""
+
+import json
+import sys
+import threading
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from turbnav import jobs
+from turbnav.analytic import random_modes, sample_on_grid
+from turbnav.store import FlowStoreError, FlowStoreWriter, open_dataset
+
+L = 2 * np.pi
+CARD = dict(u_rms=1.0, eta=0.05, tau_eta=0.1, u_eta=0.5, T_E=0.5, box_size=L, Re_lambda=1.0)
+
+
+@pytest.fixture(scope="module")
+def store(tmp_path_factory):
+    d = tmp_path_factory.mktemp("jobs")
+    path = d / "store.zarr"
+    modes = random_modes(12, 3, seed=7, amplitude=1.0)
+    times = np.arange(10) * 0.1
+    frames = sample_on_grid(modes, 16, times, L)
+    with FlowStoreWriter(
+        path, n=16, box_size=L, viscosity=0.01, source="synthetic", provenance={}, n_frames=10
+    ) as w:
+        for j, t in enumerate(times):
+            w.write_frame(j, float(t), frames[j])
+        w.set_attrs(flow_card=CARD)
+    card = d / "card.json"
+    card.write_text(json.dumps(CARD))
+    return path, card
+
+
+def job_args(store, out_dir, strategy, param, vs="0.5"):
+    path, card = store
+    tag = f"{strategy}-{param}-{vs}"
+    return dict(
+        input=SimpleNamespace(store=str(path), card=str(card)),
+        output=[str(out_dir / f"{tag}.zarr")],
+        params=SimpleNamespace(
+            swimmers=dict(
+                n_swimmers=30,
+                seed=3,
+                dt_ctrl_tau_eta=0.5,
+                substeps=4,
+                sampling="every_step",
+                duration_tau_eta=None,
+            )
+        ),
+        wildcards=SimpleNamespace(strategy=strategy, vs=vs, param=str(param)),
+        threads=1,
+        log=[str(out_dir / "logs" / f"{tag}.log")],
+    )
+
+
+RUNS = [("surf", 2), ("cga", 30), ("up", 0), ("surf", 0.5)]
+
+
+def test_threads_equal_serial_and_logs_stay_apart(store, tmp_path, capsys):
+    serial, threaded = tmp_path / "serial", tmp_path / "threads"
+    for s, p in RUNS:
+        jobs.local_job(**job_args(store, serial, s, p), in_process=True)
+    stdout = sys.stdout
+    errors = []
+
+    def run(s, p):
+        try:
+            jobs.local_job(**job_args(store, threaded, s, p), in_process=True)
+        except BaseException as e:  # noqa: BLE001 - reported below
+            errors.append(e)
+
+    th = [threading.Thread(target=run, args=sp) for sp in RUNS]
+    for t in th:
+        t.start()
+    for t in th:
+        t.join()
+    assert not errors, errors
+    assert sys.stdout is stdout
+    assert capsys.readouterr().out == ""  # in process: nothing on the shared stdout
+    for s, p in RUNS:
+        tag = f"{s}-{p}-0.5"
+        a = open_dataset(serial / f"{tag}.zarr")
+        b = open_dataset(threaded / f"{tag}.zarr")
+        for v in ("x", "y", "z", "v_z", "chi_z"):
+            np.testing.assert_array_equal(a[v].values, b[v].values)
+        assert a.attrs["run_key"] == f"vs0.5/{s}-{p if s != 'up' else 0}"
+        log = (threaded / "logs" / f"{tag}.log").read_text()
+        # each log holds its own run's summary line and no other run's
+        assert f"vs0.5/{s}-" in log.splitlines()[-1]
+        others = [f"{o}-{q}" for o, q in RUNS if (o, q) != (s, p)]
+        assert not any(f"vs0.5/{o}:" in log for o in others), log
+
+
+def test_script_form_echoes_and_equals_in_process(store, tmp_path, capsys):
+    jobs.local_job(**job_args(store, tmp_path / "a", "surf", 2))
+    assert "<chi_z> =" in capsys.readouterr().out
+    jobs.local_job(**job_args(store, tmp_path / "b", "surf", 2), in_process=True)
+    a = open_dataset(tmp_path / "a" / "surf-2-0.5.zarr")
+    b = open_dataset(tmp_path / "b" / "surf-2-0.5.zarr")
+    np.testing.assert_array_equal(a.z.values, b.z.values)
+
+
+def test_failing_job_leaves_no_output_and_logs_why(store, tmp_path):
+    args = job_args(store, tmp_path, "cga", 120)  # theta_c outside 0..90
+    with pytest.raises(ValueError, match="theta_c"):
+        jobs.local_job(**args, in_process=True)
+    out = tmp_path / "cga-120-0.5.zarr"
+    assert not out.exists()
+    assert not list(tmp_path.glob("cga-120-0.5.zarr.tmp*"))
+    log = (tmp_path / "logs" / "cga-120-0.5.log").read_text()
+    assert "Traceback" in log and "theta_c = 120" in log
+
+
+def test_store_checked_once_while_unchanged(store, tmp_path):
+    path, _ = store
+    copy = tmp_path / "store.zarr"
+    import shutil
+
+    shutil.copytree(path, copy)
+    a = jobs.verified_store(copy)
+    b = jobs.verified_store(copy)
+    assert not a["cached"] and b["cached"] and a["frames"] == b["frames"] == 10
+    # rewrite one frame's chunk with other bytes: the next check reads it and fails
+    chunk = copy / "velocity" / "c" / "3" / "0" / "0" / "0" / "0"
+    raw = bytearray(chunk.read_bytes())
+    raw[100:104] = np.float32(123.0).tobytes()
+    chunk.write_bytes(bytes(raw))
+    with pytest.raises(FlowStoreError, match="checksum"):
+        jobs.verified_store(copy)
