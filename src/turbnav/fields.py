@@ -79,7 +79,7 @@ def modes_bundle(modes):
     return (KIND_MODES, DUMMY_FRAMES, 0.0, 1.0, 1.0, modes)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def eval_point(fb, t, x, y, z, want_grad, out):
     """u and A at one point of any flow (numba kernel; no allocation, no raise).
 
@@ -87,6 +87,10 @@ def eval_point(fb, t, x, y, z, want_grad, out):
     by ``Flow.kernel_args``; ``out`` float64[12] receives ``u`` in ``out[0:3]`` and
     ``A_ij = du_i/dx_j`` in ``out[3 + 3*i + j]`` (only when ``want_grad``). See
     :func:`turbnav.interp.grid_eval_point` and :func:`turbnav.analytic.modes_eval_point`.
+
+    Inlined (numba IR) into its callers, so that calling it does not take a reference on
+    each array of the bundle and on ``out`` (atomic operations per call); the flow kernels
+    it dispatches to stay calls with their own compiler flags.
     """
     if fb[0] == KIND_MODES:
         modes_eval_point(fb[5], t, x, y, z, want_grad, out)

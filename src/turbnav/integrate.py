@@ -121,9 +121,13 @@ __all__ = [
 # ----------------------------------------------------------------------------------------
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _flow_u(fb, sampling, ctrl, xk, yk, zk, t, x, y, z, buf):
-    """Flow velocity used by the integrator at (x, t): exact evaluation or the expansion."""
+    """Flow velocity used by the integrator at (x, t): exact evaluation or the expansion.
+
+    Inlined (numba IR) into :func:`swimmer_interval`: as a call it took a reference on each
+    array argument (frames, modes, ``ctrl``, ``buf``) per integration step, an atomic
+    increment and decrement each on a cache line all threads share."""
     if sampling == SAMPLING_PAPER:
         dx = x - xk
         dy = y - yk

@@ -13,6 +13,26 @@ import time
 import numpy as np
 
 
+def _guided_and_swarm(flow, pos0) -> None:
+    """One tiny guided run per strategy and one swarm: the guided and swarm jobs compile
+    nothing of their own either (their kernels are not in :func:`simulate`'s closure)."""
+    from . import guidance as G
+    from . import strategies as S
+    from .swarm import simulate_swarm
+
+    times = np.arange(3) * 0.1
+    tpos = np.repeat(pos0[None], times.size, axis=0)
+    targets = G.TargetPaths(times=times, pos=tpos, vel=np.zeros_like(tpos))
+    params = G.GuidedParams(
+        r_track=0.3, image_dz=np.inf, aim_margin=0.3, smoothing_time=0.5, n_candidates=2,
+        reaim=True,
+    )
+    kw = dict(T_E=1.0, baseline_code=S.SURF, baseline_param=0.1, substeps=2, t_start=0.0)
+    for strategy in (G.GREEDY, G.PRED):
+        G.simulate_guided(flow, pos0, 0.5, 0.2, 0.1, targets, params, strategy, **kw)
+    simulate_swarm(flow, pos0, 0.5, 0.2, 0.1, params, p_target=0.5, T_p=0.2, **kw)
+
+
 def compile_all(verbose: bool = True) -> float:
     """Trigger compilation (or cache loading) of every kernel; returns the seconds taken."""
     from .analytic import random_modes, sample_on_grid
@@ -42,6 +62,7 @@ def compile_all(verbose: bool = True) -> float:
                 sampling=sampling,
                 t_start=0.0,
             )
+        _guided_and_swarm(flow, pos0)
     from .dns import SpectralNS
 
     ns = SpectralNS(8, 0.1, 0.1)
