@@ -142,9 +142,11 @@ def paired_table(per_flow: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
     Returns ``(per-flow differences, ensemble statistics)``, both with a ``pair`` column."""
     per, stats = [], []
 
+    speeds = per_flow[["flow", "speed", "v_s", "v_s_u_eta"]].drop_duplicates(["flow", "speed"])
+
     def add(df, label):
         d, s = paired_differences(df, ["speed"], "strategy", "a", "b")
-        per.append(d.assign(pair=label))
+        per.append(d.merge(speeds, on=["flow", "speed"], how="left").assign(pair=label))
         stats.append(s.assign(pair=label))
 
     loc = per_flow[per_flow.strategy.isin(["cga", "surf"])].copy()
