@@ -1,0 +1,193 @@
+"""DNS step time against its FFT-bound limit, same run (issue 11 item 6).
+
+    python benchmarks/bench_dns_fft.py [--sizes 64 96 128] [--threads 1 2] [--backend auto]
+
+One RK4 step of ``turbnav.dns.SpectralNS`` performs exactly 4 batched inverse transforms of
+6 components (``_FFT.inv6``: u and omega, c2r) and 4 batched forward transforms of 3
+components (``_FFT.fwd3``: u x omega, r2c), i.e. 36 single 3-D real transforms: the
+state's own transforms are cached from stage 4 of the previous step (see
+``SpectralNS._rk4``). The FFT bound of the scheme is the time of those 8 calls alone.
+
+For every grid size and thread count, interleaved over ``--repeats`` rounds (the machine is
+shared and noisy, so best and median are both printed), it measures
+
+- ``step``: ms per full ``SpectralNS.step`` of a random field (plans made, kernels compiled);
+- ``fft-in-step``: the part of those steps spent inside ``inv6``/``fwd3`` (the instance's
+  two methods wrapped by timers: same plans, buffers, threads and flags, in situ);
+- ``fft-bound``: the same 4 x inv6 + 4 x fwd3 executed alone on the same plans (the inverse
+  input is restored from a copy outside the timed window, because the c2r plans destroy it);
+
+and prints the ratio ``step / fft-bound`` and the non-FFT remainder ``step - fft-in-step``.
+``--breakdown`` adds the per-piece times of the remainder (stage kernel, cross product,
+forcing band energy).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import time
+
+import numpy as np
+
+
+def _fft_bound_once(fft, spec6_saved, inv6, fwd3) -> float:
+    """Wall seconds of 4 x inv6 + 4 x fwd3 (the bound methods of ``fft``, timed calls
+    only)."""
+    tot = 0.0
+    for _ in range(4):
+        np.copyto(fft.spec6, spec6_saved)
+        t0 = time.perf_counter()
+        inv6()
+        tot += time.perf_counter() - t0
+        t0 = time.perf_counter()
+        fwd3()
+        tot += time.perf_counter() - t0
+    return tot
+
+
+def _instrument(ns):
+    """Wrap ns.fft.inv6/fwd3 with accumulating timers; returns the accumulator dict."""
+    acc = {"fft": 0.0, "calls_inv6": 0, "calls_fwd3": 0}
+    inv6, fwd3 = ns.fft.inv6, ns.fft.fwd3
+
+    def t_inv6():
+        t0 = time.perf_counter()
+        r = inv6()
+        acc["fft"] += time.perf_counter() - t0
+        acc["calls_inv6"] += 1
+        return r
+
+    def t_fwd3():
+        t0 = time.perf_counter()
+        r = fwd3()
+        acc["fft"] += time.perf_counter() - t0
+        acc["calls_fwd3"] += 1
+        return r
+
+    ns.fft.inv6, ns.fft.fwd3 = t_inv6, t_fwd3
+    return acc
+
+
+def _breakdown(ns, h, reps):
+    """Median seconds of the non-FFT pieces of one step (4 calls each, as _rk4 makes
+    them). Run last: it overwrites the solver's work buffers."""
+    from turbnav import dns
+
+    sb, acc, buf = ns._stage_buf, ns._acc, ns.fft.spec6
+    args = (ns.kz, ns.ky, ns.kx, ns.kcut2, ns.kf2)
+    pieces = {
+        "stage kernel x4": lambda: dns._stage(
+            2, ns._nl_keep, sb, sb, acc, sb, buf, *args, 0.0, ns._e1, h
+        ),
+        "band energy x4": lambda: ns._fcoef(sb),
+    }
+    if hasattr(ns.fft, "_phys6"):
+        pieces["cross kernel x4"] = lambda: dns._cross(
+            ns.fft._phys6, ns.fft.phys3, 1.0, ns._planemax
+        )
+    out = {}
+    for name, f in pieces.items():
+        ts = []
+        for _ in range(reps):
+            t0 = time.perf_counter()
+            for _ in range(4):
+                f()
+            ts.append(time.perf_counter() - t0)
+        out[name] = statistics.median(ts)
+    return out
+
+
+def measure(n: int, threads: int, backend: str, repeats: int, budget: float, breakdown: bool):
+    from turbnav._numba import set_threads
+    from turbnav.dns import SpectralNS
+
+    set_threads(threads)
+    nu = 0.012 * (64.0 / n) ** (4.0 / 3.0)  # k_max eta ~ 1.37 at every n
+    ns = SpectralNS(n, nu, 0.1, threads=threads, fft_backend=backend)
+    ns.set_random_initial(0, 0.5, 2.5)
+    h = 1e-3
+    ns.step(h)  # compile / plan / integrating factor
+    t0 = time.perf_counter()
+    ns.step(h)
+    t1 = time.perf_counter() - t0
+    steps = max(2, int(budget / (2 * repeats) / max(t1, 1e-4)))
+    saved = ns.fft.spec6.copy()
+    inv6, fwd3 = ns.fft.inv6, ns.fft.fwd3
+    _fft_bound_once(ns.fft, saved, inv6, fwd3)  # warm
+    acc = _instrument(ns)
+    step_t, fftin_t, bound_t = [], [], []
+    for _ in range(repeats):
+        acc["fft"] = 0.0
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            ns.step(h)
+        step_t.append((time.perf_counter() - t0) / steps)
+        fftin_t.append(acc["fft"] / steps)
+        # the solver's state transforms (spec6) are the realistic inverse input, and the
+        # next step needs them back
+        np.copyto(saved, ns.fft.spec6)
+        tb = 0.0
+        for _ in range(steps):
+            tb += _fft_bound_once(ns.fft, saved, inv6, fwd3)
+        np.copyto(ns.fft.spec6, saved)
+        bound_t.append(tb / steps)
+    calls = (acc["calls_inv6"] / (repeats * steps), acc["calls_fwd3"] / (repeats * steps))
+    res = {
+        "n": n,
+        "threads": threads,
+        "backend": ns.fft.backend,
+        "steps": steps,
+        "step": (min(step_t), statistics.median(step_t)),
+        "fft_in_step": (min(fftin_t), statistics.median(fftin_t)),
+        "fft_bound": (min(bound_t), statistics.median(bound_t)),
+        "calls": calls,
+        "finite": bool(np.isfinite(ns.diagnostics()["energy"])),
+    }
+    if breakdown:
+        res["pieces"] = _breakdown(ns, h, 3)
+    return res
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--sizes", type=int, nargs="*", default=[64, 96, 128])
+    ap.add_argument("--threads", type=int, nargs="*", default=[1, 2])
+    ap.add_argument("--backend", default="auto", choices=["auto", "pyfftw", "scipy"])
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--budget", type=float, default=8.0, help="seconds per (n, threads) case")
+    ap.add_argument("--breakdown", action="store_true")
+    args = ap.parse_args(argv)
+
+    import turbnav.dns  # noqa: F401  (sets OMP_WAIT_POLICY before pyfftw loads)
+    from turbnav import __version__
+
+    print(
+        f"turbnav {__version__}; OMP_WAIT_POLICY={os.environ.get('OMP_WAIT_POLICY')}; "
+        f"load average {os.getloadavg()[0]:.2f}; cores {os.cpu_count()}"
+    )
+    print(
+        "   n thr backend  steps | step ms best (median) | fft-bound ms best (median) | "
+        "ratio best (median) | fft-in-step ms | non-FFT ms | fft calls/step"
+    )
+    for n in args.sizes:
+        for thr in args.threads:
+            r = measure(n, thr, args.backend, args.repeats, args.budget, args.breakdown)
+            s, b, fi = r["step"], r["fft_bound"], r["fft_in_step"]
+            print(
+                f"{n:4d} {thr:3d} {r['backend']:7s} {r['steps']:6d} | "
+                f"{s[0] * 1e3:8.1f} ({s[1] * 1e3:7.1f})    | "
+                f"{b[0] * 1e3:8.1f} ({b[1] * 1e3:7.1f})         | "
+                f"{s[0] / b[0]:5.2f} ({s[1] / b[1]:5.2f})       | "
+                f"{fi[1] * 1e3:8.1f}       | {(s[1] - fi[1]) * 1e3:8.1f}   | "
+                f"inv6 {r['calls'][0]:.0f} fwd3 {r['calls'][1]:.0f}"
+                + ("" if r["finite"] else "  NON-FINITE STATE"),
+                flush=True,
+            )
+            for k, v in r.get("pieces", {}).items():
+                print(f"        {k}: {v * 1e3:.1f} ms")
+
+
+if __name__ == "__main__":
+    main()
