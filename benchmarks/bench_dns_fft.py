@@ -25,6 +25,7 @@ forcing band energy).
 from __future__ import annotations
 
 import argparse
+import itertools
 import os
 import statistics
 import time
@@ -44,6 +45,7 @@ def _fft_bound_once(fft, spec6_saved, inv6, fwd3) -> float:
         t0 = time.perf_counter()
         fwd3()
         tot += time.perf_counter() - t0
+    np.copyto(fft.spec6, spec6_saved)  # the full c2r plan destroys its input
     return tot
 
 
@@ -79,7 +81,7 @@ def _breakdown(ns, h, reps):
     args = (ns.kz, ns.ky, ns.kx, ns.kcut2, ns.kf2)
     pieces = {
         "stage kernel x4": lambda: dns._stage(
-            2, ns._nl_keep, sb, sb, acc, sb, buf, *args, 0.0, ns._e1, h
+            2, ns._nl_keep, sb, sb, acc, sb, buf, *args, 0.0, ns._e1, h, ns.fft.mx
         ),
         "band energy x4": lambda: ns._fcoef(sb),
     }
@@ -99,13 +101,15 @@ def _breakdown(ns, h, reps):
     return out
 
 
-def measure(n: int, threads: int, backend: str, repeats: int, budget: float, breakdown: bool):
+def measure(
+    n: int, threads: int, backend: str, repeats: int, budget: float, breakdown: bool, pruned: bool
+):
     from turbnav._numba import set_threads
     from turbnav.dns import SpectralNS
 
     set_threads(threads)
     nu = 0.012 * (64.0 / n) ** (4.0 / 3.0)  # k_max eta ~ 1.37 at every n
-    ns = SpectralNS(n, nu, 0.1, threads=threads, fft_backend=backend)
+    ns = SpectralNS(n, nu, 0.1, threads=threads, fft_backend=backend, fft_pruned=pruned)
     ns.set_random_initial(0, 0.5, 2.5)
     h = 1e-3
     ns.step(h)  # compile / plan / integrating factor
@@ -137,7 +141,7 @@ def measure(n: int, threads: int, backend: str, repeats: int, budget: float, bre
     res = {
         "n": n,
         "threads": threads,
-        "backend": ns.fft.backend,
+        "backend": ns.fft.backend + ("/pruned" if ns.fft.pruned else "/full"),
         "steps": steps,
         "step": (min(step_t), statistics.median(step_t)),
         "fft_in_step": (min(fftin_t), statistics.median(fftin_t)),
@@ -158,6 +162,13 @@ def main(argv=None) -> None:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--budget", type=float, default=8.0, help="seconds per (n, threads) case")
     ap.add_argument("--breakdown", action="store_true")
+    ap.add_argument(
+        "--fft",
+        nargs="*",
+        default=["pruned", "full"],
+        choices=["pruned", "full"],
+        help="pruned transforms (the solver's default) and/or the full 3-D plans",
+    )
     args = ap.parse_args(argv)
 
     import turbnav.dns  # noqa: F401  (sets OMP_WAIT_POLICY before pyfftw loads)
@@ -168,26 +179,26 @@ def main(argv=None) -> None:
         f"load average {os.getloadavg()[0]:.2f}; cores {os.cpu_count()}"
     )
     print(
-        "   n thr backend  steps | step ms best (median) | fft-bound ms best (median) | "
+        "   n thr backend/fft    steps | step ms best (median) | fft-bound ms best (median) | "
         "ratio best (median) | fft-in-step ms | non-FFT ms | fft calls/step"
     )
-    for n in args.sizes:
-        for thr in args.threads:
-            r = measure(n, thr, args.backend, args.repeats, args.budget, args.breakdown)
-            s, b, fi = r["step"], r["fft_bound"], r["fft_in_step"]
-            print(
-                f"{n:4d} {thr:3d} {r['backend']:7s} {r['steps']:6d} | "
-                f"{s[0] * 1e3:8.1f} ({s[1] * 1e3:7.1f})    | "
-                f"{b[0] * 1e3:8.1f} ({b[1] * 1e3:7.1f})         | "
-                f"{s[0] / b[0]:5.2f} ({s[1] / b[1]:5.2f})       | "
-                f"{fi[1] * 1e3:8.1f}       | {(s[1] - fi[1]) * 1e3:8.1f}   | "
-                f"inv6 {r['calls'][0]:.0f} fwd3 {r['calls'][1]:.0f}"
-                + ("" if r["finite"] else "  NON-FINITE STATE"),
-                flush=True,
-            )
-            for k, v in r.get("pieces", {}).items():
-                print(f"        {k}: {v * 1e3:.1f} ms")
-
+    for n, thr, fft in itertools.product(args.sizes, args.threads, args.fft):
+        r = measure(
+            n, thr, args.backend, args.repeats, args.budget, args.breakdown, fft == "pruned"
+        )
+        s, b, fi = r["step"], r["fft_bound"], r["fft_in_step"]
+        print(
+            f"{n:4d} {thr:3d} {r['backend']:14s} {r['steps']:4d} | "
+            f"{s[0] * 1e3:8.1f} ({s[1] * 1e3:7.1f})    | "
+            f"{b[0] * 1e3:8.1f} ({b[1] * 1e3:7.1f})         | "
+            f"{s[0] / b[0]:5.2f} ({s[1] / b[1]:5.2f})       | "
+            f"{fi[1] * 1e3:8.1f}       | {(s[1] - fi[1]) * 1e3:8.1f}   | "
+            f"inv6 {r['calls'][0]:.0f} fwd3 {r['calls'][1]:.0f}"
+            + ("" if r["finite"] else "  NON-FINITE STATE"),
+            flush=True,
+        )
+        for k, v in r.get("pieces", {}).items():
+            print(f"        {k}: {v * 1e3:.1f} ms")
 
 if __name__ == "__main__":
     main()

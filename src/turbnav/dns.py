@@ -238,7 +238,7 @@ def _expfac(kz, ky, kx, nu, h, e1):
 
 
 @njit(cache=True)
-def _stage(stage, nl, us, u, acc, out, buf, kz, ky, kx, kcut2, kf2, fcoef, e1arr, h):
+def _stage(stage, nl, us, u, acc, out, buf, kz, ky, kx, kcut2, kf2, fcoef, e1arr, h, mx):
     """One RK4 stage with integrating factor, fused with the right-hand side and with the
     preparation of the next inverse transform.
 
@@ -251,7 +251,9 @@ def _stage(stage, nl, us, u, acc, out, buf, kz, ky, kx, kcut2, kf2, fcoef, e1arr
     outside the truncation sphere are never touched in u, acc and out: they must be zero.
     The new state (out, or u after stage 4) and its vorticity i k x (.) go to buf[0:6], the
     input of the next batched inverse FFT. ``us`` may alias ``out``: each mode is read before
-    it is written.
+    it is written. ``mx``: buf's zeros outside the truncation sphere are rewritten in the
+    columns ``kx < mx`` only, the ones the inverse FFT may overwrite (``_FFT.mx``); the
+    other columns keep the zeros set at allocation.
     """
     n0, n1, n2 = nl.shape[1], nl.shape[2], nl.shape[3]
     for a in range(n0):
@@ -263,9 +265,10 @@ def _stage(stage, nl, us, u, acc, out, buf, kz, ky, kx, kcut2, kf2, fcoef, e1arr
                 k2 = kza * kza + kyb * kyb + kxc * kxc
                 if k2 == 0.0 or k2 >= kcut2:
                     # u and acc stay zero there (set once by SpectralNS); buf must be
-                    # rewritten because the c2r FFT may destroy its input
-                    for i in range(6):
-                        buf[i, a, b, c] = 0.0
+                    # rewritten if the c2r FFT may destroy its input
+                    if c < mx:
+                        for i in range(6):
+                            buf[i, a, b, c] = 0.0
                     continue
                 nx = nl[0, a, b, c]
                 ny = nl[1, a, b, c]
@@ -419,13 +422,29 @@ class _FFT:
     ``fwd3()`` transforms ``phys3`` into spectral space; ``inv3(uh)`` gives the physical
     velocity (normalised). With pyfftw the returned arrays are the plans' own buffers: use
     them before the next call.
+
+    ``k_cut`` (pyfftw only; ``pruned`` tells whether it is in force): the spectral arrays
+    are only nonzero, resp. only needed, at ``|k| < k_cut``, so each transform is done as
+    three passes of 1-D transforms that skip the lines that are all zero (inverse) or whose
+    output is discarded (forward): with ``K = {|k_i| < k_cut}``, the inverse does kz on
+    ``ky in K, kx in K`` (4/9 of the lines at k_cut = n/3), ky on ``kx in K`` (2/3), then
+    the full c2r along x; the forward does the reverse. The passes are the ones a full
+    FFTW 3-D plan makes, so the values agree with it to round-off (bit for bit in the
+    cases measured). Contract in pruned mode: ``inv6()`` overwrites ``spec6`` at
+    ``kx < mx`` (the ``mx`` columns with ``kx < k_cut``) and never writes the other
+    columns, so zeros put there stay; ``fwd3()`` is valid at ``|k_i| < k_cut`` only (other
+    entries hold partial transforms). Full plans: ``inv6()`` may destroy all of ``spec6``
+    (``mx`` = n//2+1). Why pruned: ~25 % fewer FFT operations per RK4 step
+    (``benchmarks/bench_dns_fft.py``).
     """
 
-    def __init__(self, n: int, threads: int, backend: str):
+    def __init__(self, n: int, threads: int, backend: str, k_cut: float | None = None):
         self.n, self.nh, self.threads = n, n // 2 + 1, int(threads)
         if backend == "auto":
             backend = "pyfftw" if _have_pyfftw() else "scipy"
         self.backend = backend
+        self.pruned = backend == "pyfftw" and k_cut is not None
+        self.mx = self.nh
         sp6, sp3, ph3, ph6 = (6, n, n, self.nh), (3, n, n, self.nh), (3, n, n, n), (6, n, n, n)
         if backend == "pyfftw":
             import pyfftw
@@ -436,24 +455,35 @@ class _FFT:
             self._spec3 = _alloc(3, sp3[1:], "complex128")
             self._spec3b = _alloc(3, sp3[1:], "complex128")
             self._phys3b = _alloc(3, ph3[1:], "float64")
-            kw = dict(axes=(1, 2, 3), threads=self.threads)
+            kw = dict(threads=self.threads)
             # FFTW_ESTIMATE: the plan (hence every bit of the result) does not depend on
             # timing measurements, which FFTW_MEASURE plans do.
-            self._p_inv6 = pyfftw.FFTW(
-                self.spec6,
-                self._phys6,
-                direction="FFTW_BACKWARD",
-                flags=("FFTW_ESTIMATE", "FFTW_DESTROY_INPUT"),
-                **kw,
-            )
-            self._p_fwd3 = pyfftw.FFTW(
-                self.phys3, self._spec3, direction="FFTW_FORWARD", flags=("FFTW_ESTIMATE",), **kw
-            )
+            est = ("FFTW_ESTIMATE",)
+            if self.pruned:
+                self._plans_pruned(n, float(k_cut), kw, est)
+            else:
+                self._p_inv6 = pyfftw.FFTW(
+                    self.spec6,
+                    self._phys6,
+                    direction="FFTW_BACKWARD",
+                    flags=est + ("FFTW_DESTROY_INPUT",),
+                    axes=(1, 2, 3),
+                    **kw,
+                )
+                self._p_fwd3 = pyfftw.FFTW(
+                    self.phys3,
+                    self._spec3,
+                    direction="FFTW_FORWARD",
+                    flags=est,
+                    axes=(1, 2, 3),
+                    **kw,
+                )
             self._p_inv3 = pyfftw.FFTW(
                 self._spec3b,
                 self._phys3b,
                 direction="FFTW_BACKWARD",
-                flags=("FFTW_ESTIMATE", "FFTW_DESTROY_INPUT"),
+                flags=est + ("FFTW_DESTROY_INPUT",),
+                axes=(1, 2, 3),
                 **kw,
             )
         elif backend == "scipy":
@@ -462,9 +492,54 @@ class _FFT:
         else:
             raise ValueError(f"unknown FFT backend {backend!r}")
 
+    def _plans_pruned(self, n, k_cut, kw, est):
+        import pyfftw
+
+        k = np.fft.fftfreq(n, 1.0 / n)
+        keep = np.abs(k) < k_cut
+        lo = int(np.argmin(keep))  # first dropped index: keep = [0, lo) and [hi, n)
+        hi = n - int(np.argmin(keep[::-1]))
+        if keep[lo:hi].any() or not keep[:lo].all() or not keep[hi:].all():
+            raise AssertionError("kept wavenumbers are not two contiguous blocks")
+        mx = lo  # kx = 0 .. mx-1
+        blocks = [slice(0, lo)] + ([slice(hi, n)] if hi < n else [])
+        # in place on spec6 (an out-of-place chain that left spec6 intact was measured
+        # ~25 % slower than the full 3-D plan at 128^3: the extra memory traffic); the last
+        # pass (1-D c2r) preserves its input, so the columns kx >= mx keep their zeros
+        self.mx = mx
+        bw = "FFTW_BACKWARD"
+        s6 = self.spec6
+        self._inv_plans = [
+            pyfftw.FFTW(
+                s6[:, :, b, :mx], s6[:, :, b, :mx], axes=(1,), direction=bw, flags=est, **kw
+            )
+            for b in blocks
+        ]
+        self._inv_plans.append(
+            pyfftw.FFTW(s6[..., :mx], s6[..., :mx], axes=(2,), direction=bw, flags=est, **kw)
+        )
+        self._inv_plans.append(
+            pyfftw.FFTW(s6, self._phys6, axes=(3,), direction=bw, flags=est, **kw)
+        )
+        fw = "FFTW_FORWARD"
+        s3 = self._spec3
+        self._fwd_plans = [
+            pyfftw.FFTW(self.phys3, s3, axes=(3,), direction=fw, flags=est, **kw),
+            pyfftw.FFTW(s3[..., :mx], s3[..., :mx], axes=(2,), direction=fw, flags=est, **kw),
+        ] + [
+            pyfftw.FFTW(
+                s3[:, :, b, :mx], s3[:, :, b, :mx], axes=(1,), direction=fw, flags=est, **kw
+            )
+            for b in blocks
+        ]
+
     def inv6(self) -> np.ndarray:
         if self.backend == "pyfftw":
-            self._p_inv6.execute()
+            if self.pruned:
+                for p in self._inv_plans:
+                    p.execute()
+            else:
+                self._p_inv6.execute()
             return self._phys6
         import scipy.fft as sf
 
@@ -474,7 +549,11 @@ class _FFT:
 
     def fwd3(self) -> np.ndarray:
         if self.backend == "pyfftw":
-            self._p_fwd3.execute()
+            if self.pruned:
+                for p in self._fwd_plans:
+                    p.execute()
+            else:
+                self._p_fwd3.execute()
             return self._spec3
         import scipy.fft as sf
 
@@ -502,7 +581,9 @@ class SpectralNS:
 
     ``uh`` holds the unnormalised forward rfft coefficients (numpy convention) of the
     velocity, shape (3, n, n, n//2+1), axes (component, kz, ky, kx). Use :meth:`step` with a
-    given ``h`` or :meth:`cfl_dt` to choose one.
+    given ``h`` or :meth:`cfl_dt` to choose one. ``fft_pruned`` (pyfftw only): transforms
+    that skip the lines outside the truncation (see ``_FFT``); False gives the full 3-D
+    plans, equal to round-off.
     """
 
     def __init__(
@@ -513,12 +594,16 @@ class SpectralNS:
         k_force: float = 2.0,
         threads: int | None = None,
         fft_backend: str = "auto",
+        fft_pruned: bool = True,
     ):
         if n % 2:
             raise ValueError("n must be even")
         self.n, self.nu, self.power, self.k_force = int(n), float(nu), float(power), float(k_force)
         self.threads = set_threads(threads)
-        self.fft = _FFT(self.n, self.threads, fft_backend)
+        # the truncation sphere |k| < n/3 lies inside |k_i| < n/3: the pruned transforms
+        # skip only lines that are zero or discarded (fft_pruned=False: full 3-D plans, the
+        # reference path of the tests)
+        self.fft = _FFT(self.n, self.threads, fft_backend, self.n / 3.0 if fft_pruned else None)
         n, nh = self.n, self.n // 2 + 1
         self.N = float(n) ** 3
         self.kz = np.fft.fftfreq(n, 1.0 / n).astype(np.float64)
@@ -672,10 +757,11 @@ class SpectralNS:
             _expfac(self.kz, self.ky, self.kx, self.nu, h, self._e1)
             self._h_exp = h
         args = (self.kz, self.ky, self.kx, self.kcut2, self.kf2)
-        _stage(1, nl, u, u, acc, sb, buf, *args, self._fcoef(u), self._e1, h)
+        zb = self.fft.mx
+        _stage(1, nl, u, u, acc, sb, buf, *args, self._fcoef(u), self._e1, h, zb)
         for st in (2, 3, 4):
             nl, _ = self._nonlinear(sb, prepped=True)
-            _stage(st, nl, sb, u, acc, sb, buf, *args, self._fcoef(sb), self._e1, h)
+            _stage(st, nl, sb, u, acc, sb, buf, *args, self._fcoef(sb), self._e1, h, zb)
         self.time += h
         self._umax = None
         self._nl_cache = None
