@@ -101,57 +101,75 @@ def _breakdown(ns, h, reps):
     return out
 
 
-def measure(
-    n: int, threads: int, backend: str, repeats: int, budget: float, breakdown: bool, pruned: bool
-):
-    from turbnav._numba import set_threads
-    from turbnav.dns import SpectralNS
+class _Case:
+    """One solver (n, threads, pruned or full FFTs) and its timing records."""
 
-    set_threads(threads)
-    nu = 0.012 * (64.0 / n) ** (4.0 / 3.0)  # k_max eta ~ 1.37 at every n
-    ns = SpectralNS(n, nu, 0.1, threads=threads, fft_backend=backend, fft_pruned=pruned)
-    ns.set_random_initial(0, 0.5, 2.5)
-    h = 1e-3
-    ns.step(h)  # compile / plan / integrating factor
-    t0 = time.perf_counter()
-    ns.step(h)
-    t1 = time.perf_counter() - t0
-    steps = max(2, int(budget / (2 * repeats) / max(t1, 1e-4)))
-    saved = ns.fft.spec6.copy()
-    inv6, fwd3 = ns.fft.inv6, ns.fft.fwd3
-    _fft_bound_once(ns.fft, saved, inv6, fwd3)  # warm
-    acc = _instrument(ns)
-    step_t, fftin_t, bound_t = [], [], []
-    for _ in range(repeats):
+    def __init__(self, n, threads, backend, pruned):
+        from turbnav.dns import SpectralNS
+
+        nu = 0.012 * (64.0 / n) ** (4.0 / 3.0)  # k_max eta ~ 1.37 at every n
+        self.ns = ns = SpectralNS(
+            n, nu, 0.1, threads=threads, fft_backend=backend, fft_pruned=pruned
+        )
+        ns.set_random_initial(0, 0.5, 2.5)
+        self.h = 1e-3
+        ns.step(self.h)  # compile / plan / integrating factor
+        t0 = time.perf_counter()
+        ns.step(self.h)
+        self.t1 = time.perf_counter() - t0
+        self.saved = ns.fft.spec6.copy()
+        self.inv6, self.fwd3 = ns.fft.inv6, ns.fft.fwd3
+        _fft_bound_once(ns.fft, self.saved, self.inv6, self.fwd3)  # warm
+        self.acc = _instrument(ns)
+        self.step_t, self.fftin_t, self.bound_t = [], [], []
+
+    def round(self, steps):
+        ns, acc = self.ns, self.acc
         acc["fft"] = 0.0
         t0 = time.perf_counter()
         for _ in range(steps):
-            ns.step(h)
-        step_t.append((time.perf_counter() - t0) / steps)
-        fftin_t.append(acc["fft"] / steps)
-        # the solver's state transforms (spec6) are the realistic inverse input, and the
-        # next step needs them back
-        np.copyto(saved, ns.fft.spec6)
+            ns.step(self.h)
+        self.step_t.append((time.perf_counter() - t0) / steps)
+        self.fftin_t.append(acc["fft"] / steps)
+        # the solver's state transforms (spec6) are the realistic inverse input
+        np.copyto(self.saved, ns.fft.spec6)
         tb = 0.0
         for _ in range(steps):
-            tb += _fft_bound_once(ns.fft, saved, inv6, fwd3)
-        np.copyto(ns.fft.spec6, saved)
-        bound_t.append(tb / steps)
-    calls = (acc["calls_inv6"] / (repeats * steps), acc["calls_fwd3"] / (repeats * steps))
-    res = {
-        "n": n,
-        "threads": threads,
-        "backend": ns.fft.backend + ("/pruned" if ns.fft.pruned else "/full"),
-        "steps": steps,
-        "step": (min(step_t), statistics.median(step_t)),
-        "fft_in_step": (min(fftin_t), statistics.median(fftin_t)),
-        "fft_bound": (min(bound_t), statistics.median(bound_t)),
-        "calls": calls,
-        "finite": bool(np.isfinite(ns.diagnostics()["energy"])),
-    }
-    if breakdown:
-        res["pieces"] = _breakdown(ns, h, 3)
-    return res
+            tb += _fft_bound_once(ns.fft, self.saved, self.inv6, self.fwd3)
+        self.bound_t.append(tb / steps)
+
+    def result(self, steps, breakdown):
+        ns, acc = self.ns, self.acc
+        nr = len(self.step_t) * steps
+        res = {
+            "backend": ns.fft.backend + ("/pruned" if ns.fft.pruned else "/full"),
+            "steps": steps,
+            "step": (min(self.step_t), statistics.median(self.step_t)),
+            "fft_in_step": (min(self.fftin_t), statistics.median(self.fftin_t)),
+            "fft_bound": (min(self.bound_t), statistics.median(self.bound_t)),
+            "calls": (acc["calls_inv6"] / nr, acc["calls_fwd3"] / nr),
+            "finite": bool(np.isfinite(ns.diagnostics()["energy"])),
+        }
+        if breakdown:
+            res["pieces"] = _breakdown(ns, self.h, 3)
+        return res
+
+
+def measure(n, threads, backend, repeats, budget, breakdown, variants):
+    """Results per FFT variant; the variants' rounds are interleaved so that the noise of
+    the shared machine hits them alike."""
+    from turbnav._numba import set_threads
+
+    set_threads(threads)
+    cases = [_Case(n, threads, backend, v == "pruned") for v in variants]
+    t1 = max(c.t1 for c in cases)
+    steps = max(2, int(budget / (2 * repeats * len(cases)) / max(t1, 1e-4)))
+    for _ in range(repeats):
+        for c in cases:
+            c.round(steps)
+    out = [c.result(steps, breakdown) for c in cases]
+    del cases
+    return out
 
 
 def main(argv=None) -> None:
@@ -182,23 +200,33 @@ def main(argv=None) -> None:
         "   n thr backend/fft    steps | step ms best (median) | fft-bound ms best (median) | "
         "ratio best (median) | fft-in-step ms | non-FFT ms | fft calls/step"
     )
-    for n, thr, fft in itertools.product(args.sizes, args.threads, args.fft):
-        r = measure(
-            n, thr, args.backend, args.repeats, args.budget, args.breakdown, fft == "pruned"
-        )
-        s, b, fi = r["step"], r["fft_bound"], r["fft_in_step"]
-        print(
-            f"{n:4d} {thr:3d} {r['backend']:14s} {r['steps']:4d} | "
-            f"{s[0] * 1e3:8.1f} ({s[1] * 1e3:7.1f})    | "
-            f"{b[0] * 1e3:8.1f} ({b[1] * 1e3:7.1f})         | "
-            f"{s[0] / b[0]:5.2f} ({s[1] / b[1]:5.2f})       | "
-            f"{fi[1] * 1e3:8.1f}       | {(s[1] - fi[1]) * 1e3:8.1f}   | "
-            f"inv6 {r['calls'][0]:.0f} fwd3 {r['calls'][1]:.0f}"
-            + ("" if r["finite"] else "  NON-FINITE STATE"),
-            flush=True,
-        )
-        for k, v in r.get("pieces", {}).items():
-            print(f"        {k}: {v * 1e3:.1f} ms")
+    for n, thr in itertools.product(args.sizes, args.threads):
+        rs = measure(n, thr, args.backend, args.repeats, args.budget, args.breakdown, args.fft)
+        for r in rs:
+            s, b, fi = r["step"], r["fft_bound"], r["fft_in_step"]
+            print(
+                f"{n:4d} {thr:3d} {r['backend']:14s} {r['steps']:4d} | "
+                f"{s[0] * 1e3:8.1f} ({s[1] * 1e3:7.1f})    | "
+                f"{b[0] * 1e3:8.1f} ({b[1] * 1e3:7.1f})         | "
+                f"{s[0] / b[0]:5.2f} ({s[1] / b[1]:5.2f})       | "
+                f"{fi[1] * 1e3:8.1f}       | {(s[1] - fi[1]) * 1e3:8.1f}   | "
+                f"inv6 {r['calls'][0]:.0f} fwd3 {r['calls'][1]:.0f}"
+                + ("" if r["finite"] else "  NON-FINITE STATE"),
+                flush=True,
+            )
+            for k, v in r.get("pieces", {}).items():
+                print(f"        {k}: {v * 1e3:.1f} ms")
+        if len(rs) == 2:
+            a, c = rs
+            print(
+                f"          {a['backend']} / {c['backend']}: step "
+                f"{a['step'][0] / c['step'][0]:.2f} (median "
+                f"{a['step'][1] / c['step'][1]:.2f}), fft-bound "
+                f"{a['fft_bound'][0] / c['fft_bound'][0]:.2f} (median "
+                f"{a['fft_bound'][1] / c['fft_bound'][1]:.2f})",
+                flush=True,
+            )
+
 
 if __name__ == "__main__":
     main()

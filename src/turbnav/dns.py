@@ -26,7 +26,12 @@ Numerics
   ``workers``. On the project's 2-core machines one pyfftw transform is 3-4x faster, a
   whole RK4 step 1.5-3x faster (2 threads: 2.7/28/149/408 ms per step at n = 32/64/96/128
   with pyfftw, 9/56/224/871 ms with scipy.fft; ``benchmarks/bench_dns.py``). ``threads`` is the FFT thread count (FFTW threads or scipy
-  workers). The element-wise work (curl, cross product, projection, RK stage updates) is
+  workers). With pyfftw the transforms are *pruned* by the truncation: all modes with
+  some ``|k_i| >= n/3`` are zero on input (inverse) or discarded on output (forward), so
+  the 1-D passes over those lines are skipped (``_FFT``; same values as the full 3-D plan
+  to round-off, bit for bit where measured). Per step the 8 batched transforms (36 scalar
+  3-D FFTs) are then ~25-30 % cheaper, and they remain 70-85 % of the step
+  (``benchmarks/bench_dns_fft.py``, docs/results.md "DNS speed"). The element-wise work (curl, cross product, projection, RK stage updates) is
   done in fused *serial* numba kernels. Why serial: on 2 shared cores numba's OpenMP workers
   spin-wait after each parallel region and starve FFTW's worker thread (measured: 32^3 step
   2.6 ms with 1 thread, 64-212 ms with 2); serial kernels are immune and, with FFTW on 2
