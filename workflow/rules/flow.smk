@@ -2,7 +2,14 @@
 # the flow checks, which write the card every later stage reads.
 
 DNS_FLOWS = [n for n, f in FLOWS.items() if f["source"] == "dns"]
-STORE_FLOWS = [n for n, f in FLOWS.items() if f["source"] == "store"]
+# flows whose card is computed from a store made elsewhere: a user's store, or a JHTDB
+# cutout (rule jhtdb_cutout writes it)
+STORE_FLOWS = [
+    n
+    for n, f in FLOWS.items()
+    if f["source"] == "store"
+    or (f["source"] == "jhtdb" and (f.get("jhtdb") or {}).get("mode") == "cutout")
+]
 
 
 if DNS_FLOWS:
@@ -57,7 +64,7 @@ if STORE_FLOWS:
         params:
             version=VERSION,
             code=code("flow_card.py"),
-            store_fingerprint=lambda wc: STORE_FINGERPRINTS[wc.flow],
+            store_fingerprint=lambda wc: STORE_FINGERPRINTS.get(wc.flow),
             fingerprint_cache=lambda wc: f"{flow_dir(wc.flow)}/.store_fingerprint_cache.json",
         script:
             "../scripts/flow_card.py"

@@ -68,7 +68,8 @@ else:
         jhtdb_card,
         jhtdb_speed,
 
-    ruleorder: jhtdb_card > flow_card
+    # (flow_card and flow_dns exist only for flows of those sources; a JHTDB run has neither)
+    ruleorder: jhtdb_card > flow_check
     ruleorder: jhtdb_speed > local_run
 
     rule jhtdb_card:
