@@ -231,7 +231,9 @@ def job_host(store, out_dir, n_swimmers):
             th = [
                 threading.Thread(
                     target=local_job,
-                    kwargs=dict(**_job_args(store, out_dir, f"{tag}-t{k}", n_swimmers), in_process=True),
+                    kwargs=dict(
+                        **_job_args(store, out_dir, f"{tag}-t{k}", n_swimmers), in_process=True
+                    ),
                 )
                 for k in (0, 1)
             ]
@@ -268,9 +270,20 @@ def compare_jobs(store, rounds, n_swimmers, pair, env):
         for r in range(rounds + 1):
             t0 = time.time()
             out = subprocess.run(
-                [sys.executable, __file__, "--swimmers", str(n_swimmers), "--job-child", store,
-                 tmp, f"s{r}"],
-                check=True, env=env, capture_output=True, text=True,
+                [
+                    sys.executable,
+                    __file__,
+                    "--swimmers",
+                    str(n_swimmers),
+                    "--job-child",
+                    store,
+                    tmp,
+                    f"s{r}",
+                ],
+                check=True,
+                env=env,
+                capture_output=True,
+                text=True,
             )
             wall = time.time() - t0
             shutil.rmtree(Path(tmp) / f"s{r}.zarr", ignore_errors=True)
@@ -291,13 +304,17 @@ def compare_jobs(store, rounds, n_swimmers, pair, env):
         kern = min(k for _, k in rows[form])
         fixed = min(w - k for w, k in rows[form])
         best[form] = fixed
-        print(f"  {form:>10}: wall {wall:6.3f}, kernels {kern:6.3f}, fixed (wall - kernels) {fixed:6.3f}")
+        print(
+            f"  {form:>10}: wall {wall:6.3f}, kernels {kern:6.3f}, fixed (wall - kernels) {fixed:6.3f}"
+        )
     print(f"  fixed cost script / in_process: {best['script'] / best['in_process']:.2f}x")
     if pair:
         s = min(p["serial"] for p in rows["pair"])
         t = min(p["threads"] for p in rows["pair"])
-        print(f"  two in-process jobs: in a row {s:.3f} s, in two threads {t:.3f} s "
-              f"(ratio {s / t:.2f}; 2.0 = both cores used, 1.0 = serialised)")
+        print(
+            f"  two in-process jobs: in a row {s:.3f} s, in two threads {t:.3f} s "
+            f"(ratio {s / t:.2f}; 2.0 = both cores used, 1.0 = serialised)"
+        )
 
 
 def main(argv=None):

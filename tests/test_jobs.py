@@ -5,6 +5,7 @@ fails without leaving an output, and checks a store once while its files are unc
 import json
 import sys
 import threading
+import time
 from types import SimpleNamespace
 
 import numpy as np
@@ -132,3 +133,38 @@ def test_store_checked_once_while_unchanged(store, tmp_path):
     chunk.write_bytes(bytes(raw))
     with pytest.raises(FlowStoreError, match="checksum"):
         jobs.verified_store(copy)
+
+
+def test_integration_kernel_releases_the_gil():
+    """While one thread is inside ``advance_local`` another thread keeps running Python
+    (with the GIL held for the whole kernel call the main loop below would stall)."""
+    from turbnav.fields import GridFlow
+    from turbnav.integrate import simulate
+
+    modes = random_modes(8, 2, seed=1, amplitude=1.0)
+    times = np.arange(4) * 0.5
+    flow = GridFlow(sample_on_grid(modes, 16, times, L), times, 0.5, L)
+    pos0 = np.random.default_rng(0).uniform(0, L, (3, 4000))
+
+    def run():
+        # one kernel call (one chunk) of ~0.2-1 s
+        simulate(flow, pos0, 0.5, 1.0, 0.05, substeps=20, threads=1, t_start=0.0, record=False)
+
+    run()  # cache load
+    spent = []
+    th = threading.Thread(target=lambda: spent.append(_timed(run)))
+    gap, last = 0.0, time.perf_counter()
+    th.start()
+    while th.is_alive():
+        now = time.perf_counter()
+        gap, last = max(gap, now - last), now
+    th.join()
+    # GIL held: the main loop stalls for the whole kernel call (gap ~ spent); released: only
+    # for scheduler slices (measured 8 ms against a 0.55 s call of a GIL-holding kernel)
+    assert gap < 0.5 * spent[0], (gap, spent)
+
+
+def _timed(fn):
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0

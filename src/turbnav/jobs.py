@@ -288,5 +288,7 @@ def swarm_job(input, output, params, wildcards, threads, log, in_process=False):
 
 def _verified_text(tag, check) -> str:
     if check["cached"]:
-        return f"[{tag}] store verified earlier in this process ({check['frames']} frames, unchanged)"
+        return (
+            f"[{tag}] store verified earlier in this process ({check['frames']} frames, unchanged)"
+        )
     return f"[{tag}] store verified: {check['frames']} frames in {check['seconds']:.2f} s"

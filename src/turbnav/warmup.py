@@ -24,7 +24,11 @@ def _guided_and_swarm(flow, pos0) -> None:
     tpos = np.repeat(pos0[None], times.size, axis=0)
     targets = G.TargetPaths(times=times, pos=tpos, vel=np.zeros_like(tpos))
     params = G.GuidedParams(
-        r_track=0.3, image_dz=np.inf, aim_margin=0.3, smoothing_time=0.5, n_candidates=2,
+        r_track=0.3,
+        image_dz=np.inf,
+        aim_margin=0.3,
+        smoothing_time=0.5,
+        n_candidates=2,
         reaim=True,
     )
     kw = dict(T_E=1.0, baseline_code=S.SURF, baseline_param=0.1, substeps=2, t_start=0.0)
