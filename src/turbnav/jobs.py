@@ -128,7 +128,7 @@ def _stat_key(path: Path) -> tuple:
     return tuple(key)
 
 
-def verified_store(path, log=print) -> dict:
+def verified_store(path) -> dict:
     """:func:`turbnav.store.verify_flow_store` of ``path``, once per process while its files
     are unchanged (size, mtime and inode of every file). Returns its result dict plus
     ``cached`` (bool)."""
@@ -202,7 +202,7 @@ def local_job(input, output, params, wildcards, threads, log, in_process=False):
             **_swimmer_kwargs(sw),
         )
         # every frame finite and equal to its write-time checksum before any swimmer moves
-        check = verified_store(input.store, log=jl)
+        check = verified_store(input.store)
         jl(_verified_text("local", check))
         ds = run_ensemble(
             StoreFlow(input.store), card, spec, threads=n_threads, progress=_progress(jl)
@@ -233,7 +233,7 @@ def guided_job(input, output, params, wildcards, threads, log, in_process=False)
             n_swimmers=sw["n_swimmers"],
             **_swimmer_kwargs(sw),
         )
-        check = verified_store(input.store, log=jl)
+        check = verified_store(input.store)
         jl(_verified_text("guided", check))
         ds = run_guided(
             StoreFlow(input.store),
