@@ -113,7 +113,11 @@ def test_paired_differences_against_hand_computation():
     assert r["mean_se_within"] == pytest.approx(se_w, abs=1e-14)
     # the paired spread is smaller than that of either side (shared flow scatter removed)
     sides = ensemble_stats(_table(), by=["group", "strategy"]).set_index(["group", "strategy"])
-    assert r["sd_flows"] < sides.loc[("n64", "cga"), "sd_flows"] < sides.loc[("n64", "surf"), "sd_flows"]
+    assert (
+        r["sd_flows"]
+        < sides.loc[("n64", "cga"), "sd_flows"]
+        < sides.loc[("n64", "surf"), "sd_flows"]
+    )
 
 
 def test_paired_differences_unmatched_flow_is_missing():

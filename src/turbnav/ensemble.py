@@ -142,7 +142,9 @@ def paired_differences(
                 f"(values present: {sorted(map(str, df[column].unique()))})"
             )
         _check_one_row_per_flow(part, keys, f"paired_differences ({column} == {label!r})")
-        sides.append(part[keys + [value, se]].rename(columns={value: f"value_{tag}", se: f"se_{tag}"}))
+        sides.append(
+            part[keys + [value, se]].rename(columns={value: f"value_{tag}", se: f"se_{tag}"})
+        )
     per_flow = sides[0].merge(sides[1], on=keys, how="outer", sort=True)
     per_flow["diff"] = per_flow["value_a"] - per_flow["value_b"]
     per_flow["se_diff"] = np.sqrt(per_flow["se_a"] ** 2 + per_flow["se_b"] ** 2)
