@@ -15,6 +15,7 @@ from turbnav.reynolds import (
     fit_scaling,
     fit_table,
     jhtdb_surfing_reference,
+    scaling_report,
     scaling_table,
 )
 
@@ -272,3 +273,25 @@ def test_figure_reynolds_writes_files_and_plots_the_data(tmp_path):
     import matplotlib.pyplot as plt
 
     plt.close(fig)
+
+
+def test_scaling_report_rows_agree_with_the_parts():
+    df = _synthetic()
+    flat = _synthetic(seed=7)
+    flat["column_strength"] = 0.3  # gamma fixed out for this one
+    flat["ratio"] = flat["chi"] * 2.0
+    rep = scaling_report({"chi": df, "ratio": (flat, "ratio")}, n_boot=300, seed=2)
+    assert list(rep.label) == ["chi", "ratio"]
+    fit = fit_scaling(df)
+    boot = bootstrap_fit(df, n_boot=300, seed=2, fit=fit)
+    cs = math.exp(np.mean(np.log(df.column_strength)))
+    e = extrapolate(fit, boot, JHTDB_FLOW["u_eta_over_u_rms"], cs)
+    r = rep.iloc[0]
+    assert r.beta == fit["beta"] and r.extrap == pytest.approx(e["value"], rel=1e-12)
+    assert r.extrap_lo95 == pytest.approx(e["ci95"][0], rel=1e-12)
+    assert "geometric mean" in r.extrap_note and "beta = 0" in r.beta_statement
+    r = rep.iloc[1]
+    assert r.fixed_out == "column_strength" and np.isnan(r.gamma) and np.isfinite(r.extrap)
+    # the ratio column is 2x chi of the same flows: A doubles, beta unchanged
+    f1 = fit_scaling(flat, ["u_eta_over_u_rms"])
+    assert r.A == pytest.approx(2 * f1["A"], rel=1e-12) and r.beta == pytest.approx(f1["beta"])

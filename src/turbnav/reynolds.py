@@ -36,6 +36,7 @@ __all__ = [
     "extrapolate",
     "exclusion_statement",
     "fit_table",
+    "scaling_report",
     "jhtdb_surfing_reference",
 ]
 
@@ -441,6 +442,74 @@ def fit_table(results: dict) -> pd.DataFrame:
         r["message"] = fit["message"]
         rows.append(r)
     return pd.DataFrame(rows)
+
+
+def scaling_report(
+    tables: dict,
+    y: str = "chi",
+    target: dict | None = None,
+    column_strength="fitted_mean",
+    x_cols=DEFAULT_X,
+    n_boot: int = 2000,
+    seed: int = 0,
+    drop_degenerate: bool = True,
+) -> pd.DataFrame:
+    """Fit, bootstrap and extrapolate several per-flow quantities in one table.
+
+    ``tables``: ``{label: per-flow table}`` (one row per flow with ``y`` and the x columns,
+    e.g. from :func:`scaling_table`; a value may also be ``(table, y_column)``). ``target``:
+    the flow to extrapolate to (default :data:`JHTDB_FLOW`, u_eta/u_rms = 1/17.98).
+    ``column_strength`` at the target, needed where gamma is fitted: a number, or
+    ``"fitted_mean"`` (the geometric mean over the fitted flows: an assumption, stated in
+    ``extrap_note``; it holds if the column strength is set by the forcing geometry, which
+    JHTDB shares with our boxes) or None (no extrapolation where gamma is fitted).
+    Degenerate x columns are fixed out by default (``drop_degenerate``), see ``message``.
+
+    Columns: those of :func:`fit_table`, then ``extrap`` (units of y at the target),
+    ``extrap_lo68``, ``extrap_hi68``, ``extrap_lo95``, ``extrap_hi95``,
+    ``extrap_outside_range`` (factor by which the target u_eta/u_rms lies outside the fitted
+    range), ``extrap_note`` and ``beta_statement`` (:func:`exclusion_statement` text).
+    """
+    target = JHTDB_FLOW if target is None else target
+    fits = {}
+    extra = []
+    for label, t in tables.items():
+        df, yc = t if isinstance(t, tuple) else (t, y)
+        fit = fit_scaling(df, x_cols, y=yc, drop_degenerate=drop_degenerate)
+        boot = bootstrap_fit(df, n_boot=n_boot, seed=seed, fit=fit)
+        fits[label] = (fit, boot)
+        note = ""
+        cs = None
+        if "column_strength" in fit["x_cols"]:
+            if isinstance(column_strength, str) and column_strength == "fitted_mean":
+                v = df[df[yc] > 0]["column_strength"].to_numpy(float)
+                cs = float(np.exp(np.mean(np.log(v))))
+                note = f"column strength at the target assumed {cs:.3g} (geometric mean of fitted flows)"
+            elif column_strength is not None:
+                cs = float(column_strength)
+                note = f"column strength at the target given: {cs:.3g}"
+        r = {k: float("nan") for k in ("extrap", "extrap_lo68", "extrap_hi68")}
+        r.update({"extrap_lo95": float("nan"), "extrap_hi95": float("nan")})
+        r["extrap_outside_range"] = float("nan")
+        if "column_strength" in fit["x_cols"] and cs is None:
+            note = "no extrapolation: gamma fitted and no column strength at the target"
+        else:
+            e = extrapolate(fit, boot, target["u_eta_over_u_rms"], cs)
+            r.update(
+                extrap=e["value"],
+                extrap_lo68=e["ci68"][0],
+                extrap_hi68=e["ci68"][1],
+                extrap_lo95=e["ci95"][0],
+                extrap_hi95=e["ci95"][1],
+                extrap_outside_range=e["outside_range"].get("u_eta_over_u_rms", float("nan")),
+            )
+        r["extrap_note"] = note
+        r["beta_statement"] = (
+            exclusion_statement(fit, boot)["text"] if "beta" in boot["samples"] else ""
+        )
+        extra.append(r)
+    out = fit_table(fits)
+    return pd.concat([out, pd.DataFrame(extra, index=out.index)], axis=1)
 
 
 def jhtdb_surfing_reference() -> pd.DataFrame:
