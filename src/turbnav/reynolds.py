@@ -173,7 +173,8 @@ def fit_scaling(
     ``df``: one row per flow (a ``flow`` column, if present, must be unique), the positive
     ``x_cols`` and ``y``. Rows with ``y <= 0`` or non-finite cannot enter a log fit: they are
     dropped, counted (``n_dropped_nonpositive``), named (``dropped_flows``) and stated in
-    ``message``. An x column whose log range over the flows is below ``min_log_spread``
+    ``message``; dropping them biases the fit toward larger y (selection on the outcome), so
+    a fit with dropped flows is an upper estimate where they cluster at one end. An x column whose log range over the flows is below ``min_log_spread``
     (0.05: a 5 % range), or which is collinear with the others (condition number of the
     centred, normalised log columns above ``max_cond``), cannot be separated from the
     intercept or from the other columns: that raises ``ValueError`` naming it and how to fit
