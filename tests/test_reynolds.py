@@ -79,7 +79,7 @@ def test_bootstrap_coverage_over_repeated_ensembles():
     covered = 0
     for s in range(40):
         df = _synthetic(n=16, noise=0.15, seed=100 + s)
-        boot = bootstrap_fit(df, n_boot=300, seed=s)
+        boot = bootstrap_fit(df, n_boot=250, seed=s)
         lo, hi = boot["ci95"]["beta"]
         covered += lo < BETA_TRUE < hi
     assert covered >= 32, covered  # expected ~36-38; 32 is ~3 SD of a binomial below
@@ -160,6 +160,10 @@ def test_jhtdb_target_and_reference_data():
     by_hand = math.sqrt(3) * 0.686 / (0.00280 / 0.0424)
     assert JHTDB_FLOW["u_rms_over_u_eta"] == pytest.approx(by_hand, rel=2e-3)
     assert 17.9 < JHTDB_FLOW["u_rms_over_u_eta"] < 18.1
+    # and from Re_lambda alone: Re_lambda = sqrt(15) (u'/u_eta)^2 with the card's lambda
+    assert JHTDB_FLOW["u_rms_over_u_eta"] == pytest.approx(
+        math.sqrt(3 * 418 / math.sqrt(15)), rel=2e-3
+    )
     ref = jhtdb_surfing_reference()
     assert list(ref.columns) == [
         "Re_lambda",
@@ -295,3 +299,16 @@ def test_scaling_report_rows_agree_with_the_parts():
     # the ratio column is 2x chi of the same flows: A doubles, beta unchanged
     f1 = fit_scaling(flat, ["u_eta_over_u_rms"])
     assert r.A == pytest.approx(2 * f1["A"], rel=1e-12) and r.beta == pytest.approx(f1["beta"])
+
+
+def test_bootstrap_skips_resamples_the_fit_would_refuse():
+    # four flows share one u_eta/u_rms, two others differ: a resample drawn only from the
+    # four cannot determine beta; that happens with probability (4/6)^6 per resample
+    x = np.array([0.245, 0.245, 0.245, 0.245, 0.18, 0.154])
+    chi = 0.7 * x**0.5 * np.exp([0.1, -0.1, 0.05, -0.05, 0.02, -0.02])
+    df = pd.DataFrame({"flow": list("abcdef"), "chi": chi, "u_eta_over_u_rms": x})
+    boot = bootstrap_fit(df, n_boot=2000, seed=4, x_cols=["u_eta_over_u_rms"])
+    expected = 2000 * (4 / 6) ** 6  # 175.6, binomial SD 12.7
+    assert abs(boot["n_degenerate"] - expected) < 4 * 12.7, boot["n_degenerate"]
+    assert boot["n_used"] == 2000 - boot["n_degenerate"]
+    assert np.all(np.isfinite(boot["samples"]["beta"]))

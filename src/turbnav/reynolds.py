@@ -258,6 +258,8 @@ def fit_scaling(
         "x_range": {c: (float(d[c].min()), float(d[c].max())) for c in x_cols},
         "y": y,
         "message": "; ".join(msgs),
+        "min_log_spread": min_log_spread,
+        "max_cond": max_cond,
     }
     return out
 
@@ -275,8 +277,12 @@ def bootstrap_fit(
 
     The columns fitted are those of ``fit`` (from :func:`fit_scaling` on the same ``df``;
     computed here with ``fit_kw`` when not given), so a fixed-out column stays fixed out.
-    Flows dropped by the fit (y <= 0) are not resampled. Resamples whose design is
-    rank-deficient (e.g. all draws from one flow) are skipped and counted (``n_degenerate``).
+    Flows dropped by the fit (y <= 0) are not resampled. Resamples that fail the fit's own
+    separability check (rank-deficient, an x column with a log range below
+    ``min_log_spread`` or collinear columns, e.g. all draws from the flows of one Re_lambda)
+    are skipped and counted (``n_degenerate``): the intervals are conditional on an
+    informative resample, and a large ``n_degenerate`` says the flows barely determine the
+    coefficients.
 
     Returns ``samples`` (``{name: array}`` for ``log_A``, ``A`` and each fitted coefficient),
     ``ci68`` and ``ci95`` (``{name: (lo, hi)}``, percentile intervals 16-84 and 2.5-97.5),
@@ -291,13 +297,19 @@ def bootstrap_fit(
     X = _design(d, x_cols)
     ly = np.log(d[y].to_numpy(float))
     n, p = X.shape
+    min_spread = fit.get("min_log_spread", 0.05)
+    max_cond = fit.get("max_cond", 30.0)
     rng = np.random.default_rng(seed)
     sols = []
     n_deg = 0
     for _ in range(int(n_boot)):
         idx = rng.integers(0, n, n)
         Xb = X[idx]
-        if np.linalg.matrix_rank(Xb) < p:
+        # the point fit's separability criteria, applied to each resample: a resample the
+        # fit would refuse (e.g. nearly all draws from flows of one Re_lambda) is skipped
+        # (a constant column has zero log range and collinear ones an infinite condition
+        # number, so this covers rank deficiency too)
+        if _degenerate(Xb, x_cols, min_spread, max_cond):
             n_deg += 1
             continue
         sols.append(np.linalg.lstsq(Xb, ly[idx], rcond=None)[0])
