@@ -153,3 +153,17 @@ def test_best_per_flow_and_best_local():
     assert bl.loc["f1", "n_params"] == 6
     with pytest.raises(ValueError, match="no finite rows"):
         best_per_flow(s, ["greedy"])
+
+
+def test_paired_differences_keys_of_one_side_only_are_left_out():
+    df = _table()
+    extra = pd.DataFrame(
+        [("f1", "n64", "cga", 0.3, 0.01, "2"), ("f2", "n64", "cga", 0.4, 0.01, "2")],
+        columns=["flow", "group", "strategy", "mean", "se", "speed"],
+    )
+    # surf never ran at speed "2": no pair there, not three missing flows
+    per_flow, st = paired_differences(
+        pd.concat([df, extra]), by=["group", "speed"], column="strategy", a="surf", b="cga"
+    )
+    assert set(per_flow.speed) == {"0.89"} and set(st.speed) == {"0.89"}
+    assert st.set_index("group").loc["n64", "n_flows"] == 3

@@ -312,3 +312,22 @@ def test_bootstrap_skips_resamples_the_fit_would_refuse():
     assert abs(boot["n_degenerate"] - expected) < 4 * 12.7, boot["n_degenerate"]
     assert boot["n_used"] == 2000 - boot["n_degenerate"]
     assert np.all(np.isfinite(boot["samples"]["beta"]))
+
+
+def test_cards_from_table_and_half_split_values():
+    per_flow, cards = _ensemble()
+    for f, c in cards.items():
+        for k, v in c.items():
+            per_flow.loc[per_flow.flow == f, k] = v
+    per_flow["split_mean"] = per_flow["mean"] - 0.01 * (per_flow.strategy == "surf")
+    per_flow["split_se"] = 0.02
+    per_flow.loc[per_flow.strategy == "up", "split_mean"] = np.nan
+    t0 = scaling_table(per_flow, cards, "2")
+    t1 = scaling_table(per_flow, None, "2")
+    pd.testing.assert_frame_equal(t0, t1)
+    ts = scaling_table(per_flow, None, "2", value="split_mean", se="split_se")
+    for _, r in ts.iterrows():
+        sel = per_flow[(per_flow.flow == r.flow) & (per_flow.speed == "2")]
+        assert r.chi == sel["split_mean"].max() and r.se == 0.02 and r.strategy != "up"
+    with pytest.raises(ValueError, match="card columns"):
+        scaling_table(per_flow.drop(columns=["Re_lambda"]), None, "2")

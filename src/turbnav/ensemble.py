@@ -125,7 +125,8 @@ def paired_differences(
     - ``per_flow``: columns ``flow``, the ``by`` columns, ``value_a``, ``value_b``, ``se_a``,
       ``se_b``, ``diff`` (= value_a - value_b) and ``se_diff`` (= sqrt(se_a^2 + se_b^2): the
       swimmers of different runs are independent). A flow present on one side only has
-      ``diff`` NaN and is reported as missing in ``stats``.
+      ``diff`` NaN and is reported as missing in ``stats``; a ``by`` key that one side has
+      in no flow at all is left out (nothing was run there to pair).
     - ``stats``: :func:`ensemble_stats` of ``diff`` (columns as there).
     """
     by = _as_list(by)
@@ -146,6 +147,11 @@ def paired_differences(
             part[keys + [value, se]].rename(columns={value: f"value_{tag}", se: f"se_{tag}"})
         )
     per_flow = sides[0].merge(sides[1], on=keys, how="outer", sort=True)
+    if by:
+        # a key that one side never has (e.g. a speed at which guided runs were not made) is
+        # no missing pair: keep only keys present on both sides in some flow
+        both = sides[0][by].drop_duplicates().merge(sides[1][by].drop_duplicates(), on=by)
+        per_flow = per_flow.merge(both, on=by, how="inner")
     per_flow["diff"] = per_flow["value_a"] - per_flow["value_b"]
     per_flow["se_diff"] = np.sqrt(per_flow["se_a"] ** 2 + per_flow["se_b"] ** 2)
     per_flow = per_flow.sort_values([*by, "flow"], ignore_index=True)

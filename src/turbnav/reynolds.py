@@ -29,7 +29,10 @@ __all__ = [
     "DEFAULT_X",
     "COEF_NAMES",
     "JHTDB_FLOW",
+    "CARD_KEYS",
     "card_quantities",
+    "cards_from_table",
+    "select_value",
     "scaling_table",
     "fit_scaling",
     "bootstrap_fit",
@@ -99,22 +102,69 @@ def card_quantities(card: dict) -> dict:
     }
 
 
+#: flow-card keys that :func:`card_quantities` reads (a per-flow table carrying them, such
+#: as :func:`turbnav.ensemble_tables.per_flow_table`, can stand in for the cards)
+CARD_KEYS = (
+    "Re_lambda",
+    "u_rms",
+    "u_eta",
+    "u_rms_over_u_eta",
+    "column_uz_rms_over_u_prime",
+    "graduz_rms_share_forced",
+    "L_over_eta",
+)
+
+
+def cards_from_table(per_flow: pd.DataFrame) -> dict:
+    """``{flow: card}`` from the card columns of a per-flow table (first row of each flow;
+    NaN entries are left out so that :func:`card_quantities` applies its fallbacks)."""
+    cols = [c for c in CARD_KEYS if c in per_flow.columns]
+    if "Re_lambda" not in cols or "column_uz_rms_over_u_prime" not in cols:
+        raise ValueError(
+            "no flow cards given and the table lacks the card columns Re_lambda and "
+            f"column_uz_rms_over_u_prime (has {list(per_flow.columns)})"
+        )
+    first = per_flow.drop_duplicates("flow").set_index("flow")[cols]
+    return {
+        f: {k: float(v) for k, v in r.items() if np.isfinite(float(v))} for f, r in first.iterrows()
+    }
+
+
+def select_value(per_flow: pd.DataFrame, value: str, se: str) -> pd.DataFrame:
+    """The table with ``value``/``se`` (e.g. ``split_mean``/``split_se``, half-split optima)
+    as its ``mean``/``se``."""
+    if value == "mean" and se == "se":
+        return per_flow
+    missing = [c for c in (value, se) if c not in per_flow.columns]
+    if missing:
+        raise ValueError(f"columns {missing} missing from the per-flow table")
+    out = per_flow.drop(columns=[c for c in ("mean", "se") if c in per_flow.columns])
+    return out.rename(columns={value: "mean", se: "se"})
+
+
 def scaling_table(
     per_flow: pd.DataFrame,
-    cards: dict,
+    cards: dict | None,
     speed: str,
     strategies=("up", "cga", "surf"),
     y: str = "chi",
+    value: str = "mean",
+    se: str = "se",
 ) -> pd.DataFrame:
     """One row per flow for :func:`fit_scaling`: the best local <chi_z> at one speed label.
 
-    ``per_flow``: rows per (flow, speed, strategy[, param]) with ``mean`` and ``se``
-    (:func:`turbnav.ensemble.best_local` picks the best over ``strategies`` and parameters);
-    ``cards``: ``{flow name: flow card}``; ``speed``: the speed label (e.g. ``"0.89"``).
+    ``per_flow``: rows per (flow, speed, strategy[, param]) with ``value`` (default ``mean``;
+    ``split_mean`` for half-split optima) and ``se``; :func:`turbnav.ensemble.best_local`
+    picks the best over ``strategies`` and parameters (rows with NaN ``value`` ignored).
+    ``cards``: ``{flow name: flow card}``, or None to read the card columns of ``per_flow``
+    (:func:`cards_from_table`); ``speed``: the speed label (e.g. ``"0.89"``, ``"1ueta"``).
     Columns: ``flow``, ``group`` (if present), ``strategy`` (the winner), ``param`` (if
-    present), ``y`` (the mean), ``se``, ``v_s``/``v_s_u_eta`` (if present) and the card
+    present), ``y`` (the best value), ``se``, ``v_s``/``v_s_u_eta`` (if present) and the card
     quantities of :func:`card_quantities`.
     """
+    per_flow = select_value(per_flow, value, se)
+    if cards is None:
+        cards = cards_from_table(per_flow)
     sel = per_flow[per_flow["speed"].astype(str) == str(speed)]
     if sel.empty:
         raise ValueError(
