@@ -167,3 +167,24 @@ def test_paired_differences_keys_of_one_side_only_are_left_out():
     )
     assert set(per_flow.speed) == {"0.89"} and set(st.speed) == {"0.89"}
     assert st.set_index("group").loc["n64", "n_flows"] == 3
+
+
+def test_paired_differences_carries_the_other_columns():
+    df = _table()
+    df["v_s"] = 0.89
+    df["param"] = np.where(df.strategy == "surf", 2.0, 30.0)
+    per_flow, _ = paired_differences(df, by="speed", column="strategy", a="surf", b="cga")
+    assert list(per_flow.columns[:8]) == [
+        "flow",
+        "speed",
+        "value_a",
+        "value_b",
+        "se_a",
+        "se_b",
+        "diff",
+        "se_diff",
+    ]
+    assert (per_flow.v_s == 0.89).all()
+    assert list(per_flow.group) == ["n64", "n64", "n64", "re40"]
+    assert (per_flow.param_a == 2.0).all() and (per_flow.param_b == 30.0).all()
+    assert "strategy" not in per_flow and "param" not in per_flow

@@ -124,7 +124,10 @@ def paired_differences(
 
     - ``per_flow``: columns ``flow``, the ``by`` columns, ``value_a``, ``value_b``, ``se_a``,
       ``se_b``, ``diff`` (= value_a - value_b) and ``se_diff`` (= sqrt(se_a^2 + se_b^2): the
-      swimmers of different runs are independent). A flow present on one side only has
+      swimmers of different runs are independent), then the other columns of ``df`` (not
+      ``column``): once under their own name where both sides agree on every matched flow
+      (e.g. ``group``, ``v_s``, card columns), else as ``<name>_a`` and ``<name>_b`` (e.g.
+      ``param``, ``n``). A flow present on one side only has
       ``diff`` NaN and is reported as missing in ``stats``; a ``by`` key that one side has
       in no flow at all is left out (nothing was run there to pair).
     - ``stats``: :func:`ensemble_stats` of ``diff`` (columns as there).
@@ -143,17 +146,29 @@ def paired_differences(
                 f"(values present: {sorted(map(str, df[column].unique()))})"
             )
         _check_one_row_per_flow(part, keys, f"paired_differences ({column} == {label!r})")
-        sides.append(
-            part[keys + [value, se]].rename(columns={value: f"value_{tag}", se: f"se_{tag}"})
-        )
-    per_flow = sides[0].merge(sides[1], on=keys, how="outer", sort=True)
+        part = part.drop(columns=[column]).rename(columns={value: f"value_{tag}", se: f"se_{tag}"})
+        sides.append(part)
+    # the other columns (v_s, group, param, n, card columns ...) come along: suffixed _a/_b,
+    # or once under their own name where both sides agree on every matched flow
+    per_flow = sides[0].merge(sides[1], on=keys, how="outer", sort=True, suffixes=("_a", "_b"))
     if by:
         # a key that one side never has (e.g. a speed at which guided runs were not made) is
         # no missing pair: keep only keys present on both sides in some flow
         both = sides[0][by].drop_duplicates().merge(sides[1][by].drop_duplicates(), on=by)
         per_flow = per_flow.merge(both, on=by, how="inner")
+    shared = [c for c in sides[0].columns if c in sides[1].columns and c not in keys]
+    merged = []
+    for c in shared:
+        ca, cb = per_flow[f"{c}_a"], per_flow[f"{c}_b"]
+        matched = ca.notna() & cb.notna()
+        if bool(((ca == cb) | ~matched).all()):
+            per_flow[c] = ca.combine_first(cb)
+            per_flow = per_flow.drop(columns=[f"{c}_a", f"{c}_b"])
+            merged.append(c)
     per_flow["diff"] = per_flow["value_a"] - per_flow["value_b"]
     per_flow["se_diff"] = np.sqrt(per_flow["se_a"] ** 2 + per_flow["se_b"] ** 2)
+    head = [*keys, "value_a", "value_b", "se_a", "se_b", "diff", "se_diff", *merged]
+    per_flow = per_flow[head + [c for c in per_flow.columns if c not in head]]
     per_flow = per_flow.sort_values([*by, "flow"], ignore_index=True)
     return per_flow, ensemble_stats(per_flow, by, value="diff", se="se_diff")
 
