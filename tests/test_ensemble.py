@@ -173,7 +173,12 @@ def test_paired_differences_carries_the_other_columns():
     df = _table()
     df["v_s"] = 0.89
     df["param"] = np.where(df.strategy == "surf", 2.0, 30.0)
-    per_flow, _ = paired_differences(df, by="speed", column="strategy", a="surf", b="cga")
+    plain, _ = paired_differences(df, by="speed", column="strategy", a="surf", b="cga")
+    assert "v_s" not in plain and "group" not in plain  # nothing carried by default
+    per_flow, _ = paired_differences(
+        df, by="speed", column="strategy", a="surf", b="cga", carry="all"
+    )
+    pd.testing.assert_frame_equal(per_flow[plain.columns], plain)
     assert list(per_flow.columns[:8]) == [
         "flow",
         "speed",
@@ -188,3 +193,7 @@ def test_paired_differences_carries_the_other_columns():
     assert list(per_flow.group) == ["n64", "n64", "n64", "re40"]
     assert (per_flow.param_a == 2.0).all() and (per_flow.param_b == 30.0).all()
     assert "strategy" not in per_flow and "param" not in per_flow
+    some, _ = paired_differences(
+        df, by="speed", column="strategy", a="surf", b="cga", carry=["v_s"]
+    )
+    assert list(some.columns) == list(plain.columns) + ["v_s"]

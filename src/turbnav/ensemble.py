@@ -110,7 +110,14 @@ def ensemble_stats(df: pd.DataFrame, by, value: str = "mean", se: str = "se") ->
 
 
 def paired_differences(
-    df: pd.DataFrame, by, column: str, a, b, value: str = "mean", se: str = "se"
+    df: pd.DataFrame,
+    by,
+    column: str,
+    a,
+    b,
+    value: str = "mean",
+    se: str = "se",
+    carry=(),
 ) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Per-flow paired difference ``a - b`` and its ensemble statistics.
 
@@ -124,10 +131,11 @@ def paired_differences(
 
     - ``per_flow``: columns ``flow``, the ``by`` columns, ``value_a``, ``value_b``, ``se_a``,
       ``se_b``, ``diff`` (= value_a - value_b) and ``se_diff`` (= sqrt(se_a^2 + se_b^2): the
-      swimmers of different runs are independent), then the other columns of ``df`` (not
-      ``column``): once under their own name where both sides agree on every matched flow
-      (e.g. ``group``, ``v_s``, card columns), else as ``<name>_a`` and ``<name>_b`` (e.g.
-      ``param``, ``n``). A flow present on one side only has
+      swimmers of different runs are independent), then the columns named in ``carry``
+      (``"all"``: every other column of ``df`` but ``column``): once under their own name
+      where both sides agree on every matched flow (e.g. ``group``, ``v_s``, card columns),
+      else as ``<name>_a`` and ``<name>_b`` (e.g. ``param``, ``n``). By default nothing is
+      carried (merge what you need on ``flow`` and the ``by`` columns). A flow present on one side only has
       ``diff`` NaN and is reported as missing in ``stats``; a ``by`` key that one side has
       in no flow at all is left out (nothing was run there to pair).
     - ``stats``: :func:`ensemble_stats` of ``diff`` (columns as there).
@@ -146,8 +154,13 @@ def paired_differences(
                 f"(values present: {sorted(map(str, df[column].unique()))})"
             )
         _check_one_row_per_flow(part, keys, f"paired_differences ({column} == {label!r})")
-        part = part.drop(columns=[column]).rename(columns={value: f"value_{tag}", se: f"se_{tag}"})
-        sides.append(part)
+        if isinstance(carry, str) and carry == "all":
+            extra = [c for c in part.columns if c not in (*keys, column, value, se)]
+        else:
+            extra = [c for c in carry if c not in keys]
+            _require(part, extra, "paired_differences (carry)")
+        part = part[[*keys, value, se, *extra]]
+        sides.append(part.rename(columns={value: f"value_{tag}", se: f"se_{tag}"}))
     # the other columns (v_s, group, param, n, card columns ...) come along: suffixed _a/_b,
     # or once under their own name where both sides agree on every matched flow
     per_flow = sides[0].merge(sides[1], on=keys, how="outer", sort=True, suffixes=("_a", "_b"))
