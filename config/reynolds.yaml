@@ -68,3 +68,8 @@ swarm:
   T_p_T_E: [1.0]
   flows: [dns64, dns64-s2, dns64-s3, dns64-s4, n128-s1, n128-s2]
   fig5b: {v_s: 4 u_rms, p_target: 0.5, T_p_T_E: 1.0}
+
+reynolds:
+  speed: 0.89 u_rms
+  swarm_speed: 4 u_rms
+  n_boot: 2000

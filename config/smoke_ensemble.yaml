@@ -13,3 +13,8 @@ local:
 
 guided:
   v_s: [0.5 u_rms, 2.0 u_rms]
+
+reynolds:
+  speed: 2.0 u_rms
+  swarm_speed: 2.0 u_rms
+  n_boot: 200

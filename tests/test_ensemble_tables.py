@@ -61,7 +61,7 @@ def test_ensemble_tables_against_hand_computation():
     assert row["mean"] == pytest.approx(0.05, abs=1e-12) and row.sd_flows == pytest.approx(0, abs=1e-12)
     assert row.mean_se_within == pytest.approx(np.hypot(0.01, 0.01), abs=1e-12)
     # guided - baseline per flow: (0.9 + 2 s) - (0.8 + s) = 0.1 + s
-    g = t["paired_flows"]
+    g = t["paired_per_flow"]
     g = g[g["pair"] == "paper:pred - baseline"].sort_values("flow")
     assert g["diff"].to_numpy() == pytest.approx([0.1, 0.2, 0.45], abs=1e-12)
     assert set(g.speed) == {"0.5"}  # no guided run at the u_eta speed: nothing to pair

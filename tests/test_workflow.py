@@ -152,6 +152,7 @@ def test_smoke_ensemble_end_to_end(tmp_path):
     counts = job_counts(dry.stdout + dry.stderr)
     assert counts.get("flow_dns") == 2 and counts.get("local_run") == 2 * 3 * 5, counts
     assert counts.get("ensemble_tables") == 1 and counts.get("ensemble_figure") == 3, counts
+    assert counts.get("reynolds") == 1, counts
 
     snakemake(tmp_path, extra_config=[ens])
     flows = ("smoke24", "smoke24-s4")
@@ -190,5 +191,9 @@ def test_smoke_ensemble_end_to_end(tmp_path):
         for ext in ("pdf", "png"):
             assert (tmp_path / f"results/figures/smoke/fig{k}.{ext}").stat().st_size > 0
     assert not (tmp_path / "results/figures/fig1.pdf").exists()  # no single-flow figures
+    for f in ("results/figures/reynolds.pdf", "results/figures/reynolds.png"):
+        assert (tmp_path / f).stat().st_size > 0, f
+    fits = read_table(tmp_path / "results/reynolds/fits.csv")
+    assert {"best local at 2", "best local at 4ueta"} <= set(fits["label"]), fits["label"]
     again = snakemake(tmp_path, "-n", extra_config=[ens])
     assert "Nothing to be done" in again.stdout + again.stderr

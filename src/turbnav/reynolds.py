@@ -588,3 +588,54 @@ def jhtdb_surfing_reference() -> pd.DataFrame:
 
     with (files("turbnav") / "data" / "jhtdb_surfing.csv").open("r") as fh:
         return pd.read_csv(fh, comment="#")
+
+
+def headline_tables(per_flow: pd.DataFrame, local_speeds, guided_speeds=(), swarm_speed=None,
+                    variant: str = "paper", half_split: bool = True) -> dict:
+    """Per-flow tables of the headline numbers, ready for :func:`scaling_report`.
+
+    ``per_flow``: :func:`turbnav.ensemble_tables.per_flow_table` over every flow of every
+    group. Labels and y (one row per flow that has the quantity):
+
+    - ``best local at <speed>``: the best local <chi_z> (u_rms) at each of
+      ``local_speeds``, the half-split optimum (cga, surf) where ``half_split`` and the
+      table has it, else the max over the grid of up, cga and surf;
+    - ``guided/best local at <speed>``: predictive guidance (variant ``variant``) over the
+      baseline of the same flow, at each of ``guided_speeds``;
+    - ``swarm/guidance at <speed>``: the best swarm over p_target < 1 (max over p_target
+      and T_p) over predictive guidance of the same flow, at ``swarm_speed``.
+    Flows lacking a quantity are simply absent from its table.
+    """
+    cards = cards_from_table(per_flow)
+    q = pd.DataFrame([{"flow": f, **card_quantities(c)} for f, c in cards.items()])
+    groups = per_flow.drop_duplicates("flow")[["flow", "group"]]
+    split = half_split and "split_mean" in per_flow and per_flow["split_mean"].notna().any()
+    out = {}
+    for sp in local_speeds:
+        if not (per_flow["speed"] == sp).any():
+            continue
+        if split:
+            t = scaling_table(per_flow, cards, sp, strategies=("cga", "surf"),
+                              value="split_mean", se="split_se")
+        else:
+            t = scaling_table(per_flow, cards, sp)
+        out[f"best local at {sp}"] = t
+    base = per_flow[per_flow.strategy == "baseline"][["flow", "speed", "mean"]]
+    pred = per_flow[(per_flow.strategy == "pred") & (per_flow.variant == variant)]
+    for sp in guided_speeds:
+        g = pred[pred.speed == sp][["flow", "speed", "mean"]].merge(
+            base, on=["flow", "speed"], suffixes=("_g", "_b")
+        )
+        if len(g):
+            g["chi"] = g["mean_g"] / g["mean_b"]
+            out[f"guided/best local at {sp}"] = g[["flow", "chi"]].merge(groups).merge(q)
+    if swarm_speed is not None:
+        sw = per_flow[(per_flow.strategy == "swarm") & (per_flow.speed == swarm_speed)
+                      & (per_flow.p_target < 1)]
+        if len(sw):
+            best = sw.groupby("flow")["mean"].max().rename("mean_s").reset_index()
+            g = best.merge(pred[pred.speed == swarm_speed][["flow", "mean"]], on="flow")
+            if len(g):
+                g["chi"] = g["mean_s"] / g["mean"]
+                out[f"swarm/guidance at {swarm_speed}"] = g[["flow", "chi"]].merge(groups).merge(q)
+    return out

@@ -59,3 +59,50 @@ rule ensemble_figure:
 ENSEMBLE_OUTPUTS = [
     f"results/ensemble/{g}/{t}.csv" for g in ENSEMBLE_GROUPS for t in ENSEMBLE_TABLES
 ] + [p for g in ENSEMBLE_GROUPS for p in ensemble_figures(g)]
+
+
+# The Reynolds-number picture over every flow of every group (config reynolds:).
+REYNOLDS = config.get("reynolds") or {}
+if ENSEMBLE and REYNOLDS:
+    ENSEMBLE_OUTPUTS += [
+        "results/figures/reynolds.pdf",
+        "results/figures/reynolds.png",
+        "results/reynolds/fits.csv",
+    ]
+
+    rule reynolds:
+        input:
+            per_flow=[f"results/ensemble/{g}/per_flow.csv" for g in ENSEMBLE_GROUPS],
+        output:
+            pdf="results/figures/reynolds.pdf",
+            png=report(
+                "results/figures/reynolds.png",
+                caption="../report/reynolds.rst",
+                category="Ensemble figures",
+            ),
+            fits=report(
+                "results/reynolds/fits.csv",
+                caption="../report/reynolds.rst",
+                category="Tables",
+            ),
+            md="results/reynolds/fits.md",
+        log:
+            f"{LOGS}/reynolds.log",
+        conda:
+            CONDA_ENV
+        params:
+            speed=speed_token(REYNOLDS.get("speed", "0.89 u_rms"), "reynolds.speed"),
+            local_speeds=V_S,
+            guided_speeds=GUIDED_V_S,
+            swarm_speed=(
+                speed_token(REYNOLDS["swarm_speed"], "reynolds.swarm_speed")
+                if REYNOLDS.get("swarm_speed")
+                else None
+            ),
+            variant=GFIG_VARIANT,
+            half_split=HALF_SPLIT,
+            n_boot=REYNOLDS.get("n_boot", 2000),
+            version=VERSION,
+            code=code("reynolds.py"),
+        script:
+            "../scripts/reynolds.py"

@@ -216,3 +216,11 @@ properties:
           v_s: {$ref: "#/$defs/speed"}
           p_target: {type: number, exclusiveMinimum: 0, maximum: 1}
           T_p_T_E: {type: number, exclusiveMinimum: 0}
+  reynolds:
+    type: object
+    additionalProperties: false
+    description: "Reynolds-number figure and scaling fits over every flow of an ensemble (results/figures/reynolds.*, results/reynolds/fits.*)"
+    properties:
+      speed: {$ref: "#/$defs/speed", description: "speed of panel (c) (in local.v_s)"}
+      swarm_speed: {$ref: "#/$defs/speed", description: "speed of the swarm/guidance fit (in swarm.v_s)"}
+      n_boot: {type: integer, minimum: 100, description: "bootstrap resamples over flows"}
