@@ -78,7 +78,7 @@ def _breakdown(ns, h, reps):
     from turbnav import dns
 
     sb, acc, buf = ns._stage_buf, ns._acc, ns.fft.spec6
-    args = (ns.kz, ns.ky, ns.kx, ns.kcut2, ns.kf2)
+    args = (ns.kz, ns.ky, ns.kx, ns.kcut2, ns.kf2, ns.kfmin2)
     pieces = {
         "stage kernel x4": lambda: dns._stage(
             2, ns._nl_keep, sb, sb, acc, sb, buf, *args, 0.0, ns._e1, h, ns.fft.mx

@@ -46,6 +46,10 @@ flows:
   - {name: n128-s3, group: n128, dns: {n: 128, nu: 0.00476, seed: 3, dt_store_tau_eta: 0.2}}
   # 128^3 at k_max eta ~ 1 (resolution check; Re_lambda ~ 85)
   - {name: n128-kme1-s4, group: n128-kme1, dns: {n: 128, nu: 0.00312, seed: 4, dt_store_tau_eta: 0.2}}
+  # control: forcing on 3 <= |k| <= 4 (weaker box-periodic columns), 96^3
+  - {name: kf34-s1, group: kf34, dns: {n: 96, nu: 0.007, seed: 1, k_force_min: 3, k_force: 4, dt_store_tau_eta: 0.2}}
+  - {name: kf34-s2, group: kf34, dns: {n: 96, nu: 0.007, seed: 2, k_force_min: 3, k_force: 4, dt_store_tau_eta: 0.2}}
+  - {name: kf34-s3, group: kf34, dns: {n: 96, nu: 0.007, seed: 3, k_force_min: 3, k_force: 4, dt_store_tau_eta: 0.2}}
 
 local:
   v_s: [0.22 u_rms, 0.89 u_rms, 2 u_rms, 4 u_rms, 1 u_eta, 4 u_eta]

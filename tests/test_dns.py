@@ -229,3 +229,47 @@ def test_32_cubed_turbulence_skewness():
     assert meta["spinup_converged"]
     s = float(np.mean(skews))
     assert -0.6 < s < -0.3, s
+
+
+def test_band_forcing_k_force_min():
+    """Forcing on 3 <= |k| <= 4 (the Reynolds ladder's control with weaker box columns): the
+    forced modes are exactly those of the band (brute force over the grid), the injection is
+    P at every state and dE/dt = P - eps holds as for the default band, and the default
+    k_force_min = 0 forces every mode 0 < |k| <= k_force as before. Budget tolerance: 40
+    CFL steps from a random field at 16^3, measured 1.5e-4 of int eps dt (RK4 and trapezoid
+    errors); 1e-3 leaves a factor ~7."""
+    from turbnav.dns import SpectralNS
+
+    n, P = 16, 0.1
+    ns = SpectralNS(n, 0.05, P, k_force=4.0, k_force_min=3.0, fft_backend="scipy")
+    k = np.fft.fftfreq(n, 1.0 / n)
+    want = set()
+    for a in range(n):
+        for b in range(n):
+            for c in range(n // 2 + 1):
+                k2 = k[a] ** 2 + k[b] ** 2 + c**2
+                if 9 <= k2 <= 16:
+                    want.add((a, b, c))
+    assert {tuple(r[:3]) for r in ns._band} == want and len(want) > 0
+    ns0 = SpectralNS(n, 0.05, P, k_force=2.0, fft_backend="scipy")
+    assert {tuple(r[:3]) for r in ns0._band} == {
+        (a, b, c)
+        for a in range(n)
+        for b in range(n)
+        for c in range(n // 2 + 1)
+        if 0 < k[a] ** 2 + k[b] ** 2 + c**2 <= 4
+    }
+    ns.set_random_initial(1, 0.5, 2.5)
+    t, E, eps = [0.0], [ns.diagnostics()["energy"]], [ns.diagnostics()["dissipation"]]
+    for _ in range(40):
+        d = ns.diagnostics()
+        assert d["injection"] == pytest.approx(P, rel=1e-12)
+        t.append(t[-1] + ns.step_cfl(0.5))
+        d = ns.diagnostics()
+        E.append(d["energy"])
+        eps.append(d["dissipation"])
+    lhs = E[-1] - E[0]
+    rhs = np.trapezoid(P - np.array(eps), t)
+    assert abs(lhs - rhs) < 1e-3 * np.trapezoid(eps, t)
+    with pytest.raises(ValueError, match="k_force_min"):
+        DNSParams(n=16, k_force=2.0, k_force_min=2.0).validate()

@@ -19,24 +19,60 @@ def _flow(seed, shift):
             ("surf", 2.0, 0.28),
         ):
             rows.append(
-                dict(speed=speed, v_s=v, v_s_u_eta=v * 5, strategy=strat, param=param,
-                     mean=m + shift + v, std=0.3, se=0.01, n=1000)
+                dict(
+                    speed=speed,
+                    v_s=v,
+                    v_s_u_eta=v * 5,
+                    strategy=strat,
+                    param=param,
+                    mean=m + shift + v,
+                    std=0.3,
+                    se=0.01,
+                    n=1000,
+                )
             )
     summary = pd.DataFrame(rows)
     opt = []
     for (speed, strat), g in summary[summary.strategy != "up"].groupby(["speed", "strategy"]):
         b = g.loc[g["mean"].idxmax()]
-        opt.append(dict(speed=speed, v_s=b.v_s, v_s_u_eta=b.v_s_u_eta, strategy=strat,
-                        param_opt=b.param, mean=b["mean"], se=b.se, n=b.n))
+        opt.append(
+            dict(
+                speed=speed,
+                v_s=b.v_s,
+                v_s_u_eta=b.v_s_u_eta,
+                strategy=strat,
+                param_opt=b.param,
+                mean=b["mean"],
+                se=b.se,
+                n=b.n,
+            )
+        )
     opt = pd.DataFrame(opt)
     opt["baseline"] = opt.strategy == "surf"
     guided = pd.DataFrame(
-        [dict(variant="paper", speed="0.5", v_s=0.5, v_s_u_eta=2.5, strategy="pred",
-              mean=0.9 + 2 * shift, se=0.02, n=1000, baseline_mean=0.0)]
+        [
+            dict(
+                variant="paper",
+                speed="0.5",
+                v_s=0.5,
+                v_s_u_eta=2.5,
+                strategy="pred",
+                mean=0.9 + 2 * shift,
+                se=0.02,
+                n=1000,
+                baseline_mean=0.0,
+            )
+        ]
     )
     card = {"Re_lambda": 40.0 + seed, "u_rms": 1.0, "u_eta": 0.2, "column_uz_rms_over_u_prime": 0.7}
-    return {"group": "g", "card": card, "summary": summary, "optimum": opt, "guided": guided,
-            "swarm": None}
+    return {
+        "group": "g",
+        "card": card,
+        "summary": summary,
+        "optimum": opt,
+        "guided": guided,
+        "swarm": None,
+    }
 
 
 def test_ensemble_tables_against_hand_computation():
@@ -58,7 +94,9 @@ def test_ensemble_tables_against_hand_computation():
     # paired surf - cga: 0.30 - 0.25 = 0.05 in every flow: no flow-to-flow spread
     p = t["paired"]
     row = p[(p["pair"] == "surf - cga") & (p.speed == "0.5")].iloc[0]
-    assert row["mean"] == pytest.approx(0.05, abs=1e-12) and row.sd_flows == pytest.approx(0, abs=1e-12)
+    assert row["mean"] == pytest.approx(0.05, abs=1e-12) and row.sd_flows == pytest.approx(
+        0, abs=1e-12
+    )
     assert row.mean_se_within == pytest.approx(np.hypot(0.01, 0.01), abs=1e-12)
     # guided - baseline per flow: (0.9 + 2 s) - (0.8 + s) = 0.1 + s
     g = t["paired_per_flow"]

@@ -45,7 +45,7 @@ Numerics
 
 Forcing
 -------
-Modes with ``0 < |k| <= k_force`` (default 2) get ``f_hat = P u_hat / (2 E_f)``, with ``E_f``
+Modes with ``k_force_min <= |k| <= k_force`` (default ``0 < |k| <= 2``) get ``f_hat = P u_hat / (2 E_f)``, with ``E_f``
 the kinetic energy in that band, evaluated at every RK stage. This is deterministic and
 injects exactly ``<f.u> = P`` at every instant. Why constant *power* rather than JHTDB's
 constant energy in the forced shells: the mean dissipation of the stationary state is then
@@ -108,7 +108,8 @@ class DNSParams:
     """Parameters of the DNS flow stage (simulation units: box 2*pi, DNS time unit).
 
     n: grid points per side (even). nu: kinematic viscosity. power: injected power P
-    (= mean dissipation of the stationary state). k_force: forced band ``0 < |k| <= k_force``.
+    (= mean dissipation of the stationary state). k_force, k_force_min: forced band
+    ``max(0, k_force_min) <= |k| <= k_force`` (|k| > 0; default 0 < |k| <= 2).
     cfl: CFL number of the advective time step. seed: initial-field seed.
     dt_store_tau_eta: frame interval in units of tau_eta measured at the end of spin-up
     (ignored if ``dt_store`` is given in simulation time). duration, duration_unit: recording
@@ -125,6 +126,7 @@ class DNSParams:
     nu: float = 0.012
     power: float = 0.1
     k_force: float = 2.0
+    k_force_min: float = 0.0
     cfl: float = 0.5
     seed: int = 0
     dt_store_tau_eta: float = 0.15
@@ -168,6 +170,10 @@ class DNSParams:
             raise ValueError("DNSParams.spinup_max_T_L must be >= spinup_min_T_L")
         if self.dt_store is not None and not self.dt_store > 0:
             raise ValueError(f"DNSParams.dt_store must be > 0 or None, got {self.dt_store}")
+        if not 0 <= self.k_force_min < self.k_force:
+            raise ValueError(
+                f"DNSParams.k_force_min must lie in [0, k_force), got {self.k_force_min}"
+            )
         if self.k_force >= self.n / 3:
             raise ValueError("DNSParams.k_force must lie below the dealiasing cutoff n/3")
         if self.fft_backend not in ("auto", "pyfftw", "scipy"):
@@ -243,11 +249,12 @@ def _expfac(kz, ky, kx, nu, h, e1):
 
 
 @njit(cache=True)
-def _stage(stage, nl, us, u, acc, out, buf, kz, ky, kx, kcut2, kf2, fcoef, e1arr, h, mx):
+def _stage(stage, nl, us, u, acc, out, buf, kz, ky, kx, kcut2, kf2, kfmin2, fcoef, e1arr, h, mx):
     """One RK4 stage with integrating factor, fused with the right-hand side and with the
     preparation of the next inverse transform.
 
-    F = dealias(P[nl]) + fcoef * us (forced band only); E1 = exp(-nu k^2 h/2), E2 = E1^2.
+    F = dealias(P[nl]) + fcoef * us (forced band kfmin2 <= k^2 <= kf2 only);
+    E1 = exp(-nu k^2 h/2), E2 = E1^2.
     stage 1: out = E1 (u + h/2 F),  acc = E2 (u + h/6 F)
     stage 2: out = E1 u + h/2 F,    acc += h/3 E1 F
     stage 3: out = E2 u + h E1 F,   acc += h/3 E1 F
@@ -282,7 +289,7 @@ def _stage(stage, nl, us, u, acc, out, buf, kz, ky, kx, kcut2, kf2, fcoef, e1arr
                 fx = nx - kxc * kn
                 fy = ny - kyb * kn
                 fz = nz - kza * kn
-                if k2 <= kf2:
+                if kfmin2 <= k2 <= kf2:
                     fx += fcoef * us[0, a, b, c]
                     fy += fcoef * us[1, a, b, c]
                     fz += fcoef * us[2, a, b, c]
@@ -324,7 +331,7 @@ def _stage(stage, nl, us, u, acc, out, buf, kz, ky, kx, kcut2, kf2, fcoef, e1arr
                     u[0, a, b, c] = vx
                     u[1, a, b, c] = vy
                     u[2, a, b, c] = vz
-                elif k2 <= kf2:
+                elif kfmin2 <= k2 <= kf2:
                     # the stage state itself is only needed for the forcing term: the
                     # inverse FFT gets it through buf
                     out[0, a, b, c] = vx
@@ -339,7 +346,7 @@ def _stage(stage, nl, us, u, acc, out, buf, kz, ky, kx, kcut2, kf2, fcoef, e1arr
 
 
 @njit(cache=True)
-def _diag_parts(uh, kz, ky, kx, kf2, nyq_c, part):
+def _diag_parts(uh, kz, ky, kx, kf2, kfmin2, nyq_c, part):
     """Per-kz-plane sums of w|u_hat|^2 times (1, k^2, 1/|k|, band indicator); w = rfft weight."""
     n0, n1, n2 = uh.shape[1], uh.shape[2], uh.shape[3]
     for a in range(n0):
@@ -363,7 +370,7 @@ def _diag_parts(uh, kz, ky, kx, kf2, nyq_c, part):
                 s1 += k2 * e
                 if k2 > 0.0:
                     s2 += e / math.sqrt(k2)
-                    if k2 <= kf2:
+                    if kfmin2 <= k2 <= kf2:
                         s3 += e
         part[a, 0] = s0
         part[a, 1] = s1
@@ -600,10 +607,12 @@ class SpectralNS:
         threads: int | None = None,
         fft_backend: str = "auto",
         fft_pruned: bool = True,
+        k_force_min: float = 0.0,
     ):
         if n % 2:
             raise ValueError("n must be even")
         self.n, self.nu, self.power, self.k_force = int(n), float(nu), float(power), float(k_force)
+        self.k_force_min = float(k_force_min)
         self.threads = set_threads(threads)
         # the truncation sphere |k| < n/3 lies inside |k_i| < n/3: the pruned transforms
         # skip only lines that are zero or discarded (fft_pruned=False: full 3-D plans, the
@@ -616,6 +625,8 @@ class SpectralNS:
         self.kx = np.arange(nh, dtype=np.float64)
         self.kcut2 = (n / 3.0) ** 2
         self.kf2 = self.k_force**2 * (1.0 + 1e-12)
+        # lower edge of the band: 0 forces every mode 0 < |k| <= k_force (the default)
+        self.kfmin2 = self.k_force_min**2 * (1.0 - 1e-12)
         self.dx = TWO_PI / n
         # forced band as (a, b, c, rfft weight), a handful of modes
         kk = int(math.floor(self.k_force))
@@ -624,7 +635,7 @@ class SpectralNS:
             for b in range(n):
                 for c in range(kk + 1):
                     k2 = self.kz[a] ** 2 + self.ky[b] ** 2 + self.kx[c] ** 2
-                    if 0 < k2 <= self.kf2:
+                    if 0 < k2 <= self.kf2 and k2 >= self.kfmin2:
                         rows.append((a, b, c, 1 if c == 0 else 2))
         self._band = np.array(rows, dtype=np.int64)
         shape = (n, n, nh)
@@ -689,7 +700,7 @@ class SpectralNS:
         (= P by construction), u' = (2E/3)^(1/2), integral length (pi/(2u'^2)) sum E(k)/k and
         T_L = L_int/u'."""
         nyq_c = self.n // 2
-        _diag_parts(self.uh, self.kz, self.ky, self.kx, self.kf2, nyq_c, self._part)
+        _diag_parts(self.uh, self.kz, self.ky, self.kx, self.kf2, self.kfmin2, nyq_c, self._part)
         s = np.zeros(4)
         for a in range(self.n):  # fixed-order sum: independent of the thread count
             s += self._part[a]
@@ -761,7 +772,7 @@ class SpectralNS:
         if h != self._h_exp:  # the integrating factor only changes with h
             _expfac(self.kz, self.ky, self.kx, self.nu, h, self._e1)
             self._h_exp = h
-        args = (self.kz, self.ky, self.kx, self.kcut2, self.kf2)
+        args = (self.kz, self.ky, self.kx, self.kcut2, self.kf2, self.kfmin2)
         zb = self.fft.mx
         _stage(1, nl, u, u, acc, sb, buf, *args, self._fcoef(u), self._e1, h, zb)
         for st in (2, 3, 4):
@@ -828,7 +839,13 @@ def run_dns(
     log = progress or (lambda s: None)
     wall0 = _time.perf_counter()
     ns = SpectralNS(
-        params.n, params.nu, params.power, params.k_force, params.threads, params.fft_backend
+        params.n,
+        params.nu,
+        params.power,
+        params.k_force,
+        params.threads,
+        params.fft_backend,
+        k_force_min=params.k_force_min,
     )
     ns.set_random_initial(params.seed, params.init_energy, params.init_k0)
     log(
@@ -954,7 +971,11 @@ def run_dns(
             "dealiasing": "spherical 2/3 truncation: modes with |k| >= n/3 zeroed",
             "k_max": dealias_k_max(params.n),
             "time_stepping": "RK4 with viscous integrating factor",
-            "forcing": f"constant power P={params.power} on 0<|k|<={params.k_force}",
+            "forcing": (
+                f"constant power P={params.power} on 0<|k|<={params.k_force}"
+                if params.k_force_min <= 0
+                else f"constant power P={params.power} on {params.k_force_min}<=|k|<={params.k_force}"
+            ),
             "fft_backend": ns.fft.backend,
             "threads": ns.threads,
             "spinup_time": t_rec0,

@@ -590,8 +590,14 @@ def jhtdb_surfing_reference() -> pd.DataFrame:
         return pd.read_csv(fh, comment="#")
 
 
-def headline_tables(per_flow: pd.DataFrame, local_speeds, guided_speeds=(), swarm_speed=None,
-                    variant: str = "paper", half_split: bool = True) -> dict:
+def headline_tables(
+    per_flow: pd.DataFrame,
+    local_speeds,
+    guided_speeds=(),
+    swarm_speed=None,
+    variant: str = "paper",
+    half_split: bool = True,
+) -> dict:
     """Per-flow tables of the headline numbers, ready for :func:`scaling_report`.
 
     ``per_flow``: :func:`turbnav.ensemble_tables.per_flow_table` over every flow of every
@@ -615,8 +621,9 @@ def headline_tables(per_flow: pd.DataFrame, local_speeds, guided_speeds=(), swar
         if not (per_flow["speed"] == sp).any():
             continue
         if split:
-            t = scaling_table(per_flow, cards, sp, strategies=("cga", "surf"),
-                              value="split_mean", se="split_se")
+            t = scaling_table(
+                per_flow, cards, sp, strategies=("cga", "surf"), value="split_mean", se="split_se"
+            )
         else:
             t = scaling_table(per_flow, cards, sp)
         out[f"best local at {sp}"] = t
@@ -630,8 +637,11 @@ def headline_tables(per_flow: pd.DataFrame, local_speeds, guided_speeds=(), swar
             g["chi"] = g["mean_g"] / g["mean_b"]
             out[f"guided/best local at {sp}"] = g[["flow", "chi"]].merge(groups).merge(q)
     if swarm_speed is not None:
-        sw = per_flow[(per_flow.strategy == "swarm") & (per_flow.speed == swarm_speed)
-                      & (per_flow.p_target < 1)]
+        sw = per_flow[
+            (per_flow.strategy == "swarm")
+            & (per_flow.speed == swarm_speed)
+            & (per_flow.p_target < 1)
+        ]
         if len(sw):
             best = sw.groupby("flow")["mean"].max().rename("mean_s").reset_index()
             g = best.merge(pred[pred.speed == swarm_speed][["flow", "mean"]], on="flow")

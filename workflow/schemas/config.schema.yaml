@@ -26,6 +26,7 @@ $defs:
           nu: {type: number, exclusiveMinimum: 0, description: "kinematic viscosity, simulation units"}
           power: {type: number, exclusiveMinimum: 0, description: "energy injection rate"}
           k_force: {type: number, exclusiveMinimum: 0, maximum: 4, description: "forcing band 0 < |k| <= k_force"}
+          k_force_min: {type: number, minimum: 0, maximum: 4, description: "lower edge of the forcing band k_force_min <= |k| <= k_force (default 0)"}
           cfl: {type: number, exclusiveMinimum: 0, maximum: 1.5}
           seed: {type: integer, minimum: 0}
           dt_store_tau_eta: {type: number, exclusiveMinimum: 0, maximum: 5, description: "frame interval in tau_eta"}
