@@ -18,8 +18,14 @@ pytest.importorskip("pyfftw")
 
 
 def _run(n, pruned, backend="pyfftw", threads=1):
-    ns = SpectralNS(n, 0.06 * (16.0 / n) ** (4.0 / 3.0), 0.1, threads=threads,
-                    fft_backend=backend, fft_pruned=pruned)
+    ns = SpectralNS(
+        n,
+        0.06 * (16.0 / n) ** (4.0 / 3.0),
+        0.1,
+        threads=threads,
+        fft_backend=backend,
+        fft_pruned=pruned,
+    )
     ns.set_random_initial(5, 0.5, 2.5)
     hs = [ns.step_cfl(0.5) for _ in range(4)]
     h = ns.cfl_dt(0.5)  # the cached first-stage path of the recording loop
