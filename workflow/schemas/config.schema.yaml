@@ -26,6 +26,7 @@ $defs:
           nu: {type: number, exclusiveMinimum: 0, description: "kinematic viscosity, simulation units"}
           power: {type: number, exclusiveMinimum: 0, description: "energy injection rate"}
           k_force: {type: number, exclusiveMinimum: 0, maximum: 4, description: "forcing band 0 < |k| <= k_force"}
+          k_force_min: {type: number, minimum: 0, maximum: 4, description: "lower edge of the forcing band k_force_min <= |k| <= k_force (default 0)"}
           cfl: {type: number, exclusiveMinimum: 0, maximum: 1.5}
           seed: {type: integer, minimum: 0}
           dt_store_tau_eta: {type: number, exclusiveMinimum: 0, maximum: 5, description: "frame interval in tau_eta"}
@@ -221,3 +222,11 @@ properties:
           v_s: {$ref: "#/$defs/speed"}
           p_target: {type: number, exclusiveMinimum: 0, maximum: 1}
           T_p_T_E: {type: number, exclusiveMinimum: 0}
+  reynolds:
+    type: object
+    additionalProperties: false
+    description: "Reynolds-number figure and scaling fits over every flow of an ensemble (results/figures/reynolds.*, results/reynolds/fits.*)"
+    properties:
+      speed: {$ref: "#/$defs/speed", description: "speed of panel (c) (in local.v_s)"}
+      swarm_speed: {$ref: "#/$defs/speed", description: "speed of the swarm/guidance fit (in swarm.v_s)"}
+      n_boot: {type: integer, minimum: 100, description: "bootstrap resamples over flows"}
