@@ -44,6 +44,12 @@ local:
 targets:
   n_target: 1000          # targets per v_s (paper ~1000)
 
+execution:
+  # in_process: swimmer jobs run in threads of the Snakemake process (imports and numba
+  # caches loaded once; needs --force-use-threads, set in profiles/default); script: one
+  # Python process per job (use it with --sdm conda and on clusters)
+  swimmer_jobs: in_process
+
 threads:
   flow: 2                 # FFT/numba threads of the DNS job
   swimmers: 1             # numba threads per swimmer job (two 1-thread jobs share 2 cores
