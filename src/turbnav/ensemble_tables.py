@@ -17,19 +17,11 @@ import numpy as np
 import pandas as pd
 
 from .ensemble import ensemble_stats, paired_differences
+from .reynolds import CARD_KEYS as REYNOLDS_CARD_KEYS
 
-#: flow-card keys carried into the per-flow table (NaN where a card lacks one)
-CARD_KEYS = (
-    "Re_lambda",
-    "u_rms",
-    "u_eta",
-    "u_rms_over_u_eta",
-    "column_uz_rms_over_u_prime",
-    "graduz_rms_share_forced",
-    "L_over_eta",
-    "k_max_eta",
-    "duration_T_L",
-)
+#: flow-card keys carried into the per-flow table (NaN where a card lacks one): those the
+#: Reynolds fits read, and the resolution and duration of the flow
+CARD_KEYS = REYNOLDS_CARD_KEYS + ("k_max_eta", "duration_T_L")
 
 
 def _card_columns(card: dict) -> dict:
