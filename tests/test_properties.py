@@ -4,7 +4,7 @@ unit headings, the CGA clamp angle."""
 import math
 
 import numpy as np
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from turbnav.fields import GridFlow
@@ -51,6 +51,7 @@ def test_headings_are_unit_vectors(a, code, param):
 
 @settings(max_examples=200, deadline=None)
 @given(gradient, st.floats(0.0, math.pi / 2))
+@example(a=[0.0] * 7 + [1.709715084195629e-161, 0.0], theta_c=1.0)  # squares underflow
 def test_cga_heading_within_clamp_angle_and_ascends(a, theta_c):
     A = np.array(a).reshape(3, 3)
     n = headings(CGA, theta_c, A)

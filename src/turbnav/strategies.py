@@ -72,6 +72,14 @@ def heading_cga(theta_c, A, out):
     gx = A[6]
     gy = A[7]
     gz = A[8]
+    s = max(abs(gx), abs(gy), abs(gz))
+    if 0.0 < s < 1e-150:
+        # the squares below would underflow into denormals (rho, gn inexact or 0): the
+        # direction is that of g / s; never taken by a resolved flow, so ordinary
+        # gradients keep their bit-identical path
+        gx /= s
+        gy /= s
+        gz /= s
     rho = math.sqrt(gx * gx + gy * gy)
     gn = math.sqrt(rho * rho + gz * gz)
     if not (gn > 0.0) or not math.isfinite(gn):
