@@ -509,6 +509,13 @@ def _ensemble_errorbar(ax, x, stats, offset=1.0, **style):
     ax.errorbar(x, m, yerr=stats["se_mean"].to_numpy(), capsize=3, lw=1, ms=5, **style)
 
 
+def _urms_ticks(table, col="v_s_mean"):
+    """Speed-axis ticks of an ensemble figure: the speeds given in u_rms (a speed in u_eta
+    is a different u_rms value in every flow and would crowd the axis)."""
+    rows = table[~table["speed"].astype(str).str.endswith("ueta")]
+    return rows[col] if len(rows) else table[col]
+
+
 def _n_flows_title(stats) -> str:
     n = sorted(set(int(v) for v in stats["n_flows"]))
     return f"{'/'.join(str(v) for v in n)} flows"
@@ -554,7 +561,7 @@ def figure1_ensemble(best, local, per_flow, stem, group=""):
             label="baseline, half-split",
         )
     ax.axhline(0, ls="--", color="k", lw=0.8)
-    _speed_axis(ax, plain.v_s_mean)
+    _speed_axis(ax, _urms_ticks(plain))
     ax.set_ylabel(r"$\langle\chi_z\rangle$ (units of $u_{\rm rms}$)")
     ax.legend(frameon=False, fontsize=7)
     ax.set_title(f"(a) {group}: {_n_flows_title(plain)}", loc="left", fontsize=9)
@@ -576,7 +583,7 @@ def figure1_ensemble(best, local, per_flow, stem, group=""):
             label=f"optimal {lab}, one point per flow",
         )
         a.set_ylabel(f"optimal {lab}", color=STYLE[s]["color"])
-    _speed_axis(ax, per_flow.v_s)
+    _speed_axis(ax, _urms_ticks(per_flow, "v_s"))
     h1, l1 = ax.get_legend_handles_labels()
     h2, l2 = ax2.get_legend_handles_labels()
     ax.legend(h1 + h2, l1 + l2, frameon=False, fontsize=7)
@@ -601,7 +608,12 @@ def figure1_ensemble(best, local, per_flow, stem, group=""):
                 label=f"$v_{{\\rm s}}$ = {_speed_label(sp)}",
             )
         if s == "surf":
+            from matplotlib.ticker import FixedLocator, FuncFormatter, NullLocator
+
             ax.set_xscale("log")
+            ax.xaxis.set_major_locator(FixedLocator(sorted(set(g["param"]))))
+            ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+            ax.xaxis.set_minor_locator(NullLocator())
         ax.set_xlabel(xlabel)
         ax.set_ylabel(r"$\langle\chi_z\rangle$ (units of $u_{\rm rms}$)")
         ax.legend(frameon=False, fontsize=6, ncol=2)
@@ -643,7 +655,7 @@ def figure3_ensemble(guided, best, paired_flows, stem, variant="", group=""):
                 marker=STYLE[s]["marker"],
                 label=STYLE[s]["label"],
             )
-    _speed_axis(ax, g.v_s_mean if len(g) else base.v_s_mean)
+    _speed_axis(ax, _urms_ticks(g if len(g) else base))
     ax.set_ylabel(r"$\langle\chi_z\rangle$ (units of $u_{\rm rms}$)")
     ax.legend(frameon=False, fontsize=8)
     ax.set_title(f"(a) {group}, variant {variant}", loc="left", fontsize=9)
@@ -679,7 +691,7 @@ def figure3_ensemble(guided, best, paired_flows, stem, variant="", group=""):
                 label=STYLE[s]["label"] + " $-$ baseline",
             )
     ax.axhline(0, ls="--", color="k", lw=0.8)
-    _speed_axis(ax, g.v_s_mean if len(g) else base.v_s_mean)
+    _speed_axis(ax, _urms_ticks(g if len(g) else base))
     ax.set_ylabel(r"$\Delta\langle\chi_z\rangle$, same flow (units of $u_{\rm rms}$)")
     ax.legend(frameon=False, fontsize=8)
     ax.set_title(
