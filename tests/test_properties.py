@@ -41,6 +41,8 @@ def test_evaluation_is_periodic(x, y, z, kx, ky, kz, t):
 
 @settings(max_examples=200, deadline=None)
 @given(gradient, st.sampled_from([UP, CGA, SURF]), st.floats(0.0, math.pi))
+@example(a=[0.0] * 7 + [1.5423827460247703e-160, -1.0], code=CGA, param=1.0)  # denormal rho
+@example(a=[0.0] * 7 + [1.709715084195629e-161, 0.0], code=CGA, param=1.0)
 def test_headings_are_unit_vectors(a, code, param):
     A = np.array(a).reshape(3, 3)
     p = param if code == CGA else (param / 4 if code == SURF else 0.0)
@@ -52,6 +54,7 @@ def test_headings_are_unit_vectors(a, code, param):
 @settings(max_examples=200, deadline=None)
 @given(gradient, st.floats(0.0, math.pi / 2))
 @example(a=[0.0] * 7 + [1.709715084195629e-161, 0.0], theta_c=1.0)  # squares underflow
+@example(a=[0.0] * 7 + [1.5423827460247703e-160, -1.0], theta_c=1.0)  # denormal rho
 def test_cga_heading_within_clamp_angle_and_ascends(a, theta_c):
     A = np.array(a).reshape(3, 3)
     n = headings(CGA, theta_c, A)

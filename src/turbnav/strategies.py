@@ -93,9 +93,18 @@ def heading_cga(theta_c, A, out):
         out[2] = gz / gn
         return
     st = math.sin(theta_c)
-    if rho > 0.0:
+    if rho > 1e-150:
         cp = gx / rho
         sp = gy / rho
+    elif rho > 0.0:
+        # tiny horizontal part beside a large vertical one: gx^2 + gy^2 is a denormal and
+        # rho inexact, so take the azimuth from the rescaled horizontal part
+        m = max(abs(gx), abs(gy))
+        hx = gx / m
+        hy = gy / m
+        h = math.sqrt(hx * hx + hy * hy)
+        cp = hx / h
+        sp = hy / h
     else:
         cp = 1.0
         sp = 0.0
