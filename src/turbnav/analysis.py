@@ -591,6 +591,7 @@ def split_optimum_columns(datasets, optimum: pd.DataFrame, seed: int = 0) -> pd.
     out["best_split_mean"] = np.nan
     out["best_split_se"] = np.nan
     out["best_split_choice"] = ""
+    best = {sp: half_split_optimum(runs, seed=seed) for sp, runs in chi.items()}
     for i, row in out.iterrows():
         runs = chi.get(str(row["speed"]), {})
         mine = {p: c for (s, p), c in runs.items() if s == row["strategy"]}
@@ -603,7 +604,7 @@ def split_optimum_columns(datasets, optimum: pd.DataFrame, seed: int = 0) -> pd.
                 r["bias_estimate"],
             ]
         if runs:
-            r = half_split_optimum(runs, seed=seed)
+            r = best[str(row["speed"])]
             out.loc[i, "best_split_mean"] = r["mean"]
             out.loc[i, "best_split_se"] = r["se"]
             out.loc[i, "best_split_choice"] = f"{r['param_opt'][0]}-{r['param_opt'][1]:g}"

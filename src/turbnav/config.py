@@ -207,11 +207,6 @@ def flow_groups(cfg: dict) -> dict[str, list[str]]:
     return groups
 
 
-def flow_config(cfg: dict, name: str) -> dict:
-    """The config as one flow sees it: ``flow:`` replaced by that flow's merged block."""
-    return {**cfg, "flow": flows_config(cfg)[name]}
-
-
 def _merged(base: dict, over: dict) -> dict:
     out = dict(base)
     for k, v in over.items():
@@ -224,9 +219,9 @@ def _cross_checks(cfg: dict, schema: dict | None = None) -> list[str]:
     out.extend(_ensemble_checks(cfg, schema))
     if out:
         return out
-    for name, flow in flows_config(cfg).items():
-        i = [f["name"] for f in cfg.get("flows") or []].index(name) if cfg.get("flows") else None
-        out.extend(_flow_checks(flow, "flow" if i is None else f"flows[{i}]"))
+    listed = bool(cfg.get("flows"))
+    for i, flow in enumerate(flows_config(cfg).values()):  # in config order
+        out.extend(_flow_checks(flow, f"flows[{i}]" if listed else "flow"))
     loc = cfg["local"]
     pool = cfg["swimmers"]["n_swimmers"] * (
         1 + len(loc["theta_c_deg"]) + len(loc["tau_surf_tau_eta"])

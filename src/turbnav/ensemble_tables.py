@@ -18,6 +18,7 @@ import pandas as pd
 
 from .ensemble import ensemble_stats, paired_differences
 from .reynolds import CARD_KEYS as REYNOLDS_CARD_KEYS
+from .reynolds import has_half_split
 
 #: flow-card keys carried into the per-flow table (NaN where a card lacks one): those the
 #: Reynolds fits read, and the resolution and duration of the flow
@@ -121,7 +122,7 @@ def best_table(per_flow: pd.DataFrame) -> pd.DataFrame:
     ``half_split`` (chosen on one half of the swimmers, measured on the other)."""
     loc = per_flow[per_flow.strategy.isin(["up", "cga", "surf", "baseline"])]
     out = [ensemble_stats(loc, ["speed", "strategy"]).assign(estimator="max_over_grid")]
-    if "split_mean" in loc and loc["split_mean"].notna().any():
+    if has_half_split(loc):
         sp = loc[loc.strategy != "up"].drop(columns=["mean", "se"])
         sp = sp.rename(columns={"split_mean": "mean", "split_se": "se"})
         out.append(ensemble_stats(sp, ["speed", "strategy"]).assign(estimator="half_split"))

@@ -632,10 +632,11 @@ def _speed_label(token: str) -> str:
     return f"{sp.value:g} " + (r"$u_\eta$" if sp.unit == "u_eta" else r"$u_{\rm rms}$")
 
 
-def figure3_ensemble(guided, best, paired_flows, stem, variant="", group=""):
+def figure3_ensemble(guided, best, paired, paired_flows, stem, variant="", group=""):
     """Fig. 3 for a flow ensemble: (a) ensemble mean <chi_z> of greedy and predictive
     guidance (variant ``variant``) and of the baseline vs v_s; (b) guided - baseline per
-    flow (small symbols, paired on the same flow) and its ensemble mean +- SE."""
+    flow (small symbols, ``paired_flows``, paired on the same flow) and its ensemble mean
+    +- SE (``paired``, the ensemble statistics of those differences)."""
     plt = _mpl()
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
     ax = axes[0]
@@ -676,15 +677,11 @@ def figure3_ensemble(guided, best, paired_flows, stem, variant="", group=""):
                 alpha=0.4,
                 color=STYLE[s]["color"],
             )
-            st = (
-                d.groupby("speed")
-                .agg(v=("v_s", "mean"), m=("diff", "mean"), sd=("diff", "std"), n=("diff", "size"))
-                .sort_values("v")
-            )
+            st = paired[paired.pair == f"{variant}:{s} - baseline"].sort_values("v_s_mean")
             ax.errorbar(
-                st.v * off,
-                st.m,
-                yerr=st.sd / np.sqrt(st.n),
+                st.v_s_mean * off,
+                st["mean"],
+                yerr=st["se_mean"],
                 capsize=3,
                 color=STYLE[s]["color"],
                 marker=STYLE[s]["marker"],

@@ -130,6 +130,12 @@ def cards_from_table(per_flow: pd.DataFrame) -> dict:
     }
 
 
+def has_half_split(per_flow: pd.DataFrame) -> bool:
+    """Whether a per-flow table carries half-split optima (``split_mean``, from
+    ``local.half_split``)."""
+    return "split_mean" in per_flow and bool(per_flow["split_mean"].notna().any())
+
+
 def select_value(per_flow: pd.DataFrame, value: str, se: str) -> pd.DataFrame:
     """The table with ``value``/``se`` (e.g. ``split_mean``/``split_se``, half-split optima)
     as its ``mean``/``se``."""
@@ -615,7 +621,7 @@ def headline_tables(
     cards = cards_from_table(per_flow)
     q = pd.DataFrame([{"flow": f, **card_quantities(c)} for f, c in cards.items()])
     groups = per_flow.drop_duplicates("flow")[["flow", "group"]]
-    split = half_split and "split_mean" in per_flow and per_flow["split_mean"].notna().any()
+    split = half_split and has_half_split(per_flow)
     out = {}
     for sp in local_speeds:
         if not (per_flow["speed"] == sp).any():

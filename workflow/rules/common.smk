@@ -38,12 +38,8 @@ def flow_dir(flow):
     return f"results/flow/{flow}"
 
 
-# the card as measured by the flow job, and the card every later stage reads: the measured
-# one plus the flow checks and any waived check (rule flow_check)
-def card_measured(flow):
-    return f"{flow_dir(flow)}/flow_card.measured.json"
-
-
+# the card every later stage reads: the one the flow job measured plus the flow checks and
+# any waived check (rule flow_check)
 def card_of(flow):
     return f"{flow_dir(flow)}/flow_card.json"
 
@@ -74,7 +70,6 @@ STORE_FINGERPRINTS = {
 }
 FLOW_STORE = flow_store(FLOW)
 FLOW_CARD = card_of(FLOW)
-FLOW_CARD_MEASURED = card_measured(FLOW)
 
 LOCAL = config["local"]
 V_S = speed_tokens(LOCAL["v_s"], "local.v_s")

@@ -18,7 +18,13 @@ with tee_output(snakemake.log[0]):
         figure1_ensemble(t["best"], t["local"], t["per_flow"], stem, group=group)
     elif k == "3":
         figure3_ensemble(
-            t["guided"], t["best"], t["paired_flows"], stem, variant=variant, group=group
+            t["guided"],
+            t["best"],
+            t["paired"],
+            t["paired_flows"],
+            stem,
+            variant=variant,
+            group=group,
         )
     else:
         figure5_ensemble(t["swarm"], t["best"], t["guided"], stem, variant=variant, group=group)

@@ -9,14 +9,14 @@ with tee_output(snakemake.log[0]):
 
     from turbnav.analysis import table_markdown
     from turbnav.figures import figure_reynolds
-    from turbnav.reynolds import JHTDB_FLOW, headline_tables, scaling_report
+    from turbnav.reynolds import JHTDB_FLOW, has_half_split, headline_tables, scaling_report
     from turbnav.store import clean_stale_outputs
     from turbnav.tables import read_table, write_csv_atomic
 
     clean_stale_outputs(snakemake.output)
     par = snakemake.params
     per_flow = pd.concat([read_table(p) for p in snakemake.input.per_flow], ignore_index=True)
-    split = par.half_split and "split_mean" in per_flow and per_flow["split_mean"].notna().any()
+    split = par.half_split and has_half_split(per_flow)
     figure_reynolds(
         per_flow,
         None,
