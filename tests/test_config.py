@@ -312,6 +312,16 @@ def test_guided_flows_must_name_flows():
         validate_config(cfg, SCHEMA)
 
 
+def test_reynolds_groups_must_name_groups():
+    cfg = copy.deepcopy(default())
+    cfg["flows"] = [{"name": "a", "group": "g1"}, {"name": "b", "group": "g2"}]
+    cfg["reynolds"] = {"groups": ["g1"]}
+    validate_config(cfg, SCHEMA)
+    cfg["reynolds"] = {"groups": ["g1", "g3"]}
+    with pytest.raises(ConfigError, match=r"reynolds.groups: 'g3' .*allowed: g1, g2"):
+        validate_config(cfg, SCHEMA)
+
+
 def test_shipped_ensemble_configs_are_valid():
     from snakemake.utils import update_config
 

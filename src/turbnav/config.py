@@ -314,7 +314,8 @@ def _speed_checks(cfg: dict):
 
 def _ensemble_checks(cfg: dict, schema: dict | None) -> list[str]:
     """``flows:``: unique names, each merged flow valid as a ``flow:`` block, no JHTDB in a
-    list (its rules serve one flow), and ``guided.flows`` / ``swarm.flows`` naming flows."""
+    list (its rules serve one flow), ``guided.flows`` / ``swarm.flows`` naming flows and
+    ``reynolds.groups`` naming groups."""
     items = cfg.get("flows") or []
     out = []
     names = [it["name"] for it in items]
@@ -348,6 +349,16 @@ def _ensemble_checks(cfg: dict, schema: dict | None) -> list[str]:
                 out.append(
                     f"config key {stage}.flows: {n!r} is not a flow (allowed: "
                     + ", ".join(flows)
+                    + ")"
+                )
+    groups = (cfg.get("reynolds") or {}).get("groups")
+    if groups is not None:
+        known = flow_groups(cfg)
+        for g in groups:
+            if g not in known:
+                out.append(
+                    f"config key reynolds.groups: {g!r} is not a group of the flows list (allowed: "
+                    + ", ".join(known)
                     + ")"
                 )
     return out

@@ -72,7 +72,10 @@ if ENSEMBLE and REYNOLDS:
 
     rule reynolds:
         input:
-            per_flow=[f"results/ensemble/{g}/per_flow.csv" for g in ENSEMBLE_GROUPS],
+            per_flow=[
+                f"results/ensemble/{g}/per_flow.csv"
+                for g in REYNOLDS.get("groups") or ENSEMBLE_GROUPS
+            ],
         output:
             pdf="results/figures/reynolds.pdf",
             png=report(

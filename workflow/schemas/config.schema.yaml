@@ -230,3 +230,9 @@ properties:
       speed: {$ref: "#/$defs/speed", description: "speed of panel (c) (in local.v_s)"}
       swarm_speed: {$ref: "#/$defs/speed", description: "speed of the swarm/guidance fit (in swarm.v_s)"}
       n_boot: {type: integer, minimum: 100, description: "bootstrap resamples over flows"}
+      groups:
+        type: array
+        minItems: 1
+        uniqueItems: true
+        items: {type: string}
+        description: "groups (flows[].group) entering the figure and the fits (default: every group); lets the fit run on the groups that have finished while the others still compute"
