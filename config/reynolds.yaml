@@ -61,16 +61,21 @@ local:
 targets:
   n_target: 1000
 
+# Guided and swarm navigation on a subset of each Re_lambda group, for the ratio to the best
+# local strategy against Re_lambda (issue 11 asks for 64^3 x 4 and 128^3 x 2; the 32^3 and
+# 96^3 flows add cheap points at both ends of what has been run so far).
 guided:
   v_s: [0.89 u_rms, 2 u_rms, 4 u_rms]
-  flows: [dns64, dns64-s2, dns64-s3, dns64-s4, n128-s1, n128-s2]
+  flows: [n32-s1, n32-s2, n32-s3, n32-s4, dns64, dns64-s2, dns64-s3, dns64-s4, n96-s1, n96-s2,
+          n128-s1, n128-s2]
   figures: {variant: paper, vz_at: [0.89 u_rms, 2 u_rms], p_chi_at: 2 u_rms, stats_at: 0.89 u_rms}
 
 swarm:
   v_s: [2 u_rms, 4 u_rms]
   p_target: [0.5, 0.9, 1.0]
   T_p_T_E: [1.0]
-  flows: [dns64, dns64-s2, dns64-s3, dns64-s4, n128-s1, n128-s2]
+  flows: [n32-s1, n32-s2, n32-s3, n32-s4, dns64, dns64-s2, dns64-s3, dns64-s4, n96-s1, n96-s2,
+          n128-s1, n128-s2]
   fig5b: {v_s: 4 u_rms, p_target: 0.5, T_p_T_E: 1.0}
 
 reynolds:

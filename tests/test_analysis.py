@@ -147,3 +147,17 @@ def test_half_split_optimum_is_unbiased_where_max_over_grid_is_not():
     chi = {p: 0.3 + 0.3 * rng.normal(size=1000) for p in (10, 20, 30)}
     chi[20] = chi[20] + 0.2
     assert half_split_optimum(chi)["param_opt"] == 20
+
+
+def test_half_split_of_a_run_does_not_depend_on_the_other_runs():
+    # the baseline's half-split optimum (over cga and surf) must report the same held-out
+    # value as surf's own when it picks the same surf run: the run's halves are its own
+    from turbnav.analysis import half_split_optimum
+
+    rng = np.random.default_rng(3)
+    surf = {("surf", t): 0.5 + 0.3 * rng.normal(size=1000) for t in (0.5, 1.0, 2.0)}
+    cga = {("cga", a): 0.2 + 0.3 * rng.normal(size=1000) for a in (20.0, 30.0)}
+    own = half_split_optimum(surf, seed=7)
+    both = half_split_optimum({**cga, **surf}, seed=7)
+    assert both["param_opt"] == own["param_opt"]
+    assert both["mean"] == own["mean"] and both["se"] == own["se"]

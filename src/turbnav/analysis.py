@@ -547,13 +547,16 @@ def half_split_optimum(chi_by_param: dict, seed=0) -> dict:
     parameter with the largest mean on A is chosen and its mean and SE on B are returned,
     beside the plain max-over-grid mean of all trajectories (biased upward: it picks the
     parameter whose noise happened to be high) and their difference ``bias_estimate``.
+    The split of a run depends only on ``seed`` and its size, not on which other runs are
+    passed: a run has the same halves in the optimum of its strategy and in the baseline's
+    optimum over both strategies (the runs are independent ensembles, so one index
+    permutation for all of them keeps their halves independent).
     """
-    rng = np.random.default_rng(seed)
     params = sorted(chi_by_param)
     halves = {}
     for p in params:
         chi = np.asarray(chi_by_param[p], dtype=np.float64)
-        perm = rng.permutation(chi.size)
+        perm = np.random.default_rng(seed).permutation(chi.size)
         halves[p] = (chi[perm[: chi.size // 2]], chi[perm[chi.size // 2 :]])
     best = max(params, key=lambda p: (halves[p][0].mean(), -params.index(p)))
     held_out = chi_stats(halves[best][1])

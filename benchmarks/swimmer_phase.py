@@ -1,0 +1,113 @@
+"""Swimmer phase of a finished workflow run against its integration bound (issue 10, item 3).
+
+    python benchmarks/swimmer_phase.py RUN_DIR [--flow dns64] [--cores 2] [--repeat 2]
+
+``RUN_DIR`` is the directory a workflow ran in (its ``.snakemake/metadata`` holds the start
+and end time of every job; its ``results/`` the run datasets). Printed, not asserted:
+
+- the swimmer phase: first start to last end of the ``local_run``, ``guided_run`` and
+  ``swarm_run`` jobs, their count and the sum of their wall times;
+- the swimmer-steps of every run (n_swimmers x control intervals x substeps, from the run
+  attributes), per rule;
+- the step rate measured now, in this process: ``run_ensemble`` of 1000 surf swimmers over
+  the whole stored flow (frame reads included, output not written), 1 numba thread, best of
+  ``--repeat``; run it on the same machine right after the workflow, under the same load;
+- the bound = total swimmer-steps / rate / cores, and phase / bound (target <= 1.3).
+
+Guided and swarm steps cost more than local ones (``benchmarks/bench_guided.py``); counting
+them at the local rate makes the bound a lower bound, so the ratio is conservative. The
+per-rule ratio (sum of job walls / (steps / rate)) says where the time beyond the bound goes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import base64
+import json
+import time
+from pathlib import Path
+
+import xarray as xr
+
+RULES = ("local_run", "guided_run", "swarm_run")
+
+
+def jobs(run_dir: Path) -> list[dict]:
+    """Metadata records of the swimmer jobs: rule, output path, start, end (epoch s)."""
+    out = []
+    root = run_dir / ".snakemake" / "metadata"
+    for f in root.rglob("*"):
+        if not f.is_file():
+            continue
+        rec = json.loads(f.read_text())
+        if rec.get("rule") in RULES and rec.get("starttime") and rec.get("endtime"):
+            # the file name is the urlsafe base64 of the output path (split into folders
+            # when longer than a file name may be)
+            path = base64.urlsafe_b64decode("".join(f.relative_to(root).parts)).decode()
+            out.append({**rec, "output": path})
+    return out
+
+
+def swimmer_steps(path: Path) -> int:
+    """Swimmer-steps of one run dataset (integration substeps summed over swimmers)."""
+    a = xr.open_zarr(path, consolidated=False).attrs
+    n_ctrl = round(a["T"] / a["dt_ctrl"])
+    return int(a["n_swimmers"]) * n_ctrl * int(a["substeps"])
+
+
+def step_rate(store: Path, repeat: int) -> float:
+    """Swimmer-steps per second of a local surf run over the whole store, 1 thread."""
+    from turbnav.runs import RunSpec, run_ensemble
+    from turbnav.store import StoreFlow
+
+    flow = StoreFlow(store)
+    card = flow.card
+    spec = RunSpec(strategy="surf", v_s=0.89, param=1.0, speed="0.89")
+    run_ensemble(StoreFlow(store), card, spec, threads=1, progress=False)  # warm: numba cache
+    best = float("inf")
+    for _ in range(repeat):
+        fl = StoreFlow(store)
+        t0 = time.perf_counter()
+        ds = run_ensemble(fl, card, spec, threads=1, progress=False)
+        best = min(best, time.perf_counter() - t0)
+    n_ctrl = round(ds.attrs["T"] / ds.attrs["dt_ctrl"])
+    return spec.n_swimmers * n_ctrl * spec.substeps / best
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("run_dir", type=Path)
+    ap.add_argument("--flow", default="dns64")
+    ap.add_argument("--cores", type=int, default=2)
+    ap.add_argument("--repeat", type=int, default=2)
+    args = ap.parse_args()
+    recs = jobs(args.run_dir)
+    if not recs:
+        raise SystemExit(f"no swimmer jobs in {args.run_dir / '.snakemake' / 'metadata'}")
+    per = {r: {"jobs": 0, "wall": 0.0, "steps": 0} for r in RULES}
+    for r in recs:
+        p = per[r["rule"]]
+        p["jobs"] += 1
+        p["wall"] += r["endtime"] - r["starttime"]
+        p["steps"] += swimmer_steps(args.run_dir / r["output"])
+    phase = max(r["endtime"] for r in recs) - min(r["starttime"] for r in recs)
+    rate = step_rate(args.run_dir / "results" / "flow" / args.flow / "store.zarr", args.repeat)
+    total = sum(p["steps"] for p in per.values())
+    bound = total / rate / args.cores
+    print(f"step rate (surf, 1000 swimmers, whole store, 1 thread): {rate / 1e6:.3f} M steps/s")
+    for rule, p in per.items():
+        if p["jobs"]:
+            ideal = p["steps"] / rate
+            print(
+                f"{rule:>10}: {p['jobs']:4d} jobs, {p['steps'] / 1e9:.3f} G swimmer-steps, "
+                f"sum of job walls {p['wall']:.0f} s, at the local rate {ideal:.0f} s "
+                f"(ratio {p['wall'] / ideal:.2f})"
+            )
+    print(
+        f"swimmer phase {phase:.0f} s wall; bound {total / 1e9:.3f} G steps / rate / "
+        f"{args.cores} cores = {bound:.0f} s; phase / bound = {phase / bound:.2f}"
+    )
+
+
+if __name__ == "__main__":
+    main()
