@@ -109,3 +109,21 @@ def test_ensemble_tables_against_hand_computation():
     # the local grid: every (speed, strategy, param) over the three flows
     loc = t["local"]
     assert len(loc) == 2 * 5 and set(loc.n_flows) == {3}
+
+
+def test_ratio_table_and_summary_against_hand_computation():
+    from turbnav.ensemble_tables import summary_markdown
+
+    shifts = {"a": 0.0, "b": 0.1, "c": 0.35}
+    t = ensemble_tables({name: _flow(i, s) for i, (name, s) in enumerate(shifts.items())})
+    r = t["ratios"]
+    assert list(r["pair"]) == ["paper:pred / baseline"] and list(r.speed) == ["0.5"]
+    # pred over baseline per flow: (0.9 + 2 s) / (0.8 + s)
+    vals = np.array([(0.9 + 2 * s) / (0.8 + s) for s in shifts.values()])
+    row = r.iloc[0]
+    assert row["mean"] == pytest.approx(vals.mean(), abs=1e-12)
+    assert row.sd_flows == pytest.approx(vals.std(ddof=1), abs=1e-12)
+    assert row.se_mean == pytest.approx(vals.std(ddof=1) / 3**0.5, abs=1e-12)
+    md = summary_markdown(t)
+    assert f"| paper | 0.5 | - | {0.9 + 2 * np.mean(list(shifts.values())):.3f} +- " in md
+    assert f"{vals.mean():.3f} +- {vals.std(ddof=1) / 3**0.5:.3f} [{vals.std(ddof=1):.3f}] |" in md

@@ -18,7 +18,7 @@ import pandas as pd
 
 from .ensemble import ensemble_stats, paired_differences
 from .reynolds import CARD_KEYS as REYNOLDS_CARD_KEYS
-from .reynolds import has_half_split
+from .reynolds import has_half_split, headline_tables
 
 #: flow-card keys carried into the per-flow table (NaN where a card lacks one): those the
 #: Reynolds fits read, and the resolution and duration of the flow
@@ -161,10 +161,96 @@ def paired_table(per_flow: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
     )
 
 
+def ratio_table(per_flow: pd.DataFrame) -> pd.DataFrame:
+    """Ratios per flow, then their ensemble statistics (``mean``, ``sd_flows``, ...; the
+    within-flow SE is not propagated: NaN): ``<variant>:pred / baseline`` (predictive
+    guidance over the best local strategy of the same flow, per guided variant and speed)
+    and ``<variant>:swarm / pred`` (the best swarm with p_target < 1 over that guidance, per
+    swarm speed). The per-flow ratios are those of :func:`turbnav.reynolds.headline_tables`
+    (the quantities the Reynolds fits extrapolate)."""
+    pred = per_flow[per_flow.strategy == "pred"]
+    swarm = per_flow[per_flow.strategy == "swarm"]
+    rows = []
+    for variant in sorted(pred["variant"].dropna().unique()) if len(pred) else []:
+        g_speeds = sorted(pred[pred.variant == variant].speed.unique(), key=_speed_order)
+        s_speeds = sorted(swarm.speed.unique(), key=_speed_order) if len(swarm) else [None]
+        for sw in s_speeds:
+            t = headline_tables(per_flow, (), g_speeds if sw == s_speeds[0] else (), sw, variant)
+            for label, df in t.items():
+                kind, sp = label.split(" at ")
+                name = "pred / baseline" if kind.startswith("guided") else "swarm / pred"
+                rows.append(df.assign(pair=f"{variant}:{name}", speed=sp, se=np.nan))
+    if not rows:
+        return pd.DataFrame()
+    df = pd.concat(rows, ignore_index=True)
+    stats = ensemble_stats(df, ["pair", "speed"], value="chi", se="se")
+    return _with_speeds(stats, per_flow, ["speed"])
+
+
+def _speed_order(token: str) -> tuple:
+    """Speeds in u_rms first, by value, then those in u_eta (``"1ueta"``)."""
+    t = str(token)
+    return (1, float(t[:-4])) if t.endswith("ueta") else (0, float(t))
+
+
+def _cell(r) -> str:
+    return f"{r['mean']:.3f} +- {r['se_mean']:.3f} [{r['sd_flows']:.3f}]"
+
+
+def summary_markdown(tables: dict) -> str:
+    """Compact markdown of a group: per speed, mean over flows +- SE of that mean
+    [flow-to-flow SD] of every local strategy (the best over its grid, and the baseline
+    also by half-split), of guided navigation (and its ratio to the baseline) and of the
+    swarms (and their ratio to predictive guidance)."""
+    best = tables["best"]
+    out = [
+        "| v_s | up | best CGA | best surf | baseline | baseline (half-split) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for sp in sorted(best.speed.unique(), key=_speed_order):
+        b = best[best.speed == sp]
+
+        def cell(strategy, estimator="max_over_grid", b=b):
+            r = b[(b.strategy == strategy) & (b.estimator == estimator)]
+            return _cell(r.iloc[0]) if len(r) else "-"
+
+        out.append(
+            f"| {sp} | {cell('up')} | {cell('cga')} | {cell('surf')} | {cell('baseline')} | "
+            f"{cell('baseline', 'half_split')} |"
+        )
+    text = "\n".join(out) + "\n"
+    guided, ratios = tables.get("guided"), tables.get("ratios")
+    if guided is not None and len(guided):
+        out = ["| variant | v_s | greedy | pred | pred / baseline |", "|---|---|---|---|---|"]
+        for (variant, sp), g in sorted(
+            guided.groupby(["variant", "speed"]), key=lambda kv: (kv[0][0], _speed_order(kv[0][1]))
+        ):
+            cells = {r.strategy: _cell(r) for _, r in g.iterrows()}
+            q = ratios[(ratios["pair"] == f"{variant}:pred / baseline") & (ratios.speed == sp)]
+            out.append(
+                f"| {variant} | {sp} | {cells.get('greedy', '-')} | {cells.get('pred', '-')} | "
+                f"{_cell(q.iloc[0]) if len(q) else '-'} |"
+            )
+        text += "\n## Guided navigation\n\n" + "\n".join(out) + "\n"
+    swarm = tables.get("swarm")
+    if swarm is not None and len(swarm):
+        out = ["| v_s | p_target | T_p/T_E | swarm |", "|---|---|---|---|"]
+        for _, r in swarm.sort_values(["speed", "p_target"]).iterrows():
+            out.append(f"| {r.speed} | {r.p_target:g} | {r.T_p_T_E:g} | {_cell(r)} |")
+        q = ratios[ratios["pair"].str.endswith("swarm / pred")] if len(ratios) else ratios
+        for _, r in q.iterrows():
+            out.append(
+                f"| {r.speed} | best p < 1 / {r['pair'].split(':')[0]} pred | | {_cell(r)} |"
+            )
+        text += "\n## Swarms\n\n" + "\n".join(out) + "\n"
+    return text
+
+
 def ensemble_tables(flows: dict) -> dict[str, pd.DataFrame]:
     """Every table of a group: ``per_flow``, ``local`` (the whole parameter grid), ``best``,
     ``paired`` (ensemble statistics; per-flow differences in ``paired_per_flow``),
-    ``guided`` and ``swarm`` (ensemble statistics, empty where no flow ran them)."""
+    ``ratios`` (:func:`ratio_table`), ``guided`` and ``swarm`` (ensemble statistics, empty
+    where no flow ran them)."""
     per_flow = per_flow_table(flows)
     grid = pd.concat(
         [f["summary"].assign(flow=n, group=f["group"]) for n, f in flows.items()],
@@ -191,6 +277,7 @@ def ensemble_tables(flows: dict) -> dict[str, pd.DataFrame]:
     )
     paired_per_flow, paired = paired_table(per_flow)
     return {
+        "ratios": ratio_table(per_flow),
         "per_flow": per_flow,
         "local": local,
         "best": best_table(per_flow),

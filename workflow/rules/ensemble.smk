@@ -4,7 +4,16 @@
 # With the reynolds: block, the scaling figure and fit over every flow of every group.
 
 ENSEMBLE_GROUPS = list(GROUPS) if ENSEMBLE else []
-ENSEMBLE_TABLES = ("per_flow", "local", "best", "paired", "paired_flows", "guided", "swarm")
+ENSEMBLE_TABLES = (
+    "per_flow",
+    "local",
+    "best",
+    "paired",
+    "paired_flows",
+    "ratios",
+    "guided",
+    "swarm",
+)
 
 
 rule ensemble_tables:

@@ -7,7 +7,7 @@ from turbnav.progress import tee_output
 
 with tee_output(snakemake.log[0]):
     from turbnav.analysis import table_markdown
-    from turbnav.ensemble_tables import ensemble_tables
+    from turbnav.ensemble_tables import ensemble_tables, summary_markdown
     from turbnav.store import clean_stale_outputs
     from turbnav.tables import read_table, write_csv_atomic
 
@@ -47,10 +47,14 @@ with tee_output(snakemake.log[0]):
         "mean: over flows; sd_flows: flow-to-flow standard deviation; se_mean: standard "
         "error of the ensemble mean (sd_flows / sqrt(n_flows)); mean_se_within: mean "
         "standard error over swimmers within one flow. <chi_z> in units of each flow's "
-        "u_rms.\n\n## Local strategies\n\n"
+        "u_rms.\n\n## Summary: mean +- SE of the mean [flow-to-flow SD]\n\n"
+        + summary_markdown(tables)
+        + "\n## Local strategies\n\n"
         + table_markdown(tables["best"][[c for c in cols if c in tables["best"]]])
         + "\n\n## Paired differences (per flow, then over flows)\n\n"
         + (table_markdown(tables["paired"]) if len(tables["paired"]) else "none\n")
+        + "\n\n## Ratios (per flow, then over flows)\n\n"
+        + (table_markdown(tables["ratios"]) if len(tables["ratios"]) else "none\n")
     )
     tmp.write_text(text)
     tmp.replace(md)
