@@ -932,7 +932,9 @@ def figure_reynolds(
     ax.set_xticks([t for t in (10, 20, 50, 100, 200, 500) if t >= 0.7 * re_all.min()])
     ax.set_xlabel(r"$Re_\lambda$")
     ax.set_ylabel(rf"$\langle\chi_z\rangle$ at $v_{{\rm s}}$ = {v_lab} (units of $u_{{\rm rms}}$)")
-    ax.legend(frameon=False, fontsize=7)
+    # the data sit at small Re_lambda and the slope lines cross the middle and the top:
+    # the free corner is bottom centre, under the slope -1/2 line
+    ax.legend(frameon=False, fontsize=7, loc="lower left", bbox_to_anchor=(0.22, 0.0))
     ax.set_title("(c)", loc="left")
     ax = axes[1, 1]
     markers = "osD^vP*Xh"
