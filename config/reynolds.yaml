@@ -8,8 +8,9 @@
 # Frames: 0.15 tau_eta at 32^3-64^3 (linear-in-time error ~0.2 % of u_rms), 0.2 tau_eta at
 # 96^3-128^3 (error ~ dt^2: ~0.4 %, below the 1 % asked for; measured with
 # benchmarks/time_interpolation_error.py on a finished store, docs/results.md).
-# Disk: one float32 frame is 3.1 MB at 64^3, 10.6 MB at 96^3, 25 MB at 128^3; a 128^3 flow
-# of 5 T_L at 0.2 tau_eta is ~300 frames, ~7.5 GB; the whole ladder ~40 GB.
+# Disk (measured, docs/results.md): stores 0.07 GB per 32^3 flow, 0.65 GB at 64^3, 2.0 GB at
+# 96^3, ~7.5 GB expected at 128^3 (~300 frames of 25 MB): ~50 GB for the 31 flows. Local runs
+# would add 1-2 GB per flow if kept (local.keep_runs below); guided + swarm ~0.7 GB per flow.
 # Which flows were completed: docs/results.md, "Reynolds ladder".
 
 flows:
@@ -57,6 +58,9 @@ local:
   tau_surf_tau_eta: [0.5, 1.0, 2.0, 4.0]
   distributions_at: [0.22 u_rms, 2 u_rms]
   half_split: true
+  # the trajectories of 1000 swimmers at every control step are 1-2 GB per flow (~60 GB for
+  # the ladder): deleted once the summaries, optima and target populations are written
+  keep_runs: false
 
 targets:
   n_target: 1000

@@ -197,3 +197,20 @@ def test_smoke_ensemble_end_to_end(tmp_path):
     assert {"best local at 2", "best local at 4ueta"} <= set(fits["label"]), fits["label"]
     again = snakemake(tmp_path, "-n", extra_config=[ens])
     assert "Nothing to be done" in again.stdout + again.stderr
+
+
+def test_local_runs_deleted_when_not_kept(tmp_path):
+    """local.keep_runs false: the run datasets are temporary; the summary, the optimum and
+    the target population that read them stay, and a second call reruns nothing."""
+    from turbnav.tables import read_table
+
+    no_keep = tmp_path / "no_keep.yaml"
+    no_keep.write_text("local: {keep_runs: false}\n")
+    wanted = ["results/local/smoke24/summary.csv", "results/targets/smoke24/vs2.zarr"]
+    snakemake(tmp_path, *wanted, extra_config=[no_keep])
+    summary = read_table(tmp_path / wanted[0])
+    assert len(summary) == 2 * 5 and (tmp_path / wanted[1]).is_dir()
+    assert (tmp_path / "results/flow/smoke24/store.zarr").is_dir()
+    assert not list((tmp_path / "results/local/smoke24").glob("vs*/*.zarr"))
+    again = snakemake(tmp_path, "-n", *wanted, extra_config=[no_keep])
+    assert "Nothing to be done" in again.stdout + again.stderr

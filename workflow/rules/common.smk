@@ -78,6 +78,7 @@ TAUS = [fmt_value(t) for t in LOCAL["tau_surf_tau_eta"]]
 # optimum chosen on half of the swimmers, measured on the other half (summary tables only)
 HALF_SPLIT = LOCAL.get("half_split")
 HALF_SPLIT = ENSEMBLE if HALF_SPLIT is None else bool(HALF_SPLIT)
+KEEP_RUNS = LOCAL.get("keep_runs", True)
 
 
 def local_dir(flow):

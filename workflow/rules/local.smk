@@ -16,6 +16,12 @@ if IN_PROCESS:
     from turbnav.jobs import guided_job, local_job, swarm_job
 
 
+# local.keep_runs false: run datasets are temporary (deleted by Snakemake once every job
+# that reads them has run), for ensembles whose trajectories would not fit the disk
+def local_run_output(path):
+    return directory(path) if KEEP_RUNS else temp(directory(path))
+
+
 LOCAL_RUN = {
     "input": dict(store=store_input, card=card_input),
     "output": "results/local/{flow}/vs{vs}/{strategy}-{param}.zarr",
@@ -30,7 +36,7 @@ if IN_PROCESS:
         input:
             **LOCAL_RUN["input"],
         output:
-            directory(LOCAL_RUN["output"]),
+            local_run_output(LOCAL_RUN["output"]),
         log:
             LOCAL_RUN["log"],
         wildcard_constraints:
@@ -47,7 +53,7 @@ else:
         input:
             **LOCAL_RUN["input"],
         output:
-            directory(LOCAL_RUN["output"]),
+            local_run_output(LOCAL_RUN["output"]),
         log:
             LOCAL_RUN["log"],
         wildcard_constraints:

@@ -142,6 +142,7 @@ properties:
     properties:
       v_s: {$ref: "#/$defs/speeds", minItems: 1, description: "speeds with units, e.g. ['0.89 u_rms', '1 u_eta']"}
       half_split: {type: ["boolean", "null"], description: "also report the optimum chosen on one half of the swimmers and measured on the other (null: on for an ensemble of several flows)"}
+      keep_runs: {type: boolean, default: true, description: "keep every local run's trajectory dataset (true), or delete it once every table, target population and figure that reads it is written (false: Snakemake temp outputs; ~1-2 GB per flow saved, but adding a speed or strategy later reruns that flow's local runs)"}
       theta_c_deg: {type: array, minItems: 1, uniqueItems: true, items: {type: number, minimum: 0, maximum: 90}}
       tau_surf_tau_eta: {type: array, minItems: 1, uniqueItems: true, items: {type: number, minimum: 0}}
       distributions_at: {$ref: "#/$defs/speeds", description: "Fig. 1c, d speeds (in local.v_s)"}
