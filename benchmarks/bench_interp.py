@@ -96,11 +96,19 @@ def main(argv=None):
         f"u+A {ref_np[True]:.0f} ns/point"
     )
 
-    cols = ["ref", "new", "ref sorted", "new sorted", "grid_eval"]
+    win = interp.interleave_frames(frames)
+    print(
+        f"interleaved window: {win.nbytes / 2**20:.2f} MiB ({win.nbytes / frames.nbytes:.3f} x "
+        "the planar frames)"
+    )
+    conv = interleaved_best({0: lambda: interp.interleave_frames(frames, out=win)}, repeat)
+    print(f"interleave_frames: {conv[0] / frames.shape[0] * 1e3:.2f} ms per {n}^3 frame")
+
+    cols = ["ref", "new", "il", "ref sorted", "new sorted", "il sorted", "grid_eval"]
     print(
         f"{'N':>7} {'thr':>3} {'what':>4} | "
         + " ".join(f"{c:>10}" for c in cols)
-        + f" | {'ref/new':>7} {'sorted':>7} | {'numpy/new':>9}"
+        + f" | {'ref/new':>7} {'new/il':>7} {'sorted':>7} | {'numpy/il':>8}"
     )
     old = numba.get_num_threads()
     try:
@@ -114,16 +122,18 @@ def main(argv=None):
                 set_threads(nt)
                 for grad in (False, True):
 
-                    def k(kern, pts):
-                        return lambda: _eval_with(kern, frames, 0.0, dt, inv_dx, *pts, grad, out)
+                    def k(kern, pts, fr=frames):
+                        return lambda: _eval_with(kern, fr, 0.0, dt, inv_dx, *pts, grad, out)
 
                     rnd = (t, x, y, z)
                     srt = (ts, xs, ys, zs)
                     fns = {
                         "ref": k(interp.grid_eval_point_reference, rnd),
                         "new": k(interp.grid_eval_point, rnd),
+                        "il": k(interp.grid_eval_point_interleaved, rnd, win),
                         "ref sorted": k(interp.grid_eval_point_reference, srt),
                         "new sorted": k(interp.grid_eval_point, srt),
+                        "il sorted": k(interp.grid_eval_point_interleaved, srt, win),
                         "grid_eval": lambda: fields.grid_eval(
                             frames, 0.0, dt, L, t, x, y, z, want_grad=grad
                         ),
@@ -133,9 +143,9 @@ def main(argv=None):
                     print(
                         f"{N:>7} {nt:>3} {'u+A' if grad else 'u':>4} | "
                         + " ".join(f"{ns[c]:>10.0f}" for c in cols)
-                        + f" | {ns['ref'] / ns['new']:>7.2f} "
-                        f"{ns['ref sorted'] / ns['new sorted']:>7.2f} | "
-                        f"{ref_np[grad] / ns['new']:>9.0f}",
+                        + f" | {ns['ref'] / ns['new']:>7.2f} {ns['new'] / ns['il']:>7.2f} "
+                        f"{ns['new sorted'] / ns['il sorted']:>7.2f} | "
+                        f"{ref_np[grad] / ns['il']:>8.0f}",
                         flush=True,
                     )
     finally:
