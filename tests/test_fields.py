@@ -82,7 +82,8 @@ def test_gridflow_basics(gridflow, modes):
         fields.Flow()
 
 
-def test_gridflow_kernel_args_windows(gridflow):
+@pytest.mark.parametrize("layout", ["planar", "interleaved"])
+def test_gridflow_kernel_args_windows(gridflow, layout):
     fr = gridflow.frames
     for ts, te, j0, j1 in [
         (1.0, 1.0, 0, 0),
@@ -93,9 +94,14 @@ def test_gridflow_kernel_args_windows(gridflow):
         (1.2, 1.2, 4, 4),
         (0.05 * 3 + 1.0, 1.2, 3, 4),
     ]:
-        kind, w, t_first, dt, inv_dx, m = gridflow.kernel_args(ts, te)
-        assert kind == fields.KIND_GRID and m is fields.DUMMY_MODES
-        assert w.shape[0] == j1 - j0 + 1 and np.shares_memory(w, fr)
+        kind, w, t_first, dt, inv_dx, m = gridflow.kernel_args(ts, te, layout=layout)
+        assert m is fields.DUMMY_MODES
+        if layout == "planar":
+            assert kind == fields.KIND_GRID
+            assert w.shape[0] == j1 - j0 + 1 and np.shares_memory(w, fr)
+        else:
+            assert kind == fields.KIND_GRID_IL
+            assert np.array_equal(w, interp.interleave_frames(fr[j0 : j1 + 1]))
         assert w.flags.c_contiguous
         assert abs(t_first - (1.0 + 0.05 * j0)) < 1e-14 and dt == gridflow.dt_frame
         assert inv_dx == 24 / L
@@ -128,11 +134,15 @@ def test_dispatcher_in_user_prange_kernel(gridflow, modes):
     # the direct kernels agree with the dispatcher
     out1 = np.empty(12)
     out2 = np.empty(12)
-    fb = gridflow.kernel_args(1.0, 1.2)
-    kind, w, t_first, dt, inv_dx, m = fb
-    fields.eval_point(fb, 1.11, 0.1, 0.2, 0.3, True, out1)
-    interp.grid_eval_point(w, t_first, dt, inv_dx, 1.11, 0.1, 0.2, 0.3, True, out2)
-    assert np.array_equal(out1, out2)
+    for layout, kernel in [
+        ("planar", interp.grid_eval_point),
+        ("interleaved", interp.grid_eval_point_interleaved),
+    ]:
+        fb = gridflow.kernel_args(1.0, 1.2, layout=layout)
+        kind, w, t_first, dt, inv_dx, m = fb
+        fields.eval_point(fb, 1.11, 0.1, 0.2, 0.3, True, out1)
+        kernel(w, t_first, dt, inv_dx, 1.11, 0.1, 0.2, 0.3, True, out2)
+        assert np.array_equal(out1, out2)
     fields.eval_point(mflow.kernel_args(0.0, 1.0), 0.5, 0.1, 0.2, 0.3, True, out1)
     analytic.modes_eval_point(modes, 0.5, 0.1, 0.2, 0.3, True, out2)
     assert np.array_equal(out1, out2)

@@ -147,3 +147,108 @@ def test_grid_eval_bit_identical_across_threads():
         numba.set_num_threads(old)
     for u, A in res[1:]:
         assert np.array_equal(u, res[0][0]) and np.array_equal(A, res[0][1])
+
+
+# --- interleaved window layout (interp.interleave_frames / grid_eval_point_interleaved) ---
+
+
+def _compare_interleaved(frames, t_first, dt, pts, t, want_grad):
+    """Interleaved kernel == planar vectorised kernel bit for bit (same fused operations in
+    the same order, lane assignment aside), hence within the reference tolerance too."""
+    n = frames.shape[-1]
+    win = interp.interleave_frames(frames)
+    N = pts.shape[1]
+    il = np.full((N, 12), 7.0)
+    _eval_all(
+        interp.grid_eval_point_interleaved, win, t_first, dt, n / L, t, *pts, want_grad, il
+    )
+    planar = _compare(frames, t_first, dt, pts, t, want_grad)  # planar vs reference
+    assert np.array_equal(il, planar)
+    return il
+
+
+@pytest.mark.parametrize("n", [4, 5, 16, 37])  # n = 4: every stencil wraps in x
+def test_interleaved_kernel_equals_planar_and_reference(n):
+    rng = np.random.default_rng(200 + n)
+    frames = rng.uniform(-2.0, 2.0, (3, 3, n, n, n)).astype(np.float32)
+    pts = _points(n, rng, 400)
+    dx = L / n
+    # exactly at the periodic seam and on the last nodes before it, in every direction
+    seam = np.array([0.0, L, -L, 2 * L, (n - 1) * dx, L - 1e-15, -1e-300, (n - 2) * dx])
+    g = np.stack(np.meshgrid(seam, seam, seam, indexing="ij")).reshape(3, -1)
+    pts = np.concatenate([pts, g], axis=1)
+    N = pts.shape[1]
+    t_first, dt = 0.25, 0.3
+    t = rng.uniform(t_first, t_first + 2 * dt, N)
+    t[::7] = t_first + dt * rng.integers(0, 3, t[::7].size)  # at frame times
+    t[::11] = t_first + 2 * dt  # at the last frame
+    for grad in (True, False):
+        _compare_interleaved(frames, t_first, dt, pts, t, grad)
+
+
+def test_interleave_frames_layout():
+    n = 6
+    rng = np.random.default_rng(9)
+    frames = rng.uniform(-1, 1, (2, 3, n, n, n)).astype(np.float32)
+    w = interp.interleave_frames(frames)
+    assert w.shape == interp.interleaved_shape(2, n) == (2, n, n, n + 3, 3)
+    # independent construction: pad x periodically by 1 before and 2 after, move c last
+    ref = np.moveaxis(np.pad(frames, [(0, 0)] * 4 + [(1, 2)], mode="wrap"), 1, -1)
+    assert np.array_equal(w, ref)
+    assert interp.check_interleaved(w) is w
+    with pytest.raises(ValueError, match="n \\+ 3"):
+        interp.check_interleaved(np.zeros((2, n, n, n, 3), np.float32))
+    with pytest.raises(ValueError, match="contiguous"):
+        interp.check_interleaved(np.zeros((2, n, n, 2 * n + 6, 3), np.float32)[:, :, :, ::2])
+    with pytest.raises(ValueError, match="out must be"):
+        interp.interleave_frames(frames, out=np.empty((2, n, n, n, 3), np.float32))
+
+
+def test_interleaved_kernel_nan_and_clamp_like_planar():
+    n = 8
+    rng = np.random.default_rng(3)
+    frames = rng.uniform(-1, 1, (3, 3, n, n, n)).astype(np.float32)
+    win = interp.interleave_frames(frames)
+    cases = [
+        (np.nan, 0.3, 0.2, 0.1),
+        (0.5, np.inf, 0.2, 0.1),
+        (0.5, 0.3, -np.inf, 0.1),
+        (0.5, 0.3, 0.2, 1e300),
+        (-100.0, 0.3, 0.2, 0.1),  # before the window: clamped to frame 0
+        (1e6, 0.3, 0.2, 0.1),  # after it: clamped to the last frame
+    ]
+    for t, x, y, z in cases:
+        for grad in (True, False):
+            o1 = np.full(12, 7.0)
+            o2 = np.full(12, 7.0)
+            interp.grid_eval_point(frames, 0.0, 0.5, n / L, t, x, y, z, grad, o1)
+            interp.grid_eval_point_interleaved(win, 0.0, 0.5, n / L, t, x, y, z, grad, o2)
+            assert np.array_equal(o1, o2, equal_nan=True)
+
+
+def test_interleaved_bundle_bit_identical_across_threads():
+    """eval_points on an interleaved GridFlow window: same bits for 1 and 2 threads, and the
+    same bits as on the planar window."""
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("needs 2 numba threads")
+    n = 16
+    rng = np.random.default_rng(5)
+    frames = rng.uniform(-1, 1, (3, 3, n, n, n)).astype(np.float32)
+    flow = fields.GridFlow(frames, 0.0, 0.5, L)
+    pts = _points(n, rng, 2000)
+    N = pts.shape[1]
+    t = rng.uniform(0.0, 1.0, N)
+    old = numba.get_num_threads()
+    res = []
+    try:
+        for layout, thr in (("interleaved", 1), ("interleaved", 2), ("planar", 1)):
+            set_threads(thr)
+            fb = flow.kernel_args(0.0, 1.0, layout=layout)
+            u = np.empty((3, N))
+            A = np.empty((3, 3, N))
+            fields.eval_points(fb, t, *pts, True, u, A)
+            res.append((u, A))
+    finally:
+        numba.set_num_threads(old)
+    for u, A in res[1:]:
+        assert np.array_equal(u, res[0][0]) and np.array_equal(A, res[0][1])

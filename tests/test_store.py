@@ -6,6 +6,9 @@ import numpy as np
 import pytest
 import zarr
 
+from turbnav.fields import KIND_GRID_IL
+from turbnav.interp import interleave_frames
+
 from turbnav.store import (
     FlowStoreError,
     FlowStoreWriter,
@@ -114,9 +117,12 @@ def test_store_flow_streams_a_window(tmp_path):
     p = tmp_path / "flow.zarr"
     frames = _write(p, nt=20)
     flow = StoreFlow(p, max_cached_frames=4)
-    kind, win, t_first, dt, inv_dx, _ = flow.kernel_args(0.55, 0.75)
+    kind, win, t_first, dt, inv_dx, _ = flow.kernel_args(0.55, 0.75, layout="planar")
     assert win.shape[0] == 4 and t_first == pytest.approx(0.5)
     np.testing.assert_array_equal(win, frames[5:9])
+    kind, win, t_first, dt, inv_dx, _ = flow.kernel_args(0.55, 0.75)  # default: interleaved
+    assert kind == KIND_GRID_IL and t_first == pytest.approx(0.5)
+    np.testing.assert_array_equal(win, interleave_frames(frames[5:9]))
     assert inv_dx == pytest.approx(8 / L)
     for k in range(19):
         flow.kernel_args(0.1 * k, 0.1 * (k + 1))

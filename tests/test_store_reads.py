@@ -3,6 +3,8 @@
 import numpy as np
 import pytest
 
+from turbnav.fields import KIND_GRID_IL
+from turbnav.interp import interleave_frames, interleaved_shape
 from turbnav.store import FlowStoreError, FlowStoreWriter, StoreFlow
 
 L = 2 * np.pi
@@ -37,7 +39,7 @@ def test_windows_are_views_and_stay_valid(tmp_path):
     wins = []
     for k in range(28):  # forward pass, windows of 2-3 frames as an integrator asks them
         t0 = 1.0 + 0.1 * k
-        _, w, t_first, dt, _, _ = flow.kernel_args(t0, t0 + 0.15)
+        _, w, t_first, dt, _, _ = flow.kernel_args(t0, t0 + 0.15, layout="planar")
         j0 = int(round((t_first - 1.0) / 0.1))
         np.testing.assert_array_equal(w, frames[j0 : j0 + w.shape[0]])
         assert w.flags.c_contiguous and w.dtype == np.float32
@@ -49,6 +51,35 @@ def test_windows_are_views_and_stay_valid(tmp_path):
     for j0, w in wins:
         np.testing.assert_array_equal(w, frames[j0 : j0 + w.shape[0]])
     assert flow._block.shape[0] <= 5
+
+
+def test_interleaved_windows_are_views_converted_once(tmp_path):
+    p = tmp_path / "flow.zarr"
+    frames = _write(p)
+    n = frames.shape[-1]
+    flow = StoreFlow(p)
+    flow.block_bytes = 5 * 4 * int(np.prod(interleaved_shape(1, n)))  # blocks of 5 frames
+    wins = []
+    for k in range(28):  # forward pass, windows of 2-3 frames as an integrator asks them
+        t0 = 1.0 + 0.1 * k
+        kind, w, t_first, dt, _, _ = flow.kernel_args(t0, t0 + 0.15)
+        assert kind == KIND_GRID_IL and w.flags.c_contiguous and w.dtype == np.float32
+        j0 = int(round((t_first - 1.0) / 0.1))
+        np.testing.assert_array_equal(w, interleave_frames(frames[j0 : j0 + w.shape[0]]))
+        wins.append((j0, w))
+    # each frame read once and converted once on a forward pass, no planar block kept
+    assert flow.frames_read == 30 and flow._il.frames_converted == 30
+    assert getattr(flow, "_block", None) is None
+    assert np.shares_memory(wins[0][1], wins[1][1])
+    for j0, w in wins:  # windows handed out before a block change are left unchanged
+        np.testing.assert_array_equal(w, interleave_frames(frames[j0 : j0 + w.shape[0]]))
+    assert flow._il._block.shape[0] <= 5
+    # frames already in memory (planar block) are not read again
+    flow2 = StoreFlow(p)
+    flow2.kernel_args(1.0, 1.15, layout="planar")
+    read = flow2.frames_read
+    flow2.kernel_args(1.0, 1.15)
+    assert flow2.frames_read == read
 
 
 def test_truncated_or_missing_chunk_is_an_error(tmp_path):

@@ -10,6 +10,13 @@ Two ways to use a flow (docs/architecture.md, "Flow evaluation kernel contract")
   is a dummy array, so every flow gives the same tuple type and a kernel compiles once for
   all flows.
 
+Gridded flows hand kernels their frames in one of two layouts, both float32 5-D C arrays
+(so the bundle type is the same): ``KIND_GRID``, planar frames ``(m, 3, n, n, n)`` as
+stored, and ``KIND_GRID_IL`` (the default of ``kernel_args``), the interleaved layout
+``(m, n, n, n + 3, 3)`` of :func:`turbnav.interp.interleave_frames`, in which one stencil
+row of all three components is 48 consecutive bytes (about half the cache lines per
+point: faster on scattered points). Both give bit-identical results.
+
 Times outside a flow's range raise ValueError naming the range, at the Python level
 (``evaluate``, ``kernel_args``); the kernel itself never raises (it clamps, see
 :func:`turbnav.interp.grid_eval_point`), so kernel callers must only use times inside the
@@ -37,12 +44,19 @@ from .interp import (
     _prepare,
     check_frames,
     grid_eval_point,
+    grid_eval_point_interleaved,
+    interleave_frames,
+    interleaved_shape,
     window_time_range,
 )
 
 __all__ = [
     "KIND_GRID",
     "KIND_MODES",
+    "KIND_GRID_IL",
+    "LAYOUTS",
+    "InterleavedWindows",
+    "interleaved_bundle",
     "DUMMY_FRAMES",
     "DUMMY_MODES",
     "eval_point",
@@ -59,6 +73,11 @@ __all__ = [
 KIND_GRID = 0
 #: kernel kind: exact sum of Fourier modes (turbnav.analytic)
 KIND_MODES = 1
+#: kernel kind: Lagrange-4 on an interleaved frame window (turbnav.interp.interleave_frames)
+KIND_GRID_IL = 2
+
+#: frame layouts a gridded flow's ``kernel_args`` can return
+LAYOUTS = ("interleaved", "planar")
 
 # Dummies for the unused argument of a kind. Deliberately writable and C-contiguous, like the
 # real arguments: numba types read-only arrays differently, and a mismatch would compile every
@@ -72,6 +91,70 @@ DUMMY_MODES = np.zeros((0, 10), dtype=np.float64)
 def grid_bundle(frames, t_first, dt_frame, inv_dx):
     """Flow bundle of a frame window (see the module docstring)."""
     return (KIND_GRID, frames, float(t_first), float(dt_frame), float(inv_dx), DUMMY_MODES)
+
+
+def interleaved_bundle(win, t_first, dt_frame, inv_dx):
+    """Flow bundle of an interleaved frame window (``interp.interleave_frames``)."""
+    return (KIND_GRID_IL, win, float(t_first), float(dt_frame), float(inv_dx), DUMMY_MODES)
+
+
+def check_layout(layout) -> str:
+    if layout not in LAYOUTS:
+        raise ValueError(f"layout must be one of {list(LAYOUTS)}; got {layout!r}")
+    return layout
+
+
+class InterleavedWindows:
+    """Interleaved windows (:func:`turbnav.interp.interleave_frames`) of a gridded flow, as
+    views into a block of consecutive converted frames.
+
+    ``planar_frame(j, scratch)`` returns frame ``j`` as float32 (3, n, n, n): an array in
+    memory, or ``scratch`` (a (3, n, n, n) float32 buffer) filled with it. A block holds as
+    many frames as fit in ``block_bytes`` (at least one window); a window that leaves it
+    starts a new block at its first frame, copying the frames the two blocks share and
+    converting the others, so on a forward pass each frame is converted once. A new block
+    is a new array: windows handed out earlier stay valid and unchanged.
+    """
+
+    #: frames per block: as many as fit in this many bytes (at least one window)
+    block_bytes = 32 * 2**20
+
+    def __init__(self, n: int, n_frames: int, planar_frame):
+        self.n = int(n)
+        self.n_frames = int(n_frames)
+        self._planar_frame = planar_frame
+        self._block = None
+        self._j0 = 0
+        self._scratch = None
+        self.frames_converted = 0
+
+    def window(self, j0: int, j1: int) -> np.ndarray:
+        """Frames ``j0 .. j1`` as an interleaved window (a view, C-contiguous)."""
+        blk = self._block
+        if blk is None or not (self._j0 <= j0 and j1 < self._j0 + blk.shape[0]):
+            self._load(j0, j1)
+            blk = self._block
+        return blk[j0 - self._j0 : j1 - self._j0 + 1]
+
+    def _load(self, j0: int, j1: int) -> None:
+        n = self.n
+        frame_bytes = 4 * int(np.prod(interleaved_shape(1, n)))
+        want = max(j1 - j0 + 1, self.block_bytes // frame_bytes)
+        size = min(want, self.n_frames - j0)
+        new = np.empty(interleaved_shape(size, n), dtype=np.float32)
+        old, b = self._block, self._j0
+        for k in range(size):
+            j = j0 + k
+            if old is not None and b <= j < b + old.shape[0]:
+                new[k] = old[j - b]
+            else:
+                if self._scratch is None:
+                    self._scratch = np.empty((3, n, n, n), dtype=np.float32)
+                src = self._planar_frame(j, self._scratch)
+                interleave_frames(src[None], out=new[k : k + 1])
+                self.frames_converted += 1
+        self._block = new
+        self._j0 = j0
 
 
 def modes_bundle(modes):
@@ -92,7 +175,9 @@ def eval_point(fb, t, x, y, z, want_grad, out):
     each array of the bundle and on ``out`` (atomic operations per call); the flow kernels
     it dispatches to stay calls with their own compiler flags.
     """
-    if fb[0] == KIND_MODES:
+    if fb[0] == KIND_GRID_IL:
+        grid_eval_point_interleaved(fb[1], fb[2], fb[3], fb[4], t, x, y, z, want_grad, out)
+    elif fb[0] == KIND_MODES:
         modes_eval_point(fb[5], t, x, y, z, want_grad, out)
     else:
         grid_eval_point(fb[1], fb[2], fb[3], fb[4], t, x, y, z, want_grad, out)
@@ -238,13 +323,15 @@ class Flow(abc.ABC):
         positions at or beyond 2^50 grid spacings from the origin (~1e15 box lengths / n),
         where float64 cannot resolve a cell (its kernel returns NaN there, and
         :func:`turbnav.integrate.simulate` stops on any non-finite sample).
-    ``kernel_args(t_start, t_end)``
+    ``kernel_args(t_start, t_end, layout="interleaved")``
         the flow bundle ``(kind, frames, t_first, dt_frame, inv_dx, modes)`` for
         :func:`eval_point`, valid for every time in ``[t_start, t_end]``. A gridded flow
-        returns a window of frames bracketing that interval (a view for in-memory frames; a
-        store-backed flow reads just those frames, so an integrator asks for one window per
-        chunk of its time span and the arrays stay valid until it drops them). ValueError
-        for an interval outside ``t_range``.
+        returns a window of frames bracketing that interval, by default in the interleaved
+        layout (``KIND_GRID_IL``; a view into a block of converted frames), with
+        ``layout="planar"`` the frames as stored (``KIND_GRID``; a view for in-memory
+        frames); a store-backed flow reads just those frames, so an integrator asks for one
+        window per chunk of its time span and the arrays stay valid until it drops them.
+        Analytic flows ignore ``layout``. ValueError for an interval outside ``t_range``.
     """
 
     @property
@@ -259,7 +346,7 @@ class Flow(abc.ABC):
     def evaluate(self, t, x, y, z, want_grad: bool = True): ...
 
     @abc.abstractmethod
-    def kernel_args(self, t_start: float, t_end: float): ...
+    def kernel_args(self, t_start: float, t_end: float, layout: str = "interleaved"): ...
 
     def check_times(self, t_start: float, t_end: float | None = None) -> None:
         """Raise ValueError unless ``[t_start, t_end]`` lies in ``t_range`` (and is ordered)."""
@@ -325,8 +412,9 @@ class ModeFlow(Flow):
         """Exact u (3, N) and A (3, 3, N) at times t (scalar or (N,)) and positions x, y, z."""
         return modes_eval(self._modes, t, x, y, z, want_grad)
 
-    def kernel_args(self, t_start: float = 0.0, t_end: float = 0.0):
+    def kernel_args(self, t_start: float = 0.0, t_end: float = 0.0, layout: str = "interleaved"):
         self.check_times(float(t_start), float(t_end))
+        check_layout(layout)
         return modes_bundle(self._modes)
 
     def __repr__(self) -> str:
@@ -340,7 +428,8 @@ class GridFlow(Flow):
     Parameters
     ----------
     frames : float32 (m, 3, n, n, n)
-        Axes (time, component, z, y, x); node i at ``x = i * box_size / n``. Not copied.
+        Axes (time, component, z, y, x); node i at ``x = i * box_size / n``. Not copied; do
+        not modify them afterwards (interleaved windows are converted copies, cached).
     times_or_t0 : float or array (m,)
         Either the frame times (uniformly spaced, checked to 1e-6 of the interval) or the time
         of frame 0.
@@ -433,12 +522,19 @@ class GridFlow(Flow):
         self.check_times(float(t_start), float(t_end))
         return frame_window(t_start, t_end, self._t0, self._dt, self._frames.shape[0])
 
-    def kernel_args(self, t_start: float, t_end: float):
-        """Window of frames bracketing ``[t_start, t_end]`` (a view, no copy) and its metadata."""
+    def kernel_args(self, t_start: float, t_end: float, layout: str = "interleaved"):
+        """Window of frames bracketing ``[t_start, t_end]`` and its metadata: planar, a view
+        of the frames (no copy); interleaved, a view into a block of converted frames
+        (:class:`InterleavedWindows`, at most ~32 MB beside the frames)."""
+        check_layout(layout)
         j0, j1 = self.frame_window(t_start, t_end)
-        return grid_bundle(
-            self._frames[j0 : j1 + 1], self._t0 + j0 * self._dt, self._dt, self.n / self._L
-        )
+        t_first = self._t0 + j0 * self._dt
+        if layout == "planar":
+            return grid_bundle(self._frames[j0 : j1 + 1], t_first, self._dt, self.n / self._L)
+        if getattr(self, "_il", None) is None:
+            fr = self._frames
+            self._il = InterleavedWindows(self.n, fr.shape[0], lambda j, scratch: fr[j])
+        return interleaved_bundle(self._il.window(j0, j1), t_first, self._dt, self.n / self._L)
 
     def __repr__(self) -> str:
         lo, hi = self.t_range

@@ -40,7 +40,15 @@ from typing import Iterator
 
 import numpy as np
 
-from .fields import Flow, frame_window, grid_bundle, grid_eval
+from .fields import (
+    Flow,
+    InterleavedWindows,
+    check_layout,
+    frame_window,
+    grid_bundle,
+    grid_eval,
+    interleaved_bundle,
+)
 from .interp import TIME_SNAP
 
 import warnings
@@ -727,17 +735,30 @@ class StoreFlow(Flow):
                 self._raw_dir = Path(src) / "velocity" / "c"
         return self._raw_dir
 
-    def kernel_args(self, t_start: float, t_end: float):
-        """Flow bundle (``fields.grid_bundle``) for times in [t_start, t_end].
+    def kernel_args(self, t_start: float, t_end: float, layout: str = "interleaved"):
+        """Flow bundle for times in [t_start, t_end]: ``fields.interleaved_bundle`` (default)
+        or, with ``layout="planar"``, ``fields.grid_bundle`` of the frames as stored.
 
-        The window is a view (no copy) into a read block of consecutive frames: an integrator
+        The window is a view (no copy) into a block of consecutive frames: an integrator
         moving forward in time gets its next windows from the same block, and a new block is
-        read when a window leaves it (the frames it shares with the old block are copied
+        made when a window leaves it (the frames it shares with the old block are copied
         from memory, the rest read from disk, so each frame is read once on a forward pass).
         A new block is a new array: windows handed out earlier stay valid and unchanged.
+        Planar: a read block (``block_bytes``). Interleaved: a block of converted frames
+        (:class:`turbnav.fields.InterleavedWindows`), each frame read into a scratch buffer
+        (or taken from the planar block or cache when there) and converted once.
         """
+        check_layout(layout)
         self.check_times(float(t_start), float(t_end))
         j0, j1 = frame_window(t_start, t_end, self.t_first, self.dt_frame, self.times.size)
+        if layout == "interleaved":
+            if getattr(self, "_il", None) is None:
+                self._il = InterleavedWindows(self.n, self.times.size, self._planar_frame)
+                self._il.block_bytes = self.block_bytes
+            win = self._il.window(j0, j1)
+            return interleaved_bundle(
+                win, self.t_first + j0 * self.dt_frame, self.dt_frame, self.inv_dx
+            )
         blk = getattr(self, "_block", None)
         if blk is None or not (self._block_j0 <= j0 and j1 < self._block_j0 + blk.shape[0]):
             self._load_block(j0, j1)
@@ -745,6 +766,16 @@ class StoreFlow(Flow):
         b = self._block_j0
         window = blk[j0 - b : j1 - b + 1]
         return grid_bundle(window, self.t_first + j0 * self.dt_frame, self.dt_frame, self.inv_dx)
+
+    def _planar_frame(self, j: int, scratch: np.ndarray) -> np.ndarray:
+        """Frame j from the planar block or cache when there, else read into ``scratch``."""
+        blk = getattr(self, "_block", None)
+        if blk is not None and self._block_j0 <= j < self._block_j0 + blk.shape[0]:
+            return blk[j - self._block_j0]
+        if j in self._cache:
+            return self._cache[j]
+        self._read_frames(j, scratch[None])
+        return scratch
 
     def _load_block(self, j0: int, j1: int) -> None:
         frame_bytes = 3 * self.n**3 * 4
@@ -785,7 +816,7 @@ class StoreFlow(Flow):
         t_lo, t_hi = float(np.min(tt)), float(np.max(tt))
         if not (math.isfinite(t_lo) and math.isfinite(t_hi)):
             raise ValueError("times must be finite")
-        _, frames, t_first, dt_frame, _, _ = self.kernel_args(t_lo, t_hi)
+        _, frames, t_first, dt_frame, _, _ = self.kernel_args(t_lo, t_hi, layout="planar")
         t_arg = float(tt) if tt.ndim == 0 else tt
         return grid_eval(frames, t_first, dt_frame, self._L, t_arg, x, y, z, want_grad=want_grad)
 
