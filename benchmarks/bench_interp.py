@@ -14,8 +14,14 @@ CPU time excludes the time other jobs hold the cores, which wall time would coun
 - ``ref sorted`` / ``new sorted``: the same on points in ``locality_order`` (cache-friendly);
 - ``grid_eval``: the public function (validation, locality sort, gather, scatter);
 
-with the speed-up ref/new, and the NumPy-vectorised reference (N = 1e4) measured in the same
-run. Timings are the best of ``repeat`` interleaved rounds (ref and new alternate, so load
+- ``il`` / ``il sorted``: the kernel on the interleaved window (``interp.interleave_frames``,
+  components interleaved, x padded by a periodic halo; what flows hand kernels by default);
+
+with the speed-ups ref/new and new/il (random and sorted), and the NumPy-vectorised
+reference (N = 1e4) measured in the same run. It also prints the memory of the interleaved
+window, the time of ``interleave_frames`` per frame, and (``--store-frames``) the time a
+forward pass over a flow store spends building windows (``StoreFlow.kernel_args``, windows
+of 2 frame intervals as ``simulate`` asks them), planar against interleaved, per frame. Timings are the best of ``repeat`` interleaved rounds (ref and new alternate, so load
 drifts on a shared machine hit both); the numbers are noisy, the ratios less so.
 """
 
@@ -56,11 +62,53 @@ def interleaved_best(fns: dict, repeat: int) -> dict:
     return best
 
 
+def store_windows(n, L, n_frames, repeat):
+    """Window building on a forward pass over a flow store: planar vs interleaved."""
+    import tempfile
+    from pathlib import Path
+
+    from turbnav.store import FlowStoreWriter, StoreFlow
+
+    dtf = 0.05
+    rng = np.random.default_rng(2)
+    with tempfile.TemporaryDirectory() as d:
+        p = Path(d) / "flow.zarr"
+        with FlowStoreWriter(p, n=n, box_size=L, viscosity=0.01, source="bench", provenance={}) as w:
+            for j in range(n_frames):
+                w.write_frame(j, j * dtf, rng.standard_normal((3, n, n, n)).astype(np.float32))
+
+        def forward(layout):
+            flow = StoreFlow(p)
+
+            def run():
+                # a fresh pass: drop the blocks and caches (the store stays open)
+                flow._block = None
+                flow._cache.clear()
+                flow._il = None
+                k = 0
+                while (k + 1) * 2 * dtf <= (n_frames - 1) * dtf + 1e-12:
+                    flow.kernel_args(k * 2 * dtf, (k + 1) * 2 * dtf, layout=layout)
+                    k += 1
+
+            return run
+
+        b = interleaved_best({"planar": forward("planar"), "interleaved": forward("interleaved")}, repeat)
+        per = {k: v / n_frames * 1e3 for k, v in b.items()}
+        print(
+            f"store forward pass, {n_frames} frames of {n}^3 (page cache warm): window building "
+            f"{per['planar']:.2f} ms/frame planar, {per['interleaved']:.2f} ms/frame "
+            f"interleaved (CPU time)"
+        )
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="N up to 1e4 only, 3 rounds")
     ap.add_argument("--threads", type=int, nargs="+", default=[1])
     ap.add_argument("--repeat", type=int, default=7)
+    ap.add_argument(
+        "--store-frames", type=int, default=24, help="frames of the store pass (0: skip)"
+    )
     args = ap.parse_args(argv)
     repeat = 3 if args.quick else args.repeat
     sizes = [1_000, 10_000] if args.quick else [1_000, 10_000, 100_000]
@@ -103,6 +151,9 @@ def main(argv=None):
     )
     conv = interleaved_best({0: lambda: interp.interleave_frames(frames, out=win)}, repeat)
     print(f"interleave_frames: {conv[0] / frames.shape[0] * 1e3:.2f} ms per {n}^3 frame")
+
+    if args.store_frames:
+        store_windows(n, L, args.store_frames, repeat)
 
     cols = ["ref", "new", "il", "ref sorted", "new sorted", "il sorted", "grid_eval"]
     print(

@@ -8,7 +8,9 @@ periodic grid at 6 frame times 0.1 apart, float32. Both codes get the same float
 - turbnav: ``integrate.simulate`` on a ``GridFlow`` of those frames, one numba thread:
   Lagrange-4 in space, linear in time, AB3 steps of h = dt_ctrl/10 with u at every step and
   u + A at each control time (``every_step`` sampling), for tracers (``v_s = 0``, ``up``)
-  and surfing swimmers (``v_s = 0.5``, tau = 0.3).
+  and surfing swimmers (``v_s = 0.5``, tau = 0.3); with the default interleaved windows
+  (``new``) and with planar windows (``old``, the layout before issue 10's layout change:
+  ``kernel_args(..., layout="planar")``), old and new alternating in the same rounds.
 - Parcels 3.1 (JIT, C kernels compiled by the system compiler; single-threaded):
   ``AdvectionRK4_3D`` tracers with trilinear interpolation in space and linear in time on the
   same nodes (padded by 2 periodic nodes on every side) plus a periodic wrap kernel, same h,
@@ -43,6 +45,26 @@ from turbnav.integrate import simulate
 
 L = 2 * np.pi
 PAD = 2
+
+
+class PlanarGridFlow(GridFlow):
+    """A GridFlow whose kernel windows are planar (the frames as stored): the old layout."""
+
+    def kernel_args(self, t_start, t_end, layout="planar"):
+        return super().kernel_args(t_start, t_end, layout="planar")
+
+
+def interleaved_best(fns: dict, repeat: int) -> dict:
+    """Best wall time of each callable over ``repeat`` rounds in which they alternate."""
+    for fn in fns.values():  # warm-up: numba cache load, window conversion
+        fn()
+    best = {k: np.inf for k in fns}
+    for _ in range(repeat):
+        for k, fn in fns.items():
+            t0 = time.perf_counter()
+            fn()
+            best[k] = min(best[k], time.perf_counter() - t0)
+    return best
 
 
 def best_of(fn, repeat, warm=True):
@@ -120,6 +142,7 @@ def main(argv=None):
     times = np.arange(6) * 0.1
     frames = sample_on_grid(modes, 64, times, L)
     grid = GridFlow(frames, times, 0.1, L)
+    planar = PlanarGridFlow(frames, times, 0.1, L)
     T = n_ctrl * dt_ctrl
     set_threads(1)
     print(
@@ -132,9 +155,9 @@ def main(argv=None):
         pos0 = rng.uniform(0, L, (3, N))
         steps = N * n_ctrl * substeps
 
-        def tn(v_s, code, param):
+        def tn(v_s, code, param, flow=grid):
             return lambda: simulate(
-                grid,
+                flow,
                 pos0,
                 v_s,
                 T,
@@ -147,8 +170,20 @@ def main(argv=None):
                 threads=1,
             )
 
-        r_tr = steps / best_of(tn(0.0, S.UP, 0.0), repeat) / 1e6
-        r_sw = steps / best_of(tn(0.5, S.SURF, 0.3), repeat) / 1e6
+        b = interleaved_best(
+            {
+                "tr": tn(0.0, S.UP, 0.0),
+                "tr_old": tn(0.0, S.UP, 0.0, planar),
+                "sw": tn(0.5, S.SURF, 0.3),
+                "sw_old": tn(0.5, S.SURF, 0.3, planar),
+            },
+            repeat,
+        )
+        r_tr, r_tr_old, r_sw, r_sw_old = (steps / b[k] / 1e6 for k in ("tr", "tr_old", "sw", "sw_old"))
+        old_new = (
+            f"old (planar) tracer {r_tr_old:.2f}, swimmer {r_sw_old:.2f}; "
+            f"new/old tracer {r_tr / r_tr_old:.2f}, swimmer {r_sw / r_sw_old:.2f}"
+        )
         run, ver = parcels_runner(frames, times, pos0, h, n_ctrl * substeps)
         if run is None:
             if N == sizes[0]:
@@ -156,13 +191,14 @@ def main(argv=None):
                     "Parcels is not installed here (see this script's docstring): "
                     "turbnav rates only"
                 )
-            print(f"N={N:>6}: turbnav tracer {r_tr:.2f}, swimmer (surf) {r_sw:.2f}")
+            print(f"N={N:>6}: turbnav tracer {r_tr:.2f}, swimmer (surf) {r_sw:.2f} | {old_new}")
             continue
         r_pa = steps / best_of(run, min(repeat, 4), warm=False) / 1e6
         print(
             f"N={N:>6}: turbnav tracer {r_tr:.2f}, swimmer (surf) {r_sw:.2f} | Parcels "
             f"{ver} RK4 tracer {r_pa:.2f} | ratio swimmer/Parcels {r_sw / r_pa:.2f}, "
-            f"tracer/Parcels {r_tr / r_pa:.2f}",
+            f"tracer/Parcels {r_tr / r_pa:.2f}, old swimmer/Parcels {r_sw_old / r_pa:.2f} | "
+            f"{old_new}",
             flush=True,
         )
 
