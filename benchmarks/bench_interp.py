@@ -16,6 +16,7 @@ CPU time excludes the time other jobs hold the cores, which wall time would coun
 
 - ``il`` / ``il sorted``: the kernel on the interleaved window (``interp.interleave_frames``,
   components interleaved, x padded by a periodic halo; what flows hand kernels by default);
+  ``il0``: the same without its prefetch of the stencil rows (random points);
 
 with the speed-ups ref/new and new/il (random and sorted), and the NumPy-vectorised
 reference (N = 1e4) measured in the same run. It also prints the memory of the interleaved
@@ -48,6 +49,13 @@ def _eval_with(kernel, frames, t_first, dt_frame, inv_dx, t, x, y, z, want_grad,
     for ic in prange(nchunk):
         for p in range(ic * CHUNK, min(n, (ic + 1) * CHUNK)):
             kernel(frames, t_first, dt_frame, inv_dx, t[p], x[p], y[p], z[p], want_grad, out[p])
+
+
+@njit
+def _il_no_prefetch(win, t_first, dt_frame, inv_dx, t, x, y, z, want_grad, out):
+    """The interleaved kernel without its prefetch of the stencil rows (to separate the
+    two levers: layout and prefetch)."""
+    interp._il_point(win, t_first, dt_frame, inv_dx, t, x, y, z, want_grad, out, False)
 
 
 def interleaved_best(fns: dict, repeat: int) -> dict:
@@ -155,11 +163,11 @@ def main(argv=None):
     if args.store_frames:
         store_windows(n, L, args.store_frames, repeat)
 
-    cols = ["ref", "new", "il", "ref sorted", "new sorted", "il sorted", "grid_eval"]
+    cols = ["ref", "new", "il0", "il", "ref sorted", "new sorted", "il sorted", "grid_eval"]
     print(
         f"{'N':>7} {'thr':>3} {'what':>4} | "
         + " ".join(f"{c:>10}" for c in cols)
-        + f" | {'ref/new':>7} {'new/il':>7} {'sorted':>7} | {'numpy/il':>8}"
+        + f" | {'ref/new':>7} {'new/il':>7} {'il0/il':>7} {'sorted':>7} | {'numpy/il':>8}"
     )
     old = numba.get_num_threads()
     try:
@@ -181,6 +189,7 @@ def main(argv=None):
                     fns = {
                         "ref": k(interp.grid_eval_point_reference, rnd),
                         "new": k(interp.grid_eval_point, rnd),
+                        "il0": k(_il_no_prefetch, rnd, win),
                         "il": k(interp.grid_eval_point_interleaved, rnd, win),
                         "ref sorted": k(interp.grid_eval_point_reference, srt),
                         "new sorted": k(interp.grid_eval_point, srt),
@@ -195,6 +204,7 @@ def main(argv=None):
                         f"{N:>7} {nt:>3} {'u+A' if grad else 'u':>4} | "
                         + " ".join(f"{ns[c]:>10.0f}" for c in cols)
                         + f" | {ns['ref'] / ns['new']:>7.2f} {ns['new'] / ns['il']:>7.2f} "
+                        f"{ns['il0'] / ns['il']:>7.2f} "
                         f"{ns['new sorted'] / ns['il sorted']:>7.2f} | "
                         f"{ref_np[grad] / ns['il']:>8.0f}",
                         flush=True,

@@ -302,6 +302,25 @@ def _load1(typingctx, addr):
 
 
 @intrinsic
+def _prefetch(typingctx, addr):
+    """Prefetch the cache line at byte address ``addr`` into all cache levels (a hint: no
+    fault, no effect on results)."""
+    sig = types.void(types.intp)
+
+    def codegen(context, builder, signature, args):
+        i8p = ir.IntType(8).as_pointer()
+        fn = cgutils.get_or_insert_function(
+            builder.module,
+            ir.FunctionType(ir.VoidType(), [i8p, _I32, _I32, _I32]),
+            "llvm.prefetch.p0",
+        )
+        builder.call(fn, [builder.inttoptr(args[0], i8p), _I32(0), _I32(3), _I32(1)])
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+@intrinsic
 def _store(typingctx, addr, value):
     """Store float64 ``value`` at byte address ``addr`` (no checks)."""
     sig = types.void(types.intp, types.float64)
@@ -707,16 +726,25 @@ def grid_eval_point_interleaved(win, t_first, dt_frame, inv_dx, t, x, y, z, want
     z, y, padded x, component; last two axes contiguous, checked by
     :func:`check_interleaved` at the Python level, not here).
 
-    Why this layout: on random points the planar kernel is bound by memory traffic, one
+    Why this layout: on scattered points the planar kernel is bound by memory traffic, one
     16-byte row per stencil row, component and frame (96 rows in ~110 cache lines and as
     many 4 KiB pages, the 3 component planes of a frame being n^3 floats apart). Here a
     stencil row of all 3 components is 48 consecutive bytes (12 floats, never split by the
-    periodic seam thanks to the halo): 32 rows in ~50 cache lines per point.
+    periodic seam thanks to the halo): 32 rows in ~50 cache lines per point. The kernel
+    first issues a prefetch of all of them, so that the misses overlap instead of
+    waiting, row by row, behind the arithmetic on the previous rows.
 
     Same sums in the same order as :func:`grid_eval_point` (each lane holds one (x,
     component) value and sees the same fused operations; only which lane differs), so the
     results are **bit-identical** to the planar kernel on the same frames (tested).
     """
+    _il_point(win, t_first, dt_frame, inv_dx, t, x, y, z, want_grad, out, True)
+
+
+@njit(cache=True, nogil=True, fastmath=_FASTMATH, error_model="numpy")
+def _il_point(win, t_first, dt_frame, inv_dx, t, x, y, z, want_grad, out, prefetch):
+    """Body of :func:`grid_eval_point_interleaved`; ``prefetch`` False (benchmarks only)
+    skips the prefetch of the stencil rows."""
     m = win.shape[0]
     nz = win.shape[1]
     ny = win.shape[2]
@@ -748,6 +776,15 @@ def grid_eval_point_interleaved(win, t_first, dt_frame, inv_dx, t, x, y, z, want
     a1 = base + j1 * st[0] + xoff
     zo = (iz0 * st[1], iz1 * st[1], iz2 * st[1], iz3 * st[1])
     yo = (iy0 * st[2], iy1 * st[2], iy2 * st[2], iy3 * st[2])
+    if prefetch:
+        for k in range(4):
+            for l in range(4):
+                r0 = a0 + zo[k] + yo[l]
+                r1 = a1 + zo[k] + yo[l]
+                _prefetch(r0)
+                _prefetch(r0 + 44)
+                _prefetch(r1)
+                _prefetch(r1 + 44)
     oa = _data_address(out)
     so = out.strides[0]
     if want_grad:

@@ -622,9 +622,11 @@ class StoreFlow(Flow):
     """A flow read from a store, streaming frames (a small window in memory).
 
     A :class:`turbnav.fields.Flow` (``evaluate``, ``kernel_args``, ``t_range``,
-    ``box_size``). Memory holds one read block of consecutive frames (``block_bytes``, at
-    least one window; windows are views into it) plus a small LRU cache of single frames
-    (``max_cached_frames``), so it does not grow with the flow duration.
+    ``box_size``). Memory holds one block of consecutive frames per layout in use
+    (``block_bytes`` each, at least one window; windows are views into it: the interleaved
+    block for kernels, the planar read block only for ``evaluate`` and planar windows) plus a
+    small LRU cache of single frames (``max_cached_frames``), so it does not grow with the
+    flow duration.
     """
 
     _range_name = "the stored flow time range (simulation units)"
