@@ -16,7 +16,7 @@ CPU time excludes the time other jobs hold the cores, which wall time would coun
 
 - ``il`` / ``il sorted``: the kernel on the interleaved window (``interp.interleave_frames``,
   components interleaved, x padded by a periodic halo; what flows hand kernels by default);
-  ``il0``: the same without its prefetch of the stencil rows (random points);
+  ``il0``: the same without its prefetch of the stencil rows (u+A only; random points);
 
 with the speed-ups ref/new and new/il (random and sorted), and the NumPy-vectorised
 reference (N = 1e4) measured in the same run. It also prints the memory of the interleaved

@@ -730,9 +730,9 @@ def grid_eval_point_interleaved(win, t_first, dt_frame, inv_dx, t, x, y, z, want
     16-byte row per stencil row, component and frame (96 rows in ~110 cache lines and as
     many 4 KiB pages, the 3 component planes of a frame being n^3 floats apart). Here a
     stencil row of all 3 components is 48 consecutive bytes (12 floats, never split by the
-    periodic seam thanks to the halo): 32 rows in ~50 cache lines per point. The kernel
-    first issues a prefetch of all of them, so that the misses overlap instead of
-    waiting, row by row, behind the arithmetic on the previous rows.
+    periodic seam thanks to the halo): 32 rows in ~50 cache lines per point. For u+A the
+    kernel first issues a prefetch of all of them, so that the misses overlap instead of
+    waiting, row by row, behind the longer arithmetic on the previous rows.
 
     Same sums in the same order as :func:`grid_eval_point` (each lane holds one (x,
     component) value and sees the same fused operations; only which lane differs), so the
@@ -776,7 +776,11 @@ def _il_point(win, t_first, dt_frame, inv_dx, t, x, y, z, want_grad, out, prefet
     a1 = base + j1 * st[0] + xoff
     zo = (iz0 * st[1], iz1 * st[1], iz2 * st[1], iz3 * st[1])
     yo = (iy0 * st[2], iy1 * st[2], iy2 * st[2], iy3 * st[2])
-    if prefetch:
+    # Prefetch for u+A only: in the integrators the u+A evaluation at a control time is the
+    # first touch of a swimmer's stencil after the other swimmers have evicted it, while
+    # the u-only substeps that follow hit the cache, where the 64 prefetches cost ~5 % (a
+    # swimmer benchmark measured no gain from them there).
+    if prefetch and want_grad:
         for k in range(4):
             for l in range(4):
                 r0 = a0 + zo[k] + yo[l]
