@@ -727,8 +727,8 @@ def grid_eval_point_interleaved(win, t_first, dt_frame, inv_dx, t, x, y, z, want
     :func:`check_interleaved` at the Python level, not here).
 
     Why this layout: on scattered points the planar kernel is bound by memory traffic, one
-    16-byte row per stencil row, component and frame (96 rows in ~110 cache lines and as
-    many 4 KiB pages, the 3 component planes of a frame being n^3 floats apart). Here a
+    16-byte row per stencil row, component and frame (96 rows in ~110 cache lines and 24
+    4 KiB pages, the 3 component planes of a frame being n^3 floats apart). Here a
     stencil row of all 3 components is 48 consecutive bytes (12 floats, never split by the
     periodic seam thanks to the halo): 32 rows in ~50 cache lines per point. For u+A the
     kernel first issues a prefetch of all of them, so that the misses overlap instead of
