@@ -81,7 +81,9 @@ def store_windows(n, L, n_frames, repeat):
     rng = np.random.default_rng(2)
     with tempfile.TemporaryDirectory() as d:
         p = Path(d) / "flow.zarr"
-        with FlowStoreWriter(p, n=n, box_size=L, viscosity=0.01, source="bench", provenance={}) as w:
+        with FlowStoreWriter(
+            p, n=n, box_size=L, viscosity=0.01, source="bench", provenance={}
+        ) as w:
             for j in range(n_frames):
                 w.write_frame(j, j * dtf, rng.standard_normal((3, n, n, n)).astype(np.float32))
 
@@ -100,7 +102,9 @@ def store_windows(n, L, n_frames, repeat):
 
             return run
 
-        b = interleaved_best({"planar": forward("planar"), "interleaved": forward("interleaved")}, repeat)
+        b = interleaved_best(
+            {"planar": forward("planar"), "interleaved": forward("interleaved")}, repeat
+        )
         per = {k: v / n_frames * 1e3 for k, v in b.items()}
         print(
             f"store forward pass, {n_frames} frames of {n}^3 (page cache warm): window building "

@@ -179,7 +179,9 @@ def main(argv=None):
             },
             repeat,
         )
-        r_tr, r_tr_old, r_sw, r_sw_old = (steps / b[k] / 1e6 for k in ("tr", "tr_old", "sw", "sw_old"))
+        r_tr, r_tr_old, r_sw, r_sw_old = (
+            steps / b[k] / 1e6 for k in ("tr", "tr_old", "sw", "sw_old")
+        )
         old_new = (
             f"old (planar) tracer {r_tr_old:.2f}, swimmer {r_sw_old:.2f}; "
             f"new/old tracer {r_tr / r_tr_old:.2f}, swimmer {r_sw / r_sw_old:.2f}"

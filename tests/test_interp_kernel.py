@@ -159,9 +159,7 @@ def _compare_interleaved(frames, t_first, dt, pts, t, want_grad):
     win = interp.interleave_frames(frames)
     N = pts.shape[1]
     il = np.full((N, 12), 7.0)
-    _eval_all(
-        interp.grid_eval_point_interleaved, win, t_first, dt, n / L, t, *pts, want_grad, il
-    )
+    _eval_all(interp.grid_eval_point_interleaved, win, t_first, dt, n / L, t, *pts, want_grad, il)
     planar = _compare(frames, t_first, dt, pts, t, want_grad)  # planar vs reference
     assert np.array_equal(il, planar)
     return il

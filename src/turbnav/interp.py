@@ -623,6 +623,14 @@ def _ysum3(w, A, B, C, D):
 
 
 @njit(cache=True, nogil=True, inline="always")
+def _il_plane_u(p, yo, wy):
+    """u only, one frame: the 4 interleaved rows of the z plane at ``p`` summed over y."""
+    return _ysum3(
+        wy, _il_rows(p + yo[0]), _il_rows(p + yo[1]), _il_rows(p + yo[2]), _il_rows(p + yo[3])
+    )
+
+
+@njit(cache=True, nogil=True, inline="always")
 def _mul3(w, v):
     return (_mul4(w, v[0]), _mul4(w, v[1]), _mul4(w, v[2]))
 
@@ -660,34 +668,12 @@ def _il_stencil(a0, a1, b0, a, zo, yo, wy, wz, dwy, dwz, want_grad):
     start (x offset -1) in frames j0 and j1. Called with a constant ``want_grad``."""
     if not want_grad:
         # u only: each frame contracted separately, blended at the end (as in _component)
-        p0 = a0 + zo[0]
-        p1 = a1 + zo[0]
-        vu0 = _mul3(
-            wz[0],
-            _ysum3(wy, _il_rows(p0 + yo[0]), _il_rows(p0 + yo[1]), _il_rows(p0 + yo[2]),
-                   _il_rows(p0 + yo[3])),
-        )
-        vu1 = _mul3(
-            wz[0],
-            _ysum3(wy, _il_rows(p1 + yo[0]), _il_rows(p1 + yo[1]), _il_rows(p1 + yo[2]),
-                   _il_rows(p1 + yo[3])),
-        )
+        vu0 = _mul3(wz[0], _il_plane_u(a0 + zo[0], yo, wy))
+        vu1 = _mul3(wz[0], _il_plane_u(a1 + zo[0], yo, wy))
         for k in range(1, 4):
             wzk, dwzk = _pick(wz, dwz, k)
-            p0 = a0 + zo[k]
-            p1 = a1 + zo[k]
-            vu0 = _fma3(
-                vu0,
-                wzk,
-                _ysum3(wy, _il_rows(p0 + yo[0]), _il_rows(p0 + yo[1]), _il_rows(p0 + yo[2]),
-                       _il_rows(p0 + yo[3])),
-            )
-            vu1 = _fma3(
-                vu1,
-                wzk,
-                _ysum3(wy, _il_rows(p1 + yo[0]), _il_rows(p1 + yo[1]), _il_rows(p1 + yo[2]),
-                       _il_rows(p1 + yo[3])),
-            )
+            vu0 = _fma3(vu0, wzk, _il_plane_u(a0 + zo[k], yo, wy))
+            vu1 = _fma3(vu1, wzk, _il_plane_u(a1 + zo[k], yo, wy))
         vu = _blend3(b0, vu0, a, vu1)
         return vu, vu, vu
     p0 = a0 + zo[0]
@@ -782,9 +768,9 @@ def _il_point(win, t_first, dt_frame, inv_dx, t, x, y, z, want_grad, out, prefet
     # swimmer benchmark measured no gain from them there).
     if prefetch and want_grad:
         for k in range(4):
-            for l in range(4):
-                r0 = a0 + zo[k] + yo[l]
-                r1 = a1 + zo[k] + yo[l]
+            for q in range(4):
+                r0 = a0 + zo[k] + yo[q]
+                r1 = a1 + zo[k] + yo[q]
                 _prefetch(r0)
                 _prefetch(r0 + 44)
                 _prefetch(r1)
