@@ -14,8 +14,12 @@ Scheme (see docs/architecture.md, "Flow evaluation kernel contract"):
   ``dx = L/n``. Positions may be any finite real: unwrapped, negative, many boxes away.
 
 Kernel level: :func:`grid_eval_point` (numba, no allocation, usable inside ``prange`` loops of
-other kernels); :func:`grid_eval_point_reference` is the previous scalar kernel, same contract,
-kept as the test and benchmark reference. Python level: :func:`turbnav.fields.grid_eval` (validated, parallel
+other kernels) on planar frames ``(m, 3, n, n, n)``; :func:`grid_eval_point_interleaved`, the
+same scheme with bit-identical results on the interleaved window of
+:func:`interleave_frames` ``(m, n, n, n + 3, 3)`` (components interleaved, x padded by a
+periodic halo: fewer cache lines per point; what flows hand kernels by default);
+:func:`grid_eval_point_reference` is the previous scalar kernel, same contract, kept as the
+test and benchmark reference. Python level: :func:`turbnav.fields.grid_eval` (validated, parallel
 over points) and :func:`grid_eval_numpy` (vectorised NumPy reference of the same scheme, for
 tests and benchmarks only). :func:`locality_order` sorts points by grid cell so that
 consecutive evaluations share cache lines. Speeds: ``benchmarks/bench_interp.py`` and
