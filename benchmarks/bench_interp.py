@@ -14,8 +14,15 @@ CPU time excludes the time other jobs hold the cores, which wall time would coun
 - ``ref sorted`` / ``new sorted``: the same on points in ``locality_order`` (cache-friendly);
 - ``grid_eval``: the public function (validation, locality sort, gather, scatter);
 
-with the speed-up ref/new, and the NumPy-vectorised reference (N = 1e4) measured in the same
-run. Timings are the best of ``repeat`` interleaved rounds (ref and new alternate, so load
+- ``il`` / ``il sorted``: the kernel on the interleaved window (``interp.interleave_frames``,
+  components interleaved, x padded by a periodic halo; what flows hand kernels by default);
+  ``il0``: the same without its prefetch of the stencil rows (u+A only; random points);
+
+with the speed-ups ref/new and new/il (random and sorted), and the NumPy-vectorised
+reference (N = 1e4) measured in the same run. It also prints the memory of the interleaved
+window, the time of ``interleave_frames`` per frame, and (``--store-frames``) the time a
+forward pass over a flow store spends building windows (``StoreFlow.kernel_args``, windows
+of 2 frame intervals as ``simulate`` asks them), planar against interleaved, per frame. Timings are the best of ``repeat`` interleaved rounds (ref and new alternate, so load
 drifts on a shared machine hit both); the numbers are noisy, the ratios less so.
 """
 
@@ -44,6 +51,13 @@ def _eval_with(kernel, frames, t_first, dt_frame, inv_dx, t, x, y, z, want_grad,
             kernel(frames, t_first, dt_frame, inv_dx, t[p], x[p], y[p], z[p], want_grad, out[p])
 
 
+@njit
+def _il_no_prefetch(win, t_first, dt_frame, inv_dx, t, x, y, z, want_grad, out):
+    """The interleaved kernel without its prefetch of the stencil rows (to separate the
+    two levers: layout and prefetch)."""
+    interp._il_point(win, t_first, dt_frame, inv_dx, t, x, y, z, want_grad, out, False)
+
+
 def interleaved_best(fns: dict, repeat: int) -> dict:
     for fn in fns.values():  # warm-up: compilation, caches, page faults
         fn()
@@ -56,11 +70,57 @@ def interleaved_best(fns: dict, repeat: int) -> dict:
     return best
 
 
+def store_windows(n, L, n_frames, repeat):
+    """Window building on a forward pass over a flow store: planar vs interleaved."""
+    import tempfile
+    from pathlib import Path
+
+    from turbnav.store import FlowStoreWriter, StoreFlow
+
+    dtf = 0.05
+    rng = np.random.default_rng(2)
+    with tempfile.TemporaryDirectory() as d:
+        p = Path(d) / "flow.zarr"
+        with FlowStoreWriter(
+            p, n=n, box_size=L, viscosity=0.01, source="bench", provenance={}
+        ) as w:
+            for j in range(n_frames):
+                w.write_frame(j, j * dtf, rng.standard_normal((3, n, n, n)).astype(np.float32))
+
+        def forward(layout):
+            flow = StoreFlow(p)
+
+            def run():
+                # a fresh pass: drop the blocks and caches (the store stays open)
+                flow._block = None
+                flow._cache.clear()
+                flow._il = None
+                k = 0
+                while (k + 1) * 2 * dtf <= (n_frames - 1) * dtf + 1e-12:
+                    flow.kernel_args(k * 2 * dtf, (k + 1) * 2 * dtf, layout=layout)
+                    k += 1
+
+            return run
+
+        b = interleaved_best(
+            {"planar": forward("planar"), "interleaved": forward("interleaved")}, repeat
+        )
+        per = {k: v / n_frames * 1e3 for k, v in b.items()}
+        print(
+            f"store forward pass, {n_frames} frames of {n}^3 (page cache warm): window building "
+            f"{per['planar']:.2f} ms/frame planar, {per['interleaved']:.2f} ms/frame "
+            f"interleaved (CPU time)"
+        )
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="N up to 1e4 only, 3 rounds")
     ap.add_argument("--threads", type=int, nargs="+", default=[1])
     ap.add_argument("--repeat", type=int, default=7)
+    ap.add_argument(
+        "--store-frames", type=int, default=24, help="frames of the store pass (0: skip)"
+    )
     args = ap.parse_args(argv)
     repeat = 3 if args.quick else args.repeat
     sizes = [1_000, 10_000] if args.quick else [1_000, 10_000, 100_000]
@@ -96,11 +156,22 @@ def main(argv=None):
         f"u+A {ref_np[True]:.0f} ns/point"
     )
 
-    cols = ["ref", "new", "ref sorted", "new sorted", "grid_eval"]
+    win = interp.interleave_frames(frames)
+    print(
+        f"interleaved window: {win.nbytes / 2**20:.2f} MiB ({win.nbytes / frames.nbytes:.3f} x "
+        "the planar frames)"
+    )
+    conv = interleaved_best({0: lambda: interp.interleave_frames(frames, out=win)}, repeat)
+    print(f"interleave_frames: {conv[0] / frames.shape[0] * 1e3:.2f} ms per {n}^3 frame")
+
+    if args.store_frames:
+        store_windows(n, L, args.store_frames, repeat)
+
+    cols = ["ref", "new", "il0", "il", "ref sorted", "new sorted", "il sorted", "grid_eval"]
     print(
         f"{'N':>7} {'thr':>3} {'what':>4} | "
         + " ".join(f"{c:>10}" for c in cols)
-        + f" | {'ref/new':>7} {'sorted':>7} | {'numpy/new':>9}"
+        + f" | {'ref/new':>7} {'new/il':>7} {'il0/il':>7} {'sorted':>7} | {'numpy/il':>8}"
     )
     old = numba.get_num_threads()
     try:
@@ -114,16 +185,19 @@ def main(argv=None):
                 set_threads(nt)
                 for grad in (False, True):
 
-                    def k(kern, pts):
-                        return lambda: _eval_with(kern, frames, 0.0, dt, inv_dx, *pts, grad, out)
+                    def k(kern, pts, fr=frames):
+                        return lambda: _eval_with(kern, fr, 0.0, dt, inv_dx, *pts, grad, out)
 
                     rnd = (t, x, y, z)
                     srt = (ts, xs, ys, zs)
                     fns = {
                         "ref": k(interp.grid_eval_point_reference, rnd),
                         "new": k(interp.grid_eval_point, rnd),
+                        "il0": k(_il_no_prefetch, rnd, win),
+                        "il": k(interp.grid_eval_point_interleaved, rnd, win),
                         "ref sorted": k(interp.grid_eval_point_reference, srt),
                         "new sorted": k(interp.grid_eval_point, srt),
+                        "il sorted": k(interp.grid_eval_point_interleaved, srt, win),
                         "grid_eval": lambda: fields.grid_eval(
                             frames, 0.0, dt, L, t, x, y, z, want_grad=grad
                         ),
@@ -133,9 +207,10 @@ def main(argv=None):
                     print(
                         f"{N:>7} {nt:>3} {'u+A' if grad else 'u':>4} | "
                         + " ".join(f"{ns[c]:>10.0f}" for c in cols)
-                        + f" | {ns['ref'] / ns['new']:>7.2f} "
-                        f"{ns['ref sorted'] / ns['new sorted']:>7.2f} | "
-                        f"{ref_np[grad] / ns['new']:>9.0f}",
+                        + f" | {ns['ref'] / ns['new']:>7.2f} {ns['new'] / ns['il']:>7.2f} "
+                        f"{ns['il0'] / ns['il']:>7.2f} "
+                        f"{ns['new sorted'] / ns['il sorted']:>7.2f} | "
+                        f"{ref_np[grad] / ns['il']:>8.0f}",
                         flush=True,
                     )
     finally:
