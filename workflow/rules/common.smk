@@ -105,6 +105,12 @@ def local_runs_at(flow, vs):
     )
 
 
+# local.keep_runs false: run datasets are temporary (deleted by Snakemake once every job
+# that reads them has run), for ensembles whose trajectories would not fit the disk
+def local_run_output(path):
+    return directory(path) if KEEP_RUNS else temp(directory(path))
+
+
 def local_runs(flow):
     return [r for vs in V_S for r in local_runs_at(flow, vs)]
 

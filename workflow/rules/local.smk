@@ -16,12 +16,6 @@ if IN_PROCESS:
     from turbnav.jobs import guided_job, local_job, swarm_job
 
 
-# local.keep_runs false: run datasets are temporary (deleted by Snakemake once every job
-# that reads them has run), for ensembles whose trajectories would not fit the disk
-def local_run_output(path):
-    return directory(path) if KEEP_RUNS else temp(directory(path))
-
-
 LOCAL_RUN = {
     "input": dict(store=store_input, card=card_input),
     "output": "results/local/{flow}/vs{vs}/{strategy}-{param}.zarr",
