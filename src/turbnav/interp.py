@@ -768,8 +768,8 @@ def _il_point(win, t_first, dt_frame, inv_dx, t, x, y, z, want_grad, out, prefet
     yo = (iy0 * st[2], iy1 * st[2], iy2 * st[2], iy3 * st[2])
     # Prefetch for u+A only: in the integrators the u+A evaluation at a control time is the
     # first touch of a swimmer's stencil after the other swimmers have evicted it, while
-    # the u-only substeps that follow hit the cache, where the 64 prefetches cost ~5 % (a
-    # swimmer benchmark measured no gain from them there).
+    # the u-only substeps that follow hit the cache, where the 64 prefetches only add work
+    # (bench_interp and bench_parcels, docs/results.md "Kernel layout").
     if prefetch and want_grad:
         for k in range(4):
             for q in range(4):
