@@ -143,6 +143,20 @@ def _time_pair(tau, m):
 
 
 @njit(cache=True, inline="always")
+def _unusable(sx, sy, sz, tau, m):
+    """True for NaN, inf or overflow-prone scaled coordinates or times, or an empty window
+    ("not (a < b)" is also true for NaN: one test rejects all of them)."""
+    return not (abs(sx) < _BIG and abs(sy) < _BIG and abs(sz) < _BIG and abs(tau) < _BIG and m > 0)
+
+
+@njit(cache=True, inline="always")
+def _fill_nan(out, want_grad):
+    nout = 12 if want_grad else 3
+    for i in range(nout):
+        out[i] = np.nan
+
+
+@njit(cache=True, inline="always")
 def _weights(f):
     """Lagrange-4 weights for nodes at offsets -1, 0, 1, 2 from the cell start, fraction f."""
     fm1 = f - 1.0
@@ -166,6 +180,20 @@ def _dweights(f, inv_dx):
         -(f3 - 2.0 * f - 2.0) * (0.5 * inv_dx),
         (f3 - 1.0) * (inv_dx / 6.0),
     )
+
+
+@njit(cache=True, inline="always")
+def _stencil(sx, sy, sz, nx, ny, nz, inv_dx):
+    """Wrapped stencil indices ``(i-1, i, i+1, i+2)`` per axis and the weights and
+    derivative weights per axis, once per point: shared by the 3 components (the derivative
+    weights cost ~10 flops per axis; computing them without want_grad is cheaper than a
+    branch)."""
+    fx, ix0, ix1, ix2, ix3 = _axis(sx, nx)
+    fy, iy0, iy1, iy2, iy3 = _axis(sy, ny)
+    fz, iz0, iz1, iz2, iz3 = _axis(sz, nz)
+    w = (_weights(fx), _weights(fy), _weights(fz))
+    dw = (_dweights(fx, inv_dx), _dweights(fy, inv_dx), _dweights(fz, inv_dx))
+    return (ix0, ix1, ix2, ix3), (iy0, iy1, iy2, iy3), (iz0, iz1, iz2, iz3), w, dw
 
 
 @njit(cache=True, inline="always")
@@ -457,27 +485,12 @@ def grid_eval_point(frames, t_first, dt_frame, inv_dx, t, x, y, z, want_grad, ou
     sx = x * inv_dx
     sy = y * inv_dx
     sz = z * inv_dx
-    # "not (a < b)" is also true for NaN: one test rejects NaN, inf and overflow-prone values
-    if not (abs(sx) < _BIG and abs(sy) < _BIG and abs(sz) < _BIG and abs(tau) < _BIG and m > 0):
-        nout = 12 if want_grad else 3
-        for i in range(nout):
-            out[i] = np.nan
+    if _unusable(sx, sy, sz, tau, m):
+        _fill_nan(out, want_grad)
         return
 
     j0, j1, b0, a = _time_pair(tau, m)
-
-    # --- space: cell, fractions, wrapped stencil indices, weights ---------------------------
-    fx, ix0, ix1, ix2, ix3 = _axis(sx, nx)
-    fy, iy0, iy1, iy2, iy3 = _axis(sy, ny)
-    fz, iz0, iz1, iz2, iz3 = _axis(sz, nz)
-    # weights once per axis, shared by the 3 components (the derivative weights cost ~10
-    # flops per axis; computing them without want_grad is cheaper than a branch)
-    wx = _weights(fx)
-    wy = _weights(fy)
-    wz = _weights(fz)
-    dwx = _dweights(fx, inv_dx)
-    dwy = _dweights(fy, inv_dx)
-    dwz = _dweights(fz, inv_dx)
+    ix, iy, iz, (wx, wy, wz), (dwx, dwy, dwz) = _stencil(sx, sy, sz, nx, ny, nz, inv_dx)
 
     # Order of the sums: per stencil row the two frames are blended in time (u is linear in
     # the frame values); the rows are contracted over y, then the planes over z, keeping the
@@ -490,10 +503,10 @@ def grid_eval_point(frames, t_first, dt_frame, inv_dx, t, x, y, z, want_grad, ou
     base = _data_address(frames)
     a0 = base + j0 * st[0]
     a1 = base + j1 * st[0]
-    zo = (iz0 * st[2], iz1 * st[2], iz2 * st[2], iz3 * st[2])
-    yo = (iy0 * st[3], iy1 * st[3], iy2 * st[3], iy3 * st[3])
-    xo = (ix0 * st[4], ix1 * st[4], ix2 * st[4], ix3 * st[4])
-    contig = ix0 + 3 < nx and st[4] == 4
+    zo = (iz[0] * st[2], iz[1] * st[2], iz[2] * st[2], iz[3] * st[2])
+    yo = (iy[0] * st[3], iy[1] * st[3], iy[2] * st[3], iy[3] * st[3])
+    xo = (ix[0] * st[4], ix[1] * st[4], ix[2] * st[4], ix[3] * st[4])
+    contig = ix[0] + 3 < nx and st[4] == 4
     oa = _data_address(out)  # out[k] at oa + k * so
     so = out.strides[0]
     for c in range(3):
@@ -743,29 +756,19 @@ def _il_point(win, t_first, dt_frame, inv_dx, t, x, y, z, want_grad, out, prefet
     sx = x * inv_dx
     sy = y * inv_dx
     sz = z * inv_dx
-    if not (abs(sx) < _BIG and abs(sy) < _BIG and abs(sz) < _BIG and abs(tau) < _BIG and m > 0):
-        nout = 12 if want_grad else 3
-        for i in range(nout):
-            out[i] = np.nan
+    if _unusable(sx, sy, sz, tau, m):
+        _fill_nan(out, want_grad)
         return
     j0, j1, b0, a = _time_pair(tau, m)
-    fx, ix0, ix1, ix2, ix3 = _axis(sx, nx)
-    fy, iy0, iy1, iy2, iy3 = _axis(sy, ny)
-    fz, iz0, iz1, iz2, iz3 = _axis(sz, nz)
-    wx = _weights(fx)
-    wy = _weights(fy)
-    wz = _weights(fz)
-    dwx = _dweights(fx, inv_dx)
-    dwy = _dweights(fy, inv_dx)
-    dwz = _dweights(fz, inv_dx)
+    ix, iy, iz, (wx, wy, wz), (dwx, dwy, dwz) = _stencil(sx, sy, sz, nx, ny, nz, inv_dx)
     st = win.strides
     base = _data_address(win)
-    # padded x index of node ix1 - 1 (the stencil's first node) is ix1 - 1 + HALO_LO = ix1
-    xoff = ix1 * st[3]
+    # padded x index of the stencil's first node ix[1] - 1 is ix[1] - 1 + HALO_LO = ix[1]
+    xoff = ix[1] * st[3]
     a0 = base + j0 * st[0] + xoff
     a1 = base + j1 * st[0] + xoff
-    zo = (iz0 * st[1], iz1 * st[1], iz2 * st[1], iz3 * st[1])
-    yo = (iy0 * st[2], iy1 * st[2], iy2 * st[2], iy3 * st[2])
+    zo = (iz[0] * st[1], iz[1] * st[1], iz[2] * st[1], iz[3] * st[1])
+    yo = (iy[0] * st[2], iy[1] * st[2], iy[2] * st[2], iy[3] * st[2])
     # Prefetch for u+A only: in the integrators the u+A evaluation at a control time is the
     # first touch of a swimmer's stencil after the other swimmers have evicted it, while
     # the u-only substeps that follow hit the cache, where the 64 prefetches only add work
