@@ -2,10 +2,12 @@
 
 Prints per-swimmer-step costs (ns) measured in the same process on the same 64^3 gridded
 flow, as ratios to a local (surfing) step, for greedy and predictive control at
-N_target = 1e3 and 1e4, and for the swarm at N = 1e3 and 1e4; and the cost of finding the 50
-nearest of M targets for N swimmers with the brute-force numba search (which honours the
-image rule exactly) next to ``scipy.spatial.cKDTree(boxsize=L)`` (minimum image only: it
-cannot express the rule, so it is a lower bound for a tree-based search).
+N_target = 1e3 and 1e4, and for the swarm at N = 1e3 and 1e4; and the cost of finding the
+nearest and the 50 nearest of M targets per swimmer: the cell-list search the kernels use
+(``guidance.cell_nearest``, its fill per control time shown apart), the brute-force numba
+search it replaced (same result exactly, image rule included), and
+``scipy.spatial.cKDTree(boxsize=L)`` (minimum image only: it cannot express the rule, so it
+is a lower bound for a tree-based search).
 
     python benchmarks/bench_guided.py [--quick]
 """
@@ -146,41 +148,53 @@ def main(argv=None):
             )
             print(f"  swarm p_target = {p_t}: {t * 1e9:6.0f} ns = {t / t_loc:.2f} x local")
 
-    # the search alone: 50 nearest of M targets for N swimmers, per swimmer
+    # the search alone: nearest and 50 nearest of M targets for N swimmers, per swimmer
     from scipy.spatial import cKDTree
 
     rng = np.random.default_rng(5)
+    N = 1000
     for M in (1000, 10000):
-        N = 1000
         sw = rng.uniform(0, L, (3, N))
         tw = rng.uniform(0, L, (3, M))
-        idx = np.zeros(50, np.int64)
-        d2 = np.zeros(50)
-
-        search = _brute(sw, tw, idx, d2)
-        t_b = _best(search, 3) / N
+        cells = G.target_cells(M, L)
+        t_fill = _best(lambda: G.fill_target_cells(tw, L, cells), 3)
         tree_build = _best(lambda: cKDTree(tw.T, boxsize=L), 3)
         tree = cKDTree(tw.T, boxsize=L)
-        t_q = _best(lambda: tree.query(sw.T, k=50), 3) / N
-        print(
-            f"50 nearest of {M}: brute force (numba, image rule exact) {t_b * 1e6:.2f} us/"
-            f"swimmer; cKDTree {t_q * 1e6:.2f} us/swimmer + build {tree_build * 1e3:.2f} ms "
-            "per control time"
-        )
+        for K in (1, 50):
+            brute, cell = _searches(sw, tw, cells, K)
+            t_b = _best(brute, 3) / N
+            t_c = _best(cell, 3) / N
+            t_q = _best(lambda: tree.query(sw.T, k=K), 3) / N
+            print(
+                f"{K} nearest of {M}: cell list ({cells.n_per_axis}^3 cells) "
+                f"{t_c * 1e6:.2f} us/swimmer, brute force {t_b * 1e6:.2f} us "
+                f"(brute/cells {t_b / t_c:.1f}); cKDTree {t_q * 1e6:.2f} us; per control "
+                f"time: cell fill {t_fill * 1e3:.3f} ms, tree build {tree_build * 1e3:.2f} ms"
+            )
 
 
-def _brute(sw, tw, idx, d2):
+def _searches(sw, tw, cells, K):
     from numba import njit
 
     @njit(cache=True)
-    def run(sw, tw, idx, d2):
+    def brute(sw, tw, K, idx, d2):
         s = 0
         for i in range(sw.shape[1]):
-            s += G.nearest_targets(sw[0, i], sw[1, i], sw[2, i], tw, L, np.inf, 50, idx, d2)
+            s += G.nearest_targets(sw[0, i], sw[1, i], sw[2, i], tw, L, np.inf, K, idx, d2)
         return s
 
-    run(sw, tw, idx, d2)
-    return lambda: run(sw, tw, idx, d2)
+    @njit(cache=True)
+    def cell(sw, tw, cells, K, idx, d2):
+        s = 0
+        for i in range(sw.shape[1]):
+            s += G.cell_nearest(sw[0, i], sw[1, i], sw[2, i], tw, L, np.inf, cells, K, idx, d2)
+        return s
+
+    idx = np.zeros(K, np.int64)
+    d2 = np.zeros(K)
+    brute(sw, tw, K, idx, d2)
+    cell(sw, tw, cells, K, idx, d2)
+    return lambda: brute(sw, tw, K, idx, d2), lambda: cell(sw, tw, cells, K, idx, d2)
 
 
 if __name__ == "__main__":

@@ -112,6 +112,72 @@ def test_nearest_targets_fewer_than_k_and_ties():
     assert cnt == 3 and list(idx[:3]) == [0, 1, 2]
 
 
+def _both_searches(s, tw, Lb, image_dz, K, per_cell):
+    cells = G.target_cells(tw.shape[1], Lb, per_cell=per_cell)
+    G.fill_target_cells(tw, Lb, cells)
+    idx, d2 = np.full(K, -7, np.int64), np.full(K, -7.0)
+    ref_idx, ref_d2 = np.full(K, -7, np.int64), np.full(K, -7.0)
+    cnt = G.cell_nearest(*s, tw, Lb, image_dz, cells, K, idx, d2)
+    ref = G.nearest_targets(*s, tw, Lb, image_dz, K, ref_idx, ref_d2)
+    return cells.n_per_axis, (cnt, idx[:cnt], d2[:cnt]), (ref, ref_idx[:ref], ref_d2[:ref])
+
+
+@pytest.mark.parametrize("image_dz", [np.inf, 0.3, 1.0])
+@pytest.mark.parametrize("per_cell", [0.5, 2.0, 40.0, 1e9])
+def test_cell_search_equals_brute_force(image_dz, per_cell):
+    """The cell-list search returns exactly the brute-force K nearest (indices and squared
+    distances bit for bit), for 1 to 17 cells per axis, odd and even, including targets on
+    cell faces and on the seam, swimmers outside the box, and fewer targets than K."""
+    rng = np.random.default_rng(11)
+    Lb = 3.0
+    seen_nb = set()
+    for M in (0, 1, 3, 40, 400, 2500):
+        tw = rng.uniform(0, Lb, (3, M))
+        if M >= 40:
+            # on cell faces of several subdivisions, on the seam, and at L itself
+            tw[0, :6] = [0.0, Lb, Lb / 2, Lb / 3, Lb / 4, np.nextafter(Lb, 0)]
+            tw[2, 6:12] = [0.0, Lb, Lb / 5, Lb / 6, Lb / 7, Lb / 8]
+            tw[:, 12:14] = tw[:, 10:12]  # duplicates: ties broken by index
+        for s in (
+            [0.0, 0.0, 0.0],
+            [Lb, Lb / 2, Lb / 4],
+            [1.5, 0.001, 2.999],
+            rng.uniform(0, Lb, 3),
+            rng.uniform(-20, 20, 3),
+            rng.uniform(-20, 20, 3),
+        ):
+            for K in (1, 7, 50):
+                nb, got, ref = _both_searches(s, tw, Lb, image_dz, K, per_cell)
+                seen_nb.add(nb)
+                assert got[0] == ref[0] == min(K, M)
+                assert np.array_equal(got[1], ref[1]) and np.array_equal(got[2], ref[2])
+    assert len(seen_nb) >= 2 or per_cell >= 1e9
+
+
+def test_cell_search_exact_ties_on_a_lattice():
+    """Targets on a dyadic lattice, swimmer on a lattice point: many exactly equal
+    distances, so the order among equals (lower index first) decides the K nearest."""
+    Lb = 4.0
+    g = np.arange(16) * 0.25
+    tw = np.stack([a.ravel() for a in np.meshgrid(g, g, g, indexing="ij")])
+    perm = np.random.default_rng(3).permutation(tw.shape[1])
+    tw = np.ascontiguousarray(tw[:, perm])
+    for per_cell in (1.0, 2.0, 8.0):
+        for s in ([1.5, 1.5, 1.5], [0.0, 3.75, 2.0], [1.625, 0.125, 3.875]):
+            for K in (1, 6, 7, 19, 50):
+                for image_dz in (np.inf, 0.5):
+                    _, got, ref = _both_searches(s, tw, Lb, image_dz, K, per_cell)
+                    assert np.array_equal(got[1], ref[1]) and np.array_equal(got[2], ref[2])
+                    ref_i, _ = _brute_nearest(np.array(s), tw, Lb, image_dz, K)
+                    assert list(got[1]) == ref_i
+
+
+def test_fill_target_cells_refuses_more_targets_than_room():
+    cells = G.target_cells(4, 1.0)
+    with pytest.raises(ValueError, match="more targets"):
+        G.fill_target_cells(np.zeros((3, 5)), 1.0, cells)
+
+
 # ---------------------------------------------------------------------------------------
 # interception
 # ---------------------------------------------------------------------------------------
@@ -259,6 +325,8 @@ def _decide(gp, x, ub, tw, tvb, tz=None, t=0.0, dt=0.1):
     aim = np.zeros(7)
     rec = np.zeros(4)
     K = max(1, gp.n_candidates)
+    cells = G.target_cells(M, gp.box_size)
+    G.fill_target_cells(tw, gp.box_size, cells)
     mode = G.decide(
         *x,
         np.zeros(3),
@@ -269,6 +337,7 @@ def _decide(gp, x, ub, tw, tvb, tz=None, t=0.0, dt=0.1):
         tvb,
         tvb,
         tz,
+        cells,
         0.0,
         dt,
         gp,

@@ -7,11 +7,15 @@ in :mod:`turbnav.swarm`; one code path for every formula):
 * :func:`separation` -- minimum-image separation ``R = x_target - x`` in a periodic box, then
   the paper's image rule: if ``R_z > image_dz`` the image one box below is used
   (``R_z - L_box``).
-* :func:`target_distances`, :func:`select_nearest`, :func:`nearest_targets` -- the nearest
-  and the ``K`` nearest targets under that metric, by brute force over all targets (ties:
-  lower target index first). Brute force honours the image rule exactly whatever the box;
-  ``benchmarks/bench_guided.py`` compares it with ``scipy.spatial.cKDTree`` at 1e3 and 1e4
-  targets (docs/results.md).
+* :func:`cell_nearest` -- the nearest and the ``K`` nearest targets under that metric
+  (ties: lower target index first), searched in a cell list of the targets
+  (:class:`TargetCells`, filled once per control time by :func:`fill_target_cells`): cells
+  are visited nearest first and the search stops when no unvisited cell can hold a closer
+  target. Every distance is computed with the brute-force formula, so the result equals
+  the brute-force search exactly, image rule included.
+* :func:`target_distances`, :func:`select_nearest`, :func:`nearest_targets` -- the same by
+  brute force over all targets: the test reference of :func:`cell_nearest` and the
+  baseline of ``benchmarks/bench_guided.py`` (which also times ``scipy.spatial.cKDTree``).
 * :func:`intercept` -- the interception time ``tau`` and aim height ``h`` of paper Eq. 8:
   ``|R' + w tau| = v_s tau`` with ``R' = R + h z_hat`` and ``w = vbar_target - ubar``, the
   smallest positive root of a quadratic in ``tau``, at the highest reachable ``h`` in
@@ -60,6 +64,10 @@ __all__ = [
     "target_distances",
     "select_nearest",
     "nearest_targets",
+    "TargetCells",
+    "target_cells",
+    "fill_target_cells",
+    "cell_nearest",
     "intercept",
     "smooth_update",
     "smooth_series",
@@ -232,6 +240,200 @@ def nearest_targets(sx, sy, sz, tw, L, image_dz, K, idx, d2):
     return select_nearest(dq, K, idx, d2)
 
 
+#: Cell list of target positions for :func:`cell_nearest` (build with :func:`target_cells`,
+#: fill per snapshot with :func:`fill_target_cells`). The box is cut into ``n_per_axis^3``
+#: cubic cells; ``start (n_cells + 1,)`` and ``items (M,)`` list the targets of cell ``c`` as
+#: ``items[start[c]:start[c + 1]]`` (``fill`` is scratch of the fill); ``offsets (3, n_cells)``
+#: are cell offsets, each cell of the periodic box once, ordered by ``loose_bound2``, a
+#: lower bound of the squared distance from any point of the home cell to any point of the
+#: offset cell (box units; lowered by a round-off margin).
+TargetCells = namedtuple(
+    "TargetCells", ["start", "items", "fill", "n_per_axis", "offsets", "loose_bound2"]
+)
+
+#: targets per cell of :func:`target_cells` (measured fastest for K = 1 and K = 50 at
+#: M = 1e3 and 1e4 in benchmarks/bench_guided.py)
+TARGETS_PER_CELL = 2.0
+
+
+def target_cells(
+    n_targets: int, box_size: float, per_cell: float = TARGETS_PER_CELL, capacity=None
+):
+    """An empty :class:`TargetCells` for ``n_targets`` targets (room for ``capacity``,
+    default ``n_targets``) in a periodic cube of side ``box_size``:
+    ``round((n_targets / per_cell)^(1/3))`` cells per axis (1 to 64)."""
+    n_targets = int(n_targets)
+    capacity = n_targets if capacity is None else int(capacity)
+    nb = int(min(64, max(1, round((max(n_targets, 1) / float(per_cell)) ** (1.0 / 3.0)))))
+    # offsets -floor((nb-1)/2) .. floor(nb/2): every cell once. Along an axis, a point of
+    # the cell at offset j is at least (|j| - 1) cells from the home cell, under the
+    # minimum image too, since |j| <= nb/2.
+    r = np.arange(-((nb - 1) // 2), nb // 2 + 1)
+    ox, oy, oz = (a.ravel() for a in np.meshgrid(r, r, r, indexing="ij"))
+    cells2 = sum(np.maximum(np.abs(o) - 1, 0) ** 2 for o in (ox, oy, oz))
+    order = np.argsort(cells2, kind="stable")
+    cell = float(box_size) / nb
+    bound = np.maximum(np.sqrt(cells2[order]) * cell - _CELL_MARGIN * float(box_size), 0.0)
+    return TargetCells(
+        start=np.zeros(nb**3 + 1, dtype=np.int64),
+        items=np.zeros(max(capacity, 1), dtype=np.int64),
+        fill=np.zeros(nb**3, dtype=np.int64),
+        n_per_axis=nb,
+        offsets=np.ascontiguousarray(np.stack([ox[order], oy[order], oz[order]]), np.int64),
+        loose_bound2=bound * bound,
+    )
+
+
+#: round-off margin of the cell bounds, in box units: far above the error of a wrapped
+#: coordinate or of a computed distance (~1e-15), far below any cell
+_CELL_MARGIN = 1e-9
+
+
+@njit(cache=True, inline="always")
+def _cell_index(x, cells_per_length, nb):
+    i = int(x * cells_per_length)
+    if i >= nb:
+        return nb - 1
+    if i < 0:
+        return 0
+    return i
+
+
+@njit(cache=True, inline="always")
+def _target_cell(tw, m, L, f, nb):
+    return (
+        _cell_index(wrap_coordinate(tw[0, m], L), f, nb) * nb
+        + _cell_index(wrap_coordinate(tw[1, m], L), f, nb)
+    ) * nb + _cell_index(wrap_coordinate(tw[2, m], L), f, nb)
+
+
+@njit(cache=True)
+def fill_target_cells(tw, L, cells):
+    """Sort the targets ``tw (3, M)`` (any finite coordinates; a target's cell is that of its
+    position wrapped into the box) into ``cells`` (counting sort; within a cell in index
+    order). ``M`` must not exceed ``cells.items.size``."""
+    start, items, fill, nb = cells.start, cells.items, cells.fill, cells.n_per_axis
+    if tw.shape[1] > items.shape[0]:
+        raise ValueError("fill_target_cells: more targets than the cell list has room for")
+    f = nb / L
+    start[:] = 0
+    for m in range(tw.shape[1]):
+        start[_target_cell(tw, m, L, f, nb) + 1] += 1
+    for c in range(nb * nb * nb):
+        start[c + 1] += start[c]
+        fill[c] = start[c]
+    for m in range(tw.shape[1]):
+        c = _target_cell(tw, m, L, f, nb)
+        items[fill[c]] = m
+        fill[c] += 1
+
+
+@njit(cache=True, inline="always")
+def _axis_gap(j, frac, nb):
+    """Cells between a point at fraction ``frac`` of its cell and the cell at offset ``j``
+    (minimum image; at ``j = nb/2`` the cell is as far one way as the other)."""
+    if j > 0:
+        gap = j - frac
+        if 2 * j == nb:
+            gap = min(gap, j - 1 + frac)
+        return gap
+    if j < 0:
+        return -j - 1 + frac
+    return 0.0
+
+
+@njit(cache=True, inline="always")
+def _wrap_cell(c, nb):
+    if c >= nb:
+        return c - nb
+    if c < 0:
+        return c + nb
+    return c
+
+
+@njit(cache=True)
+def cell_nearest(sx, sy, sz, tw, L, image_dz, cells, K, idx, d2):
+    """The ``K`` nearest targets of a swimmer at ``(sx, sy, sz)`` (any finite coordinates),
+    nearest first, equal distances lower index first, into ``idx[:count]`` with squared
+    distances in ``d2[:count]``; returns ``count = min(K, M)``.
+
+    Same metric, same floating-point distances and same result as :func:`nearest_targets`
+    (the brute-force reference). ``cells`` holds ``tw`` (:func:`fill_target_cells`). Cells
+    are visited in the order of their loose bound; once ``K`` are found, a cell whose exact
+    bound from the swimmer's position exceeds the ``K``-th distance is skipped, and the
+    search ends at the first loose bound beyond it. The image rule only lengthens a
+    separation, so the minimum-image bounds hold under it.
+    """
+    start, items, nb, offsets, loose = (
+        cells.start,
+        cells.items,
+        cells.n_per_axis,
+        cells.offsets,
+        cells.loose_bound2,
+    )
+    f = nb / L
+    cell2 = (L / nb) ** 2
+    margin = _CELL_MARGIN * L
+    inv_L = 1.0 / L
+    gx = wrap_coordinate(sx, L) * f
+    gy = wrap_coordinate(sy, L) * f
+    gz = wrap_coordinate(sz, L) * f
+    ix = _cell_index(gx, 1.0, nb)
+    iy = _cell_index(gy, 1.0, nb)
+    iz = _cell_index(gz, 1.0, nb)
+    fx = min(max(gx - ix, 0.0), 1.0)
+    fy = min(max(gy - iy, 0.0), 1.0)
+    fz = min(max(gz - iz, 0.0), 1.0)
+    cnt = 0
+    worst = math.inf
+    worst_m = -1
+    reach2 = math.inf
+    for o in range(offsets.shape[1]):
+        if loose[o] > reach2:
+            break
+        jx = offsets[0, o]
+        jy = offsets[1, o]
+        jz = offsets[2, o]
+        if cnt == K:
+            gx = _axis_gap(jx, fx, nb)
+            gy = _axis_gap(jy, fy, nb)
+            gz = _axis_gap(jz, fz, nb)
+            if (gx * gx + gy * gy + gz * gz) * cell2 > reach2:
+                continue
+        c = (_wrap_cell(ix + jx, nb) * nb + _wrap_cell(iy + jy, nb)) * nb + _wrap_cell(
+            iz + jz, nb
+        )
+        for p in range(start[c], start[c + 1]):
+            m = items[p]
+            dx = tw[0, m] - sx
+            dy = tw[1, m] - sy
+            dz = tw[2, m] - sz
+            dx -= L * math.floor(dx * inv_L + 0.5)
+            dy -= L * math.floor(dy * inv_L + 0.5)
+            dz -= L * math.floor(dz * inv_L + 0.5)
+            dz = dz - L if dz > image_dz else dz
+            q = dx * dx + dy * dy + dz * dz
+            if cnt == K and (q > worst or (q == worst and m > worst_m)):
+                continue
+            if cnt < K:
+                j = cnt
+                cnt += 1
+            else:
+                j = K - 1
+            while j > 0 and (d2[j - 1] > q or (d2[j - 1] == q and idx[j - 1] > m)):
+                d2[j] = d2[j - 1]
+                idx[j] = idx[j - 1]
+                j -= 1
+            d2[j] = q
+            idx[j] = m
+            if cnt == K:
+                worst = d2[K - 1]
+                worst_m = idx[K - 1]
+                reach = math.sqrt(worst) + margin
+                reach2 = reach * reach
+    return cnt
+
+
 @njit(cache=True)
 def _positive_root_fast(a, b, c):
     """The positive root of ``a tau^2 + 2 b tau + c = 0`` for ``a < 0 < c`` (the roots have
@@ -364,7 +566,26 @@ def _target_z_at(tz, m, t, t_origin, dt_ctrl):
 
 @njit(cache=True)
 def decide(
-    x, y, z, u, A, ub, t, tw, tv, tvb, tz, t_origin, dt_ctrl, gp, idx, d2, out_n, out_aim, out_rec
+    x,
+    y,
+    z,
+    u,
+    A,
+    ub,
+    t,
+    tw,
+    tv,
+    tvb,
+    tz,
+    cells,
+    t_origin,
+    dt_ctrl,
+    gp,
+    idx,
+    d2,
+    out_n,
+    out_aim,
+    out_rec,
 ):
     """Guided control of one swimmer at time ``t``; returns the mode code.
 
@@ -373,7 +594,8 @@ def decide(
     wrapped positions ``tw (3, M)``, sampled velocities ``tv (3, M)``, smoothed velocities
     ``tvb (3, M)`` of the targets that may be chosen (the swarm passes its current targets
     only); for ``gp.j_kind == J_PRECALC`` their unwrapped z paths ``tz (n_t, M)`` at
-    ``t_origin + k dt_ctrl``. Scratch ``idx`` (K,) int64, ``d2`` (K,) float64.
+    ``t_origin + k dt_ctrl``; ``cells``: the :class:`TargetCells` of ``tw``. Scratch ``idx``
+    (K,) int64, ``d2`` (K,) float64.
 
     Outputs: heading ``out_n`` (3,) (unit); ``out_aim`` (7,) the re-aim point (see
     :func:`turbnav.integrate.swimmer_interval`; ``out_aim[0] = 0`` for a held heading);
@@ -384,8 +606,9 @@ def decide(
     sx = wrap_coordinate(x, L)
     sy = wrap_coordinate(y, L)
     sz = wrap_coordinate(z, L)
-    dq = np.empty(tw.shape[1])
-    m_near, q_near = target_distances(sx, sy, sz, tw, L, gp.image_dz, dq)
+    m_near = -1
+    if cell_nearest(sx, sy, sz, tw, L, gp.image_dz, cells, 1, idx, d2) > 0:
+        m_near = idx[0]
     out_aim[0] = 0.0
     out_rec[0] = -1.0
     out_rec[1] = math.nan
@@ -416,7 +639,7 @@ def decide(
                 out_aim[6] = tv[2, m]
             return MODE_TRACK if rn < gp.r_track else MODE_INTERCEPT
         # interception (Eqs. 7-9 or 11): rank the K nearest
-        cnt = select_nearest(dq, gp.n_candidates, idx, d2)
+        cnt = cell_nearest(sx, sy, sz, tw, L, gp.image_dz, cells, gp.n_candidates, idx, d2)
         v_s = gp.v_s
         best_j = -math.inf
         best_c = -1
@@ -508,6 +731,7 @@ def advance_guided(
     aim,
     ubar,
     targets,
+    cells,
     gp,
     scratch_idx,
     scratch_d2,
@@ -521,7 +745,8 @@ def advance_guided(
     at k = 0), :func:`decide`, record row ``k - k0`` of ``rec``, and (when ``move``) advance
     one interval. ``targets = (tw, tv, tvb, tz)``: wrapped positions, sampled velocities and
     smoothed velocities ``(n_t, 3, M)``, and unwrapped z ``(n_t, M)`` of the precalculated
-    targets at the same control times. ``rec = (pos (n,3,N) f8, vel (n,3,N) f4, n (n,3,N) f4,
+    targets at the same control times; ``cells``: a :class:`TargetCells` for them, refilled
+    at every control time. ``rec = (pos (n,3,N) f8, vel (n,3,N) f4, n (n,3,N) f4,
     mode (n,N) i1, target (n,N) i4, R (n,N) f4, Rz/R (n,N) f4, tau (n,N) f4, ubar (n,3,N)
     f4)``. ``scratch_idx (N, K)`` int64, ``scratch_d2 (N, K)`` float64.
     """
@@ -535,6 +760,7 @@ def advance_guided(
         tw = tw_all[k]
         tv = tv_all[k]
         tvb = tvb_all[k]
+        fill_target_cells(tw, gp.box_size, cells)
         for i in prange(n):
             row = ctrl[i]
             sample_and_smooth(fb, pos, i, t_k, k, row, ubar, gp.alpha)
@@ -552,6 +778,7 @@ def advance_guided(
                 tv,
                 tvb,
                 tz,
+                cells,
                 t_origin,
                 dt_ctrl,
                 gp,
@@ -884,6 +1111,7 @@ def simulate_guided(
     ubar = np.zeros((3, n))
     sidx = np.zeros((n, K), dtype=np.int64)
     sd2 = np.zeros((n, K))
+    cells = target_cells(targets.n_targets, L)
     rec = _record_arrays(rf.n_ctrl + 1, n)
 
     def step(fb, k, m, move):
@@ -903,6 +1131,7 @@ def simulate_guided(
             aim,
             ubar,
             tgt,
+            cells,
             gp,
             sidx,
             sd2,

@@ -37,10 +37,12 @@ from .guidance import (
     _result,
     decide,
     drive_windows,
+    fill_target_cells,
     prepare_run,
     record_guided,
     sample_and_smooth,
     smooth_update,
+    target_cells,
     wrap_coordinate,
 )
 from .integrate import swimmer_interval
@@ -98,6 +100,7 @@ def advance_swarm(
     vbar,
     role,
     n_target,
+    cells,
     gp,
     scratch_idx,
     scratch_d2,
@@ -111,7 +114,8 @@ def advance_swarm(
     u at k = 0); (2) election of ``n_target`` targets (serial, stable); (3) targets take the
     baseline heading and update their smoothed velocity ``vbar (3, N)`` with ``u + v_s n``;
     (4) pursuers :func:`turbnav.guidance.decide` against the current targets only
-    (compacted; a pursuer is never a target, so it never chooses itself) and update
+    (compacted and sorted into ``cells``, a :class:`turbnav.guidance.TargetCells`; a
+    pursuer is never a target, so it never chooses itself) and update
     ``vbar``; (5) record row ``k - k0`` (``rec`` as in
     :func:`turbnav.guidance.advance_guided`, plus ``rec_role (n, N)`` int8) and, when
     ``move``, advance one interval. ``gp.j_kind`` must be ``J_SWARM``.
@@ -162,6 +166,7 @@ def advance_swarm(
         tw = ttw[:, :m]
         tv = ttv[:, :m]
         tvb = ttvb[:, :m]
+        fill_target_cells(tw, gp.box_size, cells)
         for i in prange(n):
             if role[i] == ROLE_PURSUER:
                 row = ctrl[i]
@@ -179,6 +184,7 @@ def advance_swarm(
                     tv,
                     tvb,
                     dummy_tz,
+                    cells,
                     t_origin,
                     dt_ctrl,
                     gp,
@@ -264,6 +270,7 @@ def simulate_swarm(
     role = np.zeros(n, dtype=np.int8)
     sidx = np.zeros((n, K), dtype=np.int64)
     sd2 = np.zeros((n, K))
+    cells = target_cells(n_target, float(flow.box_size), capacity=n)
     rec = _record_arrays(rf.n_ctrl + 1, n)
     rec_role = np.empty((rf.n_ctrl + 1, n), dtype=np.int8)
 
@@ -286,6 +293,7 @@ def simulate_swarm(
             vbar,
             role,
             n_target,
+            cells,
             gp,
             sidx,
             sd2,
