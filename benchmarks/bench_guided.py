@@ -3,9 +3,10 @@
 Prints per-swimmer-step costs (ns) measured in the same process on the same 64^3 gridded
 flow, as ratios to a local (surfing) step, for greedy and predictive control at
 N_target = 1e3 and 1e4, and for the swarm at N = 1e3 and 1e4; and the cost of finding the
-nearest and the 50 nearest of M targets per swimmer: the cell-list search the kernels use
-(``guidance.cell_nearest``, its fill per control time shown apart), the brute-force numba
-search it replaced (same result exactly, image rule included), and
+nearest and the 50 nearest of M targets per swimmer: the cell-list search
+(``guidance.cell_search``, its fill per control time shown apart), the brute-force numba
+search (same result exactly, image rule included; ``guidance.cell_nearest`` hands it the
+small-M cases where it is faster), and
 ``scipy.spatial.cKDTree(boxsize=L)`` (minimum image only: it cannot express the rule, so it
 is a lower bound for a tree-based search).
 
@@ -153,7 +154,7 @@ def main(argv=None):
 
     rng = np.random.default_rng(5)
     N = 1000
-    for M in (1000, 10000):
+    for M in (100, 300, 1000, 10000):
         sw = rng.uniform(0, L, (3, N))
         tw = rng.uniform(0, L, (3, M))
         cells = G.target_cells(M, L)
@@ -187,7 +188,7 @@ def _searches(sw, tw, cells, K):
     def cell(sw, tw, cells, K, idx, d2):
         s = 0
         for i in range(sw.shape[1]):
-            s += G.cell_nearest(sw[0, i], sw[1, i], sw[2, i], tw, L, np.inf, cells, K, idx, d2)
+            s += G.cell_search(sw[0, i], sw[1, i], sw[2, i], tw, L, np.inf, cells, K, idx, d2)
         return s
 
     idx = np.zeros(K, np.int64)

@@ -112,12 +112,13 @@ def test_nearest_targets_fewer_than_k_and_ties():
     assert cnt == 3 and list(idx[:3]) == [0, 1, 2]
 
 
-def _both_searches(s, tw, Lb, image_dz, K, per_cell):
+def _both_searches(s, tw, Lb, image_dz, K, per_cell, dispatch=False):
     cells = G.target_cells(tw.shape[1], Lb, per_cell=per_cell)
     G.fill_target_cells(tw, Lb, cells)
     idx, d2 = np.full(K, -7, np.int64), np.full(K, -7.0)
     ref_idx, ref_d2 = np.full(K, -7, np.int64), np.full(K, -7.0)
-    cnt = G.cell_nearest(*s, tw, Lb, image_dz, cells, K, idx, d2)
+    search = G.cell_nearest if dispatch else G.cell_search
+    cnt = search(*s, tw, Lb, image_dz, cells, K, idx, d2)
     ref = G.nearest_targets(*s, tw, Lb, image_dz, K, ref_idx, ref_d2)
     return cells.n_per_axis, (cnt, idx[:cnt], d2[:cnt]), (ref, ref_idx[:ref], ref_d2[:ref])
 
@@ -125,9 +126,10 @@ def _both_searches(s, tw, Lb, image_dz, K, per_cell):
 @pytest.mark.parametrize("image_dz", [np.inf, 0.3, 1.0])
 @pytest.mark.parametrize("per_cell", [0.5, 2.0, 40.0, 1e9])
 def test_cell_search_equals_brute_force(image_dz, per_cell):
-    """The cell-list search returns exactly the brute-force K nearest (indices and squared
-    distances bit for bit), for 1 to 17 cells per axis, odd and even, including targets on
-    cell faces and on the seam, swimmers outside the box, and fewer targets than K."""
+    """The cell-list search (alone, and behind the dispatch that hands few targets to brute
+    force) returns exactly the brute-force K nearest (indices and squared distances bit for
+    bit), for 1 to 17 cells per axis, odd and even, including targets on cell faces and on
+    the seam, swimmers outside the box, and fewer targets than K."""
     rng = np.random.default_rng(11)
     Lb = 3.0
     seen_nb = set()
@@ -147,10 +149,11 @@ def test_cell_search_equals_brute_force(image_dz, per_cell):
             rng.uniform(-20, 20, 3),
         ):
             for K in (1, 7, 50):
-                nb, got, ref = _both_searches(s, tw, Lb, image_dz, K, per_cell)
-                seen_nb.add(nb)
-                assert got[0] == ref[0] == min(K, M)
-                assert np.array_equal(got[1], ref[1]) and np.array_equal(got[2], ref[2])
+                for dispatch in (False, True):
+                    nb, got, ref = _both_searches(s, tw, Lb, image_dz, K, per_cell, dispatch)
+                    seen_nb.add(nb)
+                    assert got[0] == ref[0] == min(K, M)
+                    assert np.array_equal(got[1], ref[1]) and np.array_equal(got[2], ref[2])
     assert len(seen_nb) >= 2 or per_cell >= 1e9
 
 

@@ -68,6 +68,7 @@ __all__ = [
     "target_cells",
     "fill_target_cells",
     "cell_nearest",
+    "cell_search",
     "intercept",
     "smooth_update",
     "smooth_series",
@@ -284,6 +285,11 @@ def target_cells(
     )
 
 
+#: below these target counts :func:`cell_nearest` searches by brute force (measured
+#: crossovers at K = 1 and K = 50, benchmarks/bench_guided.py: M ~ 100 and M ~ 6 K)
+BRUTE_MAX_TARGETS = 100
+BRUTE_PER_CANDIDATE = 6
+
 #: round-off margin of the cell bounds, in box units: far above the error of a wrapped
 #: coordinate or of a computed distance (~1e-15), far below any cell
 _CELL_MARGIN = 1e-9
@@ -351,6 +357,11 @@ def _wrap_cell(c, nb):
     return c
 
 
+@njit(cache=True, inline="always")
+def _brute_is_faster(n_targets, K):
+    return n_targets <= max(BRUTE_MAX_TARGETS, BRUTE_PER_CANDIDATE * K)
+
+
 @njit(cache=True)
 def cell_nearest(sx, sy, sz, tw, L, image_dz, cells, K, idx, d2):
     """The ``K`` nearest targets of a swimmer at ``(sx, sy, sz)`` (any finite coordinates),
@@ -362,8 +373,18 @@ def cell_nearest(sx, sy, sz, tw, L, image_dz, cells, K, idx, d2):
     are visited in the order of their loose bound; once ``K`` are found, a cell whose exact
     bound from the swimmer's position exceeds the ``K``-th distance is skipped, and the
     search ends at the first loose bound beyond it. The image rule only lengthens a
-    separation, so the minimum-image bounds hold under it.
+    separation, so the minimum-image bounds hold under it. With few targets for ``K``
+    (``M <= max(BRUTE_MAX_TARGETS, BRUTE_PER_CANDIDATE K)``) the brute-force search is
+    faster and is used instead.
     """
+    if _brute_is_faster(tw.shape[1], K):
+        return nearest_targets(sx, sy, sz, tw, L, image_dz, K, idx, d2)
+    return cell_search(sx, sy, sz, tw, L, image_dz, cells, K, idx, d2)
+
+
+@njit(cache=True)
+def cell_search(sx, sy, sz, tw, L, image_dz, cells, K, idx, d2):
+    """The cell-list search of :func:`cell_nearest` whatever the number of targets."""
     start, items, nb, offsets, loose = (
         cells.start,
         cells.items,
@@ -606,8 +627,15 @@ def decide(
     sx = wrap_coordinate(x, L)
     sy = wrap_coordinate(y, L)
     sz = wrap_coordinate(z, L)
+    # the nearest target decides tracking; the K nearest are needed only when not tracking,
+    # except with few targets, where one brute-force pass gives both (its list is sorted)
     m_near = -1
-    if cell_nearest(sx, sy, sz, tw, L, gp.image_dz, cells, 1, idx, d2) > 0:
+    cnt = -1
+    if gp.strategy == PRED and _brute_is_faster(tw.shape[1], gp.n_candidates):
+        cnt = nearest_targets(sx, sy, sz, tw, L, gp.image_dz, gp.n_candidates, idx, d2)
+        if cnt > 0:
+            m_near = idx[0]
+    elif cell_nearest(sx, sy, sz, tw, L, gp.image_dz, cells, 1, idx, d2) > 0:
         m_near = idx[0]
     out_aim[0] = 0.0
     out_rec[0] = -1.0
@@ -639,7 +667,8 @@ def decide(
                 out_aim[6] = tv[2, m]
             return MODE_TRACK if rn < gp.r_track else MODE_INTERCEPT
         # interception (Eqs. 7-9 or 11): rank the K nearest
-        cnt = cell_nearest(sx, sy, sz, tw, L, gp.image_dz, cells, gp.n_candidates, idx, d2)
+        if cnt < 0:
+            cnt = cell_nearest(sx, sy, sz, tw, L, gp.image_dz, cells, gp.n_candidates, idx, d2)
         v_s = gp.v_s
         best_j = -math.inf
         best_c = -1
