@@ -1,0 +1,106 @@
+"""Benchmark: whole guided and swarm jobs of a finished workflow, against a local job.
+
+Runs, in one process, the guided runs (every variant and strategy of the config) and swarms
+(p_target 0.1, 0.5, 0.9) of one flow at a few speeds, each timed as a whole in-process run
+(the flow store, the workflow's own targets and optimum tables, the config's swimmer
+settings), next to a local run of the baseline strategy at the same speed timed in the same
+process. Prints wall times and the ratio guided (or swarm) / local. To compare two code
+versions, run it once per version (``PYTHONPATH=<checkout>/src``), alternating.
+
+    python benchmarks/bench_guided_jobs.py RESULTS_DIR [--flow dns64] [--config config/config.yaml]
+        [--guided-speeds 0.22 0.89 4] [--swarm-speeds 2 4]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import yaml
+
+from turbnav.runs import GuidedRunSpec, RunSpec, SwarmRunSpec, run_ensemble, run_guided, run_swarm
+from turbnav.store import StoreFlow, open_dataset
+from turbnav.tables import read_table
+
+
+def _timed(fn):
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser()
+    ap.add_argument("results", type=Path)
+    ap.add_argument("--flow", default="dns64")
+    ap.add_argument("--config", type=Path, default=Path("config/config.yaml"))
+    ap.add_argument("--guided-speeds", nargs="*", default=["0.22", "0.89", "4"])
+    ap.add_argument("--swarm-speeds", nargs="*", default=["2", "4"])
+    a = ap.parse_args(argv)
+    cfg = yaml.safe_load(a.config.read_text())
+    R = a.results
+    card = json.loads((R / "flow" / a.flow / "flow_card.json").read_text())
+    flow = StoreFlow(R / "flow" / a.flow / "store.zarr")
+    n = int(cfg["swimmers"]["n_swimmers"])
+    variants = cfg["guided"]["variants"]
+    warm = set()
+
+    def local_reference(tok):
+        opt = read_table(R / "local" / a.flow / f"vs{tok}" / "optimum.csv")
+        row = opt[opt["baseline"]].iloc[0]
+        spec = RunSpec(
+            strategy=str(row["strategy"]),
+            v_s=float(tok),
+            param=float(row["param_opt"]),
+            n_swimmers=n,
+        )
+        if "local" not in warm:
+            run_ensemble(flow, card, spec, progress=False)
+            warm.add("local")
+        return opt, _timed(lambda: run_ensemble(flow, card, spec, progress=False))
+
+    for tok in a.guided_speeds:
+        opt, t_loc = local_reference(tok)
+        targets = open_dataset(R / "targets" / a.flow / f"vs{tok}.zarr").load()
+        for variant, vp in variants.items():
+            for strategy in cfg["guided"]["strategies"]:
+                spec = GuidedRunSpec(
+                    strategy=strategy,
+                    v_s=float(tok),
+                    variant=variant,
+                    variant_params=vp,
+                    n_swimmers=n,
+                )
+                if strategy not in warm:
+                    run_guided(flow, card, spec, targets, opt, progress=False)
+                    warm.add(strategy)
+                t = _timed(lambda: run_guided(flow, card, spec, targets, opt, progress=False))
+                print(
+                    f"guided v_s {tok} u_rms {variant:9s} {strategy:6s}: {t:6.2f} s, local "
+                    f"{t_loc:5.2f} s, ratio {t / t_loc:.2f}",
+                    flush=True,
+                )
+    for tok in a.swarm_speeds:
+        opt, t_loc = local_reference(tok)
+        for p in (0.1, 0.5, 0.9):
+            spec = SwarmRunSpec(
+                v_s=float(tok),
+                p_target=p,
+                variant_params=variants[cfg["swarm"]["variant"]],
+                n_swimmers=n,
+            )
+            if "swarm" not in warm:
+                run_swarm(flow, card, spec, opt, progress=False)
+                warm.add("swarm")
+            t = _timed(lambda: run_swarm(flow, card, spec, opt, progress=False))
+            print(
+                f"swarm  v_s {tok} u_rms p_target {p:.1f}: {t:6.2f} s, local {t_loc:5.2f} s, "
+                f"ratio {t / t_loc:.2f}",
+                flush=True,
+            )
+
+
+if __name__ == "__main__":
+    main()
