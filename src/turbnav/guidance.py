@@ -627,16 +627,17 @@ def decide(
     sx = wrap_coordinate(x, L)
     sy = wrap_coordinate(y, L)
     sz = wrap_coordinate(z, L)
-    # the nearest target decides tracking; the K nearest are needed only when not tracking,
-    # except with few targets, where one brute-force pass gives both (its list is sorted)
+    # the nearest target decides tracking; the K nearest are needed only when not tracking.
+    # With few targets one brute-force distance pass serves both searches.
     m_near = -1
-    cnt = -1
-    if gp.strategy == PRED and _brute_is_faster(tw.shape[1], gp.n_candidates):
-        cnt = nearest_targets(sx, sy, sz, tw, L, gp.image_dz, gp.n_candidates, idx, d2)
-        if cnt > 0:
+    brute = _brute_is_faster(tw.shape[1], gp.n_candidates if gp.strategy == PRED else 1)
+    if brute:
+        dq = np.empty(tw.shape[1])
+        m_near, _ = target_distances(sx, sy, sz, tw, L, gp.image_dz, dq)
+    else:
+        dq = np.empty(0)
+        if cell_nearest(sx, sy, sz, tw, L, gp.image_dz, cells, 1, idx, d2) > 0:
             m_near = idx[0]
-    elif cell_nearest(sx, sy, sz, tw, L, gp.image_dz, cells, 1, idx, d2) > 0:
-        m_near = idx[0]
     out_aim[0] = 0.0
     out_rec[0] = -1.0
     out_rec[1] = math.nan
@@ -667,7 +668,9 @@ def decide(
                 out_aim[6] = tv[2, m]
             return MODE_TRACK if rn < gp.r_track else MODE_INTERCEPT
         # interception (Eqs. 7-9 or 11): rank the K nearest
-        if cnt < 0:
+        if brute:
+            cnt = select_nearest(dq, gp.n_candidates, idx, d2)
+        else:
             cnt = cell_nearest(sx, sy, sz, tw, L, gp.image_dz, cells, gp.n_candidates, idx, d2)
         v_s = gp.v_s
         best_j = -math.inf
