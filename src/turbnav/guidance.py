@@ -421,9 +421,7 @@ def cell_search(sx, sy, sz, tw, L, image_dz, cells, K, idx, d2):
             gz = _axis_gap(jz, fz, nb)
             if (gx * gx + gy * gy + gz * gz) * cell2 > reach2:
                 continue
-        c = (_wrap_cell(ix + jx, nb) * nb + _wrap_cell(iy + jy, nb)) * nb + _wrap_cell(
-            iz + jz, nb
-        )
+        c = (_wrap_cell(ix + jx, nb) * nb + _wrap_cell(iy + jy, nb)) * nb + _wrap_cell(iz + jz, nb)
         for p in range(start[c], start[c + 1]):
             m = items[p]
             dx = tw[0, m] - sx
