@@ -602,6 +602,25 @@ def test_guided_deterministic_across_threads(strategy):
         assert G.MODE_INTERCEPT in modes  # the test exercises interception
 
 
+@pytest.mark.parametrize("strategy", [G.GREEDY, G.PRED])
+def test_guided_run_equals_the_one_cell_search(strategy, monkeypatch):
+    """A whole guided run through the cell list (M = 700 targets, 7^3 cells: refilled at
+    every control time) records exactly what it records with a single cell, where the
+    search visits every target in index order like brute force."""
+    flow, tg, pos0, T, dt = _random_flow_setup(n=150, M=700, T=0.6)
+    kw = dict(T_E=0.5, baseline_code=S.SURF, baseline_param=0.3, substeps=2, t_start=0.0)
+    p = _params(r_track=0.12)
+    cells = G.simulate_guided(flow, pos0, 1.2, T, dt, tg, p, strategy, **kw)
+    one_cell = G.target_cells
+    monkeypatch.setattr(G, "target_cells", lambda M, L: one_cell(M, L, per_cell=1e9))
+    single = G.simulate_guided(flow, pos0, 1.2, T, dt, tg, p, strategy, **kw)
+    assert G.target_cells(700, L).n_per_axis == 1 and one_cell(700, L).n_per_axis == 7
+    for key in G.GUIDED_RECORD:
+        assert np.array_equal(cells[key], single[key], equal_nan=True), key
+    modes = set(np.unique(cells["mode"]))
+    assert G.MODE_TRACK in modes and G.MODE_INTERCEPT in modes
+
+
 def test_guided_run_stops_on_a_non_finite_flow_sample():
     from turbnav.fields import GridFlow
     from turbnav.integrate import NonFiniteFlowError

@@ -96,6 +96,25 @@ def test_pursuers_choose_current_targets_within_the_horizon():
     assert np.any(role[1:] != role[:-1])
 
 
+def test_swarm_equals_the_one_cell_search(monkeypatch):
+    """A swarm whose 400 current targets go through the cell list (refilled at every control
+    time) records exactly what it records with a single cell (brute-force order)."""
+    import turbnav.swarm as swarm_module
+
+    flow, pos0, params = _setup(n=800)
+    cells = W.simulate_swarm(flow, pos0, 1.0, 1.5, 0.05, params, p_target=0.5, T_p=1.0, **KW)
+    one_cell = swarm_module.target_cells
+    monkeypatch.setattr(
+        swarm_module, "target_cells", lambda M, L, capacity: one_cell(M, L, 1e9, capacity)
+    )
+    single = W.simulate_swarm(flow, pos0, 1.0, 1.5, 0.05, params, p_target=0.5, T_p=1.0, **KW)
+    assert one_cell(400, L).n_per_axis == 6
+    for key, value in cells.items():
+        if isinstance(value, np.ndarray):
+            assert np.array_equal(value, single[key], equal_nan=True), key
+    assert MODE_INTERCEPT in set(np.unique(cells["mode"]))
+
+
 def test_swarm_deterministic_across_threads():
     import numba
 
