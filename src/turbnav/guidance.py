@@ -11,8 +11,9 @@ in :mod:`turbnav.swarm`; one code path for every formula):
   (ties: lower target index first), searched in a cell list of the targets
   (:class:`TargetCells`, filled once per control time by :func:`fill_target_cells`): cells
   are visited nearest first and the search stops when no unvisited cell can hold a closer
-  target. Every distance is computed with the brute-force formula, so the result equals
-  the brute-force search exactly, image rule included.
+  target (brute force instead below about max(100, 6 K) targets, where it is faster). Every
+  distance is computed with the brute-force formula, so the result equals the brute-force
+  search exactly, image rule included.
 * :func:`target_distances`, :func:`select_nearest`, :func:`nearest_targets` -- the same by
   brute force over all targets: the test reference of :func:`cell_nearest` and the
   baseline of ``benchmarks/bench_guided.py`` (which also times ``scipy.spatial.cKDTree``).
@@ -416,10 +417,10 @@ def cell_search(sx, sy, sz, tw, L, image_dz, cells, K, idx, d2):
         jy = offsets[1, o]
         jz = offsets[2, o]
         if cnt == K:
-            gx = _axis_gap(jx, fx, nb)
-            gy = _axis_gap(jy, fy, nb)
-            gz = _axis_gap(jz, fz, nb)
-            if (gx * gx + gy * gy + gz * gz) * cell2 > reach2:
+            ax = _axis_gap(jx, fx, nb)
+            ay = _axis_gap(jy, fy, nb)
+            az = _axis_gap(jz, fz, nb)
+            if (ax * ax + ay * ay + az * az) * cell2 > reach2:
                 continue
         c = (_wrap_cell(ix + jx, nb) * nb + _wrap_cell(iy + jy, nb)) * nb + _wrap_cell(iz + jz, nb)
         for p in range(start[c], start[c + 1]):
