@@ -166,28 +166,53 @@ def separation(sx, sy, sz, tx, ty, tz, L, image_dz):
     return dx, dy, dz
 
 
+@njit(cache=True, inline="always")
+def _separation2(tw, m, sx, sy, sz, L, inv_L, image_dz):
+    """Squared separation from the swimmer to target ``m`` under the metric of
+    :func:`separation`, branch-free minimum image (a rounding, not comparisons: the sign of
+    a raw difference is random, and mispredicted branches cost more than the arithmetic)."""
+    dx = tw[0, m] - sx
+    dy = tw[1, m] - sy
+    dz = tw[2, m] - sz
+    dx -= L * math.floor(dx * inv_L + 0.5)
+    dy -= L * math.floor(dy * inv_L + 0.5)
+    dz -= L * math.floor(dz * inv_L + 0.5)
+    dz = dz - L if dz > image_dz else dz
+    return dx * dx + dy * dy + dz * dz
+
+
+@njit(cache=True, inline="always")
+def _insert_nearest(idx, d2, cnt, K, q, m):
+    """Insert ``(q, m)`` into the list ``idx[:cnt], d2[:cnt]`` sorted by distance, then index
+    (dropping the last entry when the list already holds ``K``); returns the new count. The
+    caller has checked that ``(q, m)`` belongs in the list."""
+    if cnt < K:
+        j = cnt
+        cnt += 1
+    else:
+        j = K - 1
+    while j > 0 and (d2[j - 1] > q or (d2[j - 1] == q and idx[j - 1] > m)):
+        d2[j] = d2[j - 1]
+        idx[j] = idx[j - 1]
+        j -= 1
+    d2[j] = q
+    idx[j] = m
+    return cnt
+
+
 @njit(cache=True)
 def target_distances(sx, sy, sz, tw, L, image_dz, dq):
     """Squared distances ``dq (M,)`` from the swimmer to every target under the metric of
     :func:`separation`; returns ``(index, squared distance)`` of the nearest (lowest index
     among equals).
 
-    ``tw (3, M)``: target positions (any finite coordinates). Branch-free minimum image (a
-    rounding, not comparisons): the sign of a raw difference is random, and mispredicted
-    branches cost more than the arithmetic.
+    ``tw (3, M)``: target positions (any finite coordinates).
     """
     inv_L = 1.0 / L
     best = math.inf
     m_best = -1
     for m in range(tw.shape[1]):
-        dx = tw[0, m] - sx
-        dy = tw[1, m] - sy
-        dz = tw[2, m] - sz
-        dx -= L * math.floor(dx * inv_L + 0.5)
-        dy -= L * math.floor(dy * inv_L + 0.5)
-        dz -= L * math.floor(dz * inv_L + 0.5)
-        dz = dz - L if dz > image_dz else dz
-        q = dx * dx + dy * dy + dz * dz
+        q = _separation2(tw, m, sx, sy, sz, L, inv_L, image_dz)
         dq[m] = q
         if q < best:
             best = q
@@ -211,17 +236,7 @@ def select_nearest(dq, K, idx, d2):
         q = dq[m]
         if q >= worst:
             continue
-        if cnt < K:
-            j = cnt
-            cnt += 1
-        else:
-            j = K - 1
-        while j > 0 and d2[j - 1] > q:
-            d2[j] = d2[j - 1]
-            idx[j] = idx[j - 1]
-            j -= 1
-        d2[j] = q
-        idx[j] = m
+        cnt = _insert_nearest(idx, d2, cnt, K, q, m)
         if cnt == K:
             worst = d2[K - 1]
     return cnt
@@ -425,27 +440,10 @@ def cell_search(sx, sy, sz, tw, L, image_dz, cells, K, idx, d2):
         c = (_wrap_cell(ix + jx, nb) * nb + _wrap_cell(iy + jy, nb)) * nb + _wrap_cell(iz + jz, nb)
         for p in range(start[c], start[c + 1]):
             m = items[p]
-            dx = tw[0, m] - sx
-            dy = tw[1, m] - sy
-            dz = tw[2, m] - sz
-            dx -= L * math.floor(dx * inv_L + 0.5)
-            dy -= L * math.floor(dy * inv_L + 0.5)
-            dz -= L * math.floor(dz * inv_L + 0.5)
-            dz = dz - L if dz > image_dz else dz
-            q = dx * dx + dy * dy + dz * dz
+            q = _separation2(tw, m, sx, sy, sz, L, inv_L, image_dz)
             if cnt == K and (q > worst or (q == worst and m > worst_m)):
                 continue
-            if cnt < K:
-                j = cnt
-                cnt += 1
-            else:
-                j = K - 1
-            while j > 0 and (d2[j - 1] > q or (d2[j - 1] == q and idx[j - 1] > m)):
-                d2[j] = d2[j - 1]
-                idx[j] = idx[j - 1]
-                j -= 1
-            d2[j] = q
-            idx[j] = m
+            cnt = _insert_nearest(idx, d2, cnt, K, q, m)
             if cnt == K:
                 worst = d2[K - 1]
                 worst_m = idx[K - 1]
@@ -630,13 +628,11 @@ def decide(
     # With few targets one brute-force distance pass serves both searches.
     m_near = -1
     brute = _brute_is_faster(tw.shape[1], gp.n_candidates if gp.strategy == PRED else 1)
+    dq = np.empty(tw.shape[1] if brute else 0)
     if brute:
-        dq = np.empty(tw.shape[1])
         m_near, _ = target_distances(sx, sy, sz, tw, L, gp.image_dz, dq)
-    else:
-        dq = np.empty(0)
-        if cell_nearest(sx, sy, sz, tw, L, gp.image_dz, cells, 1, idx, d2) > 0:
-            m_near = idx[0]
+    elif cell_search(sx, sy, sz, tw, L, gp.image_dz, cells, 1, idx, d2) > 0:
+        m_near = idx[0]
     out_aim[0] = 0.0
     out_rec[0] = -1.0
     out_rec[1] = math.nan
@@ -670,7 +666,7 @@ def decide(
         if brute:
             cnt = select_nearest(dq, gp.n_candidates, idx, d2)
         else:
-            cnt = cell_nearest(sx, sy, sz, tw, L, gp.image_dz, cells, gp.n_candidates, idx, d2)
+            cnt = cell_search(sx, sy, sz, tw, L, gp.image_dz, cells, gp.n_candidates, idx, d2)
         v_s = gp.v_s
         best_j = -math.inf
         best_c = -1
