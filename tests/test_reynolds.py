@@ -272,6 +272,11 @@ def test_figure_reynolds_writes_files_and_plots_the_data(tmp_path):
     np.testing.assert_allclose(
         gy, [np.mean([e[1] for e in exp[:3]]), np.mean([e[1] for e in exp[3:]])]
     )
+    # each group mean carries its group's name, at its own point
+    names = {t.get_text(): t.xy for t in ax_c.texts if t.get_text() in set(per_flow.group)}
+    assert sorted(names) == sorted(set(per_flow.group))
+    for (x, y), gname in zip(zip(gx, gy), sorted(set(per_flow.group))):
+        assert names[gname] == pytest.approx((x, y))
     assert ax_c.get_xscale() == "log" and ax_c.get_yscale() == "log"
     assert "flow-to-flow SD" in fig._suptitle.get_text()
     import matplotlib.pyplot as plt

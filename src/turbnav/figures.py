@@ -909,6 +909,17 @@ def figure_reynolds(
             capsize=3,
             label="group mean (bar: flow-to-flow SD)",
         )[0].set_gid("group_mean")
+        # control groups (other forcing, other resolution) share Re_lambda with the ladder's
+        # groups: name every mean so that they can be told apart
+        for gname, re_g, m_g in zip(grp["group"], grp["Re_lambda"], grp["mean"]):
+            ax.annotate(
+                str(gname),
+                (float(re_g), float(m_g)),
+                xytext=(5, 3),
+                textcoords="offset points",
+                fontsize=6,
+                color="tab:red",
+            )
         if len(grp):
             re0, m0 = float(grp["Re_lambda"].iloc[0]), float(grp["mean"].iloc[0])
             re_line = np.array([re0, JHTDB_FLOW["Re_lambda"]])
