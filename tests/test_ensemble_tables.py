@@ -127,3 +127,18 @@ def test_ratio_table_and_summary_against_hand_computation():
     md = summary_markdown(t)
     assert f"| paper | 0.5 | - | {0.9 + 2 * np.mean(list(shifts.values())):.3f} +- " in md
     assert f"{vals.mean():.3f} +- {vals.std(ddof=1) / 3**0.5:.3f} [{vals.std(ddof=1):.3f}] |" in md
+
+
+def test_summary_of_a_one_flow_group_gives_the_within_flow_se():
+    from turbnav.ensemble_tables import summary_markdown
+
+    t = ensemble_tables({"a": _flow(0, 0.1)})
+    md = summary_markdown(t)
+    assert "nan" not in md
+    best = t["best"]
+    r = best[(best.strategy == "surf") & (best.estimator == "max_over_grid")].iloc[0]
+    assert r.n_flows == 1 and np.isnan(r.sd_flows)
+    assert f"{r['mean']:.3f} +- {r.mean_se_within:.3f} (1 flow: SE over swimmers)" in md
+    # a ratio has no SE over swimmers: the value alone
+    q = t["ratios"].iloc[0]
+    assert f"| {q['mean']:.3f} (1 flow) |" in md

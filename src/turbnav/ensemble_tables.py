@@ -194,6 +194,13 @@ def _speed_order(token: str) -> tuple:
 
 
 def _cell(r) -> str:
+    """``mean +- SE of the mean [flow-to-flow SD]``; a group of one flow has neither, so its
+    cell gives the SE over that flow's swimmers, marked as such (or none, for a ratio)."""
+    if r.get("n_flows", 2) < 2:
+        se = r.get("mean_se_within", np.nan)
+        if np.isfinite(se):
+            return f"{r['mean']:.3f} +- {se:.3f} (1 flow: SE over swimmers)"
+        return f"{r['mean']:.3f} (1 flow)"
     return f"{r['mean']:.3f} +- {r['se_mean']:.3f} [{r['sd_flows']:.3f}]"
 
 
