@@ -789,7 +789,8 @@ def figure_reynolds(
     (a) gain/u_eta = <chi_z> u_rms/u_eta vs v_s/u_eta per flow, coloured by Re_lambda, with
     the Re_lambda = 418 JHTDB points; (b) <chi_z> vs v_s/u_rms with the paper's ~0.1 band
     (0.05-0.15 shaded); (c) <chi_z> at speed ``speed_c`` vs Re_lambda (log-log): flows
-    (gid ``per_flow``) and group means (gid ``group_mean``, at the group's mean Re_lambda),
+    (gid ``per_flow``) and group means (gid ``group_mean``, at the group's mean Re_lambda,
+    each named),
     guide lines of slope 0 and -1/2 through the lowest-Re group mean, and the paper's point;
     (d) <chi_z> at ``speed_c`` vs column strength, one marker per group. Per-flow bars: SE
     over swimmers of that flow; group-mean bars: flow-to-flow SD. Writes ``out_pdf`` and
