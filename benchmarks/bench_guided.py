@@ -4,8 +4,8 @@ Prints per-swimmer-step costs (ns) measured in the same process on the same 64^3
 flow, as ratios to a local (surfing) step, for greedy and predictive control at
 N_target = 1e3 and 1e4, and for the swarm at N = 1e3 and 1e4; and the cost of finding the
 nearest and the 50 nearest of M targets per swimmer: the cell-list search
-(``guidance.cell_search``, its fill per control time shown apart), the brute-force numba
-search (same result exactly, image rule included; ``guidance.cell_nearest`` hands it the
+(``targetsearch.cell_search``, its fill per control time shown apart), the brute-force numba
+search (same result exactly, image rule included; ``targetsearch.cell_nearest`` hands it the
 small-M cases where it is faster), and
 ``scipy.spatial.cKDTree(boxsize=L)`` (minimum image only: it cannot express the rule, so it
 is a lower bound for a tree-based search).
@@ -24,6 +24,7 @@ import numpy as np
 from turbnav import guidance as G
 from turbnav import strategies as S
 from turbnav import swarm as W
+from turbnav import targetsearch as TS
 from turbnav._numba import set_threads
 from turbnav.analytic import random_modes, sample_on_grid
 from turbnav.fields import GridFlow
@@ -157,8 +158,8 @@ def main(argv=None):
     for M in (100, 300, 1000, 10000):
         sw = rng.uniform(0, L, (3, N))
         tw = rng.uniform(0, L, (3, M))
-        cells = G.target_cells(M, L)
-        t_fill = _best(lambda: G.fill_target_cells(tw, L, cells), 3)
+        cells = TS.target_cells(M, L)
+        t_fill = _best(lambda: TS.fill_target_cells(tw, L, cells), 3)
         tree_build = _best(lambda: cKDTree(tw.T, boxsize=L), 3)
         tree = cKDTree(tw.T, boxsize=L)
         for K in (1, 50):
@@ -181,14 +182,14 @@ def _searches(sw, tw, cells, K):
     def brute(sw, tw, K, idx, d2):
         s = 0
         for i in range(sw.shape[1]):
-            s += G.nearest_targets(sw[0, i], sw[1, i], sw[2, i], tw, L, np.inf, K, idx, d2)
+            s += TS.nearest_targets(sw[0, i], sw[1, i], sw[2, i], tw, L, np.inf, K, idx, d2)
         return s
 
     @njit(cache=True)
     def cell(sw, tw, cells, K, idx, d2):
         s = 0
         for i in range(sw.shape[1]):
-            s += G.cell_search(sw[0, i], sw[1, i], sw[2, i], tw, L, np.inf, cells, K, idx, d2)
+            s += TS.cell_search(sw[0, i], sw[1, i], sw[2, i], tw, L, np.inf, cells, K, idx, d2)
         return s
 
     idx = np.zeros(K, np.int64)

@@ -5,180 +5,14 @@ import math
 import numpy as np
 import pytest
 
+from periodic_reference import brute_separation
+
 from turbnav import guidance as G
+from turbnav import targetsearch as TS
 from turbnav import strategies as S
 from turbnav.fields import ModeFlow
 
 L = 2 * np.pi
-
-
-# ---------------------------------------------------------------------------------------
-# minimum image and the image rule
-# ---------------------------------------------------------------------------------------
-
-
-def _brute_separation(s, t, L, image_dz):
-    """All images within two boxes; the minimum-image one per component, then the rule."""
-    d = np.asarray(t, float) - np.asarray(s, float)
-    best = np.empty(3)
-    for c in range(3):
-        # every image within a few boxes of the nearest integer number of boxes
-        cands = d[c] + L * (np.arange(-3, 4) - np.round(d[c] / L))
-        best[c] = cands[np.argmin(np.abs(cands))]
-    if best[2] > image_dz:
-        best[2] -= L
-    return best
-
-
-def test_separation_rule_fires_in_a_large_box():
-    # box of 300 "eta" (eta = 1): the rule (100 eta) can fire
-    Lb = 300.0
-    s = (10.0, 10.0, 10.0)
-    # target 120 above: minimum image R_z = +120 > 100 -> image below: 120 - 300 = -180
-    r = G.separation(*s, 10.0, 10.0, 130.0, Lb, 100.0)
-    assert r == pytest.approx((0.0, 0.0, -180.0))
-    # 80 above: kept
-    assert G.separation(*s, 10.0, 10.0, 90.0, Lb, 100.0) == pytest.approx((0, 0, 80.0))
-    # across the periodic seam: target at z = 290 is 20 below (minimum image), kept
-    assert G.separation(*s, 10.0, 10.0, 290.0, Lb, 100.0) == pytest.approx((0, 0, -20.0))
-    # unwrapped inputs many boxes away give the same separation
-    assert G.separation(
-        10.0 + 3 * Lb, 10.0, 10.0 - 5 * Lb, 10.0, 10.0 + 7 * Lb, 90.0, Lb, 100.0
-    ) == pytest.approx((0.0, 0.0, 80.0))
-
-
-def test_separation_rule_cannot_fire_in_a_small_box():
-    # box of 98 eta: minimum-image |R_z| <= 49 < 100, so the rule never changes anything
-    rng = np.random.default_rng(0)
-    Lb = 98.0
-    for _ in range(200):
-        s, t = rng.uniform(-300, 300, 3), rng.uniform(-300, 300, 3)
-        r = np.array(G.separation(*s, *t, Lb, 100.0))
-        r_min = np.array(G.separation(*s, *t, Lb, np.inf))
-        assert np.array_equal(r, r_min)
-        assert np.allclose(r, _brute_separation(s, t, Lb, np.inf), atol=1e-9)
-
-
-def test_separation_matches_brute_force_with_the_rule():
-    rng = np.random.default_rng(1)
-    Lb = 10.0
-    for _ in range(500):
-        s, t = rng.uniform(-30, 30, 3), rng.uniform(-30, 30, 3)
-        dz = rng.uniform(0.0, 5.0)
-        assert np.allclose(G.separation(*s, *t, Lb, dz), _brute_separation(s, t, Lb, dz), atol=1e-9)
-
-
-def _brute_nearest(s, targets, L, image_dz, K):
-    d2 = []
-    for m in range(targets.shape[1]):
-        r = _brute_separation(s, targets[:, m], L, image_dz)
-        d2.append((float(r @ r), m))
-    d2.sort()
-    return [m for _, m in d2[:K]], [q for q, _ in d2[:K]]
-
-
-@pytest.mark.parametrize("image_dz", [np.inf, 0.3, 1.0])
-def test_nearest_targets_equal_brute_force(image_dz):
-    rng = np.random.default_rng(2)
-    Lb = 3.0
-    M, K = 400, 50
-    tw = rng.uniform(0, Lb, (3, M))
-    # a few targets right across the periodic seam from the swimmer
-    tw[:, :5] = np.array(
-        [[2.99, 0.01, 1.5, 1.5, 0.02], [1.5, 1.5, 2.995, 0.005, 2.98], [1.5, 1.5, 1.5, 1.5, 0.01]]
-    )
-    idx = np.zeros(K, np.int64)
-    d2 = np.zeros(K)
-    for s in (
-        [0.005, 1.5, 1.5],
-        [1.5, 0.001, 1.5],
-        [2.999, 2.999, 0.0],
-        rng.uniform(0, Lb, 3),
-        rng.uniform(-20, 20, 3),
-    ):
-        cnt = G.nearest_targets(*s, tw, Lb, image_dz, K, idx, d2)
-        ref_i, ref_d = _brute_nearest(np.array(s), tw, Lb, image_dz, K)
-        assert cnt == K
-        assert list(idx[:cnt]) == ref_i
-        assert np.allclose(d2[:cnt], ref_d, rtol=1e-12, atol=1e-12)
-
-
-def test_nearest_targets_fewer_than_k_and_ties():
-    tw = np.array([[1.0, 1.0, 2.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
-    idx = np.zeros(5, np.int64)
-    d2 = np.zeros(5)
-    cnt = G.nearest_targets(0.0, 0.0, 0.0, tw, 10.0, np.inf, 5, idx, d2)
-    # two at equal distance: lower index first
-    assert cnt == 3 and list(idx[:3]) == [0, 1, 2]
-
-
-def _both_searches(s, tw, Lb, image_dz, K, per_cell, dispatch=False):
-    cells = G.target_cells(tw.shape[1], Lb, per_cell=per_cell)
-    G.fill_target_cells(tw, Lb, cells)
-    idx, d2 = np.full(K, -7, np.int64), np.full(K, -7.0)
-    ref_idx, ref_d2 = np.full(K, -7, np.int64), np.full(K, -7.0)
-    search = G.cell_nearest if dispatch else G.cell_search
-    cnt = search(*s, tw, Lb, image_dz, cells, K, idx, d2)
-    ref = G.nearest_targets(*s, tw, Lb, image_dz, K, ref_idx, ref_d2)
-    return cells.n_per_axis, (cnt, idx[:cnt], d2[:cnt]), (ref, ref_idx[:ref], ref_d2[:ref])
-
-
-@pytest.mark.parametrize("image_dz", [np.inf, 0.3, 1.0])
-@pytest.mark.parametrize("per_cell", [0.5, 2.0, 40.0, 1e9])
-def test_cell_search_equals_brute_force(image_dz, per_cell):
-    """The cell-list search (alone, and behind the dispatch that hands few targets to brute
-    force) returns exactly the brute-force K nearest (indices and squared distances bit for
-    bit), for 1 to 17 cells per axis, odd and even, including targets on cell faces and on
-    the seam, swimmers outside the box, and fewer targets than K."""
-    rng = np.random.default_rng(11)
-    Lb = 3.0
-    seen_nb = set()
-    for M in (0, 1, 3, 40, 400, 2500):
-        tw = rng.uniform(0, Lb, (3, M))
-        if M >= 40:
-            # on cell faces of several subdivisions, on the seam, and at L itself
-            tw[0, :6] = [0.0, Lb, Lb / 2, Lb / 3, Lb / 4, np.nextafter(Lb, 0)]
-            tw[2, 6:12] = [0.0, Lb, Lb / 5, Lb / 6, Lb / 7, Lb / 8]
-            tw[:, 12:14] = tw[:, 10:12]  # duplicates: ties broken by index
-        for s in (
-            [0.0, 0.0, 0.0],
-            [Lb, Lb / 2, Lb / 4],
-            [1.5, 0.001, 2.999],
-            rng.uniform(0, Lb, 3),
-            rng.uniform(-20, 20, 3),
-            rng.uniform(-20, 20, 3),
-        ):
-            for K in (1, 7, 50):
-                for dispatch in (False, True):
-                    nb, got, ref = _both_searches(s, tw, Lb, image_dz, K, per_cell, dispatch)
-                    seen_nb.add(nb)
-                    assert got[0] == ref[0] == min(K, M)
-                    assert np.array_equal(got[1], ref[1]) and np.array_equal(got[2], ref[2])
-    assert len(seen_nb) >= 2 or per_cell >= 1e9
-
-
-def test_cell_search_exact_ties_on_a_lattice():
-    """Targets on a dyadic lattice, swimmer on a lattice point: many exactly equal
-    distances, so the order among equals (lower index first) decides the K nearest."""
-    Lb = 4.0
-    g = np.arange(16) * 0.25
-    tw = np.stack([a.ravel() for a in np.meshgrid(g, g, g, indexing="ij")])
-    perm = np.random.default_rng(3).permutation(tw.shape[1])
-    tw = np.ascontiguousarray(tw[:, perm])
-    for per_cell in (1.0, 2.0, 8.0):
-        for s in ([1.5, 1.5, 1.5], [0.0, 3.75, 2.0], [1.625, 0.125, 3.875]):
-            for K in (1, 6, 7, 19, 50):
-                for image_dz in (np.inf, 0.5):
-                    _, got, ref = _both_searches(s, tw, Lb, image_dz, K, per_cell)
-                    assert np.array_equal(got[1], ref[1]) and np.array_equal(got[2], ref[2])
-                    ref_i, _ = _brute_nearest(np.array(s), tw, Lb, image_dz, K)
-                    assert list(got[1]) == ref_i
-
-
-def test_fill_target_cells_refuses_more_targets_than_room():
-    cells = G.target_cells(4, 1.0)
-    with pytest.raises(ValueError, match="more targets"):
-        G.fill_target_cells(np.zeros((3, 5)), 1.0, cells)
 
 
 # ---------------------------------------------------------------------------------------
@@ -328,8 +162,8 @@ def _decide(gp, x, ub, tw, tvb, tz=None, t=0.0, dt=0.1):
     aim = np.zeros(7)
     rec = np.zeros(4)
     K = max(1, gp.n_candidates)
-    cells = G.target_cells(M, gp.box_size)
-    G.fill_target_cells(tw, gp.box_size, cells)
+    cells = TS.target_cells(M, gp.box_size)
+    TS.fill_target_cells(tw, gp.box_size, cells)
     mode = G.decide(
         *x,
         np.zeros(3),
@@ -341,6 +175,9 @@ def _decide(gp, x, ub, tw, tvb, tz=None, t=0.0, dt=0.1):
         tvb,
         tz,
         cells,
+        TS.no_neighbour_lists(1),
+        0,
+        0,
         0.0,
         dt,
         gp,
@@ -575,7 +412,7 @@ def test_stored_greedy_headings_are_recomputable():
     for k in range(pos.shape[0]):
         for i in range(pos.shape[2]):
             s = pos[k, :, i]
-            rs = [_brute_separation(s, tg.pos[k, :, m], L, np.inf) for m in range(tg.n_targets)]
+            rs = [brute_separation(s, tg.pos[k, :, m], L, np.inf) for m in range(tg.n_targets)]
             d = [np.linalg.norm(r) for r in rs]
             m = int(np.argmin(d))
             assert tgt[k, i] == m
@@ -619,6 +456,26 @@ def test_guided_run_equals_the_one_cell_search(strategy, monkeypatch):
         assert np.array_equal(cells[key], single[key], equal_nan=True), key
     modes = set(np.unique(cells["mode"]))
     assert G.MODE_TRACK in modes and G.MODE_INTERCEPT in modes
+
+
+@pytest.mark.parametrize("image_dz", [math.inf, 0.4])
+def test_predictive_run_with_neighbour_lists_equals_the_cell_search(image_dz):
+    """The neighbour lists change nothing: a predictive run (M = 700 targets, so past the
+    brute-force size; image rule on and off) records exactly what it records with every
+    search made in the cell list, while most of its K-nearest searches came from a list."""
+    import dataclasses
+
+    flow, tg, pos0, T, dt = _random_flow_setup(n=150, M=700, T=0.6)
+    kw = dict(T_E=0.5, baseline_code=S.SURF, baseline_param=0.3, substeps=2, t_start=0.0)
+    p = dataclasses.replace(_params(r_track=0.05), image_dz=image_dz)
+    on = G.simulate_guided(flow, pos0, 0.6, T, dt, tg, p, G.PRED, **kw)
+    off = G.simulate_guided(flow, pos0, 0.6, T, dt, tg, p, G.PRED, neighbour_lists_on=False, **kw)
+    for key in G.GUIDED_RECORD:
+        assert np.array_equal(on[key], off[key], equal_nan=True), key
+    assert off["search"] == {"list_uses": 0, "list_builds": 0}
+    assert on["search"]["list_uses"] > on["search"]["list_builds"] > 0
+    modes = set(np.unique(on["mode"]))
+    assert G.MODE_INTERCEPT in modes and G.MODE_BASELINE in modes
 
 
 def test_guided_run_stops_on_a_non_finite_flow_sample():

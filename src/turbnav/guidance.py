@@ -4,19 +4,11 @@ interception of precalculated high-performing trajectories.
 Building blocks (``@njit``, no allocation, used by the guided driver here and by the swarm
 in :mod:`turbnav.swarm`; one code path for every formula):
 
-* :func:`separation` -- minimum-image separation ``R = x_target - x`` in a periodic box, then
-  the paper's image rule: if ``R_z > image_dz`` the image one box below is used
-  (``R_z - L_box``).
-* :func:`cell_nearest` -- the nearest and the ``K`` nearest targets under that metric
-  (ties: lower target index first), searched in a cell list of the targets
-  (:class:`TargetCells`, filled once per control time by :func:`fill_target_cells`): cells
-  are visited nearest first and the search stops when no unvisited cell can hold a closer
-  target (brute force instead below about max(100, 6 K) targets, where it is faster). Every
-  distance is computed with the brute-force formula, so the result equals the brute-force
-  search exactly, image rule included.
-* :func:`target_distances`, :func:`select_nearest`, :func:`nearest_targets` -- the same by
-  brute force over all targets: the test reference of :func:`cell_nearest` and the
-  baseline of ``benchmarks/bench_guided.py`` (which also times ``scipy.spatial.cKDTree``).
+* :mod:`turbnav.targetsearch` -- the separation ``R = x_target - x`` in the periodic box
+  under the paper's image rule (if ``R_z > image_dz`` the image one box below is used), and
+  the nearest and the ``K`` nearest targets under that metric: brute force, a cell list of
+  the targets, and per-swimmer neighbour lists for the predictive controller; all return
+  the brute-force result bit for bit.
 * :func:`intercept` -- the interception time ``tau`` and aim height ``h`` of paper Eq. 8:
   ``|R' + w tau| = v_s tau`` with ``R' = R + h z_hat`` and ``w = vbar_target - ubar``, the
   smallest positive root of a quadratic in ``tau``, at the highest reachable ``h`` in
@@ -45,6 +37,25 @@ from numba import njit, prange
 from . import strategies as _strat
 from .fields import eval_point
 from .integrate import swimmer_interval
+from .targetsearch import (
+    _before,
+    _brute_is_faster,
+    cell_search,
+    count_list_use,
+    fill_target_cells,
+    list_distances,
+    list_limit,
+    list_search,
+    list_select,
+    neighbour_lists,
+    no_neighbour_lists,
+    select_nearest,
+    separation,
+    target_cells,
+    target_distances,
+    target_drift,
+    wrap_coordinate,
+)
 
 __all__ = [
     "GREEDY",
@@ -61,15 +72,6 @@ __all__ = [
     "KernelParams",
     "GuidedParams",
     "TargetPaths",
-    "separation",
-    "target_distances",
-    "select_nearest",
-    "nearest_targets",
-    "TargetCells",
-    "target_cells",
-    "fill_target_cells",
-    "cell_nearest",
-    "cell_search",
     "intercept",
     "smooth_update",
     "smooth_series",
@@ -129,327 +131,6 @@ KernelParams = namedtuple(
 # ----------------------------------------------------------------------------------------
 # kernel-level building blocks
 # ----------------------------------------------------------------------------------------
-
-
-@njit(cache=True, inline="always")
-def _wrap_delta(d, L, half):
-    """Minimum image of a difference of two coordinates that both lie in [0, L]."""
-    if d > half:
-        return d - L
-    if d < -half:
-        return d + L
-    return d
-
-
-@njit(cache=True)
-def wrap_coordinate(x, L):
-    """``x`` mapped into ``[0, L)`` (``L`` itself for tiny negative x is harmless here)."""
-    return x - L * math.floor(x / L)
-
-
-@njit(cache=True)
-def separation(sx, sy, sz, tx, ty, tz, L, image_dz):
-    """``R = x_target - x`` (minimum image per component, then the image rule).
-
-    Arguments are any finite coordinates (unwrapped is fine). If the minimum-image ``R_z``
-    exceeds ``image_dz`` the image one box below is used: ``R_z - L``. With
-    ``image_dz >= L/2`` the rule never fires.
-    """
-    dx = tx - sx
-    dy = ty - sy
-    dz = tz - sz
-    dx -= L * math.floor(dx / L + 0.5)
-    dy -= L * math.floor(dy / L + 0.5)
-    dz -= L * math.floor(dz / L + 0.5)
-    if dz > image_dz:
-        dz -= L
-    return dx, dy, dz
-
-
-@njit(cache=True, inline="always")
-def _separation2(tw, m, sx, sy, sz, L, inv_L, image_dz):
-    """Squared separation from the swimmer to target ``m`` under the metric of
-    :func:`separation`, branch-free minimum image (a rounding, not comparisons: the sign of
-    a raw difference is random, and mispredicted branches cost more than the arithmetic)."""
-    dx = tw[0, m] - sx
-    dy = tw[1, m] - sy
-    dz = tw[2, m] - sz
-    dx -= L * math.floor(dx * inv_L + 0.5)
-    dy -= L * math.floor(dy * inv_L + 0.5)
-    dz -= L * math.floor(dz * inv_L + 0.5)
-    dz = dz - L if dz > image_dz else dz
-    return dx * dx + dy * dy + dz * dz
-
-
-@njit(cache=True, inline="always")
-def _insert_nearest(idx, d2, cnt, K, q, m):
-    """Insert ``(q, m)`` into the list ``idx[:cnt], d2[:cnt]`` sorted by distance, then index
-    (dropping the last entry when the list already holds ``K``); returns the new count. The
-    caller has checked that ``(q, m)`` belongs in the list."""
-    if cnt < K:
-        j = cnt
-        cnt += 1
-    else:
-        j = K - 1
-    while j > 0 and (d2[j - 1] > q or (d2[j - 1] == q and idx[j - 1] > m)):
-        d2[j] = d2[j - 1]
-        idx[j] = idx[j - 1]
-        j -= 1
-    d2[j] = q
-    idx[j] = m
-    return cnt
-
-
-@njit(cache=True)
-def target_distances(sx, sy, sz, tw, L, image_dz, dq):
-    """Squared distances ``dq (M,)`` from the swimmer to every target under the metric of
-    :func:`separation`; returns ``(index, squared distance)`` of the nearest (lowest index
-    among equals).
-
-    ``tw (3, M)``: target positions (any finite coordinates).
-    """
-    inv_L = 1.0 / L
-    best = math.inf
-    m_best = -1
-    for m in range(tw.shape[1]):
-        q = _separation2(tw, m, sx, sy, sz, L, inv_L, image_dz)
-        dq[m] = q
-        if q < best:
-            best = q
-            m_best = m
-    return m_best, best
-
-
-@njit(cache=True)
-def select_nearest(dq, K, idx, d2):
-    """The ``K`` smallest of ``dq`` (nearest first; equal values: lower index first) into
-    ``idx[:count]``, ``d2[:count]``; returns ``count = min(K, M)``.
-
-    One pass in index order with a sorted list of the best ``K`` so far (insertion; a value
-    not below the current K-th is rejected with one comparison). Measured against a binary
-    heap, an introselect (``np.partition``) and a histogram preselection: the fastest or
-    within noise at M = 1e3 (benchmarks/bench_guided.py, docs/results.md).
-    """
-    cnt = 0
-    worst = math.inf
-    for m in range(dq.shape[0]):
-        q = dq[m]
-        if q >= worst:
-            continue
-        cnt = _insert_nearest(idx, d2, cnt, K, q, m)
-        if cnt == K:
-            worst = d2[K - 1]
-    return cnt
-
-
-@njit(cache=True)
-def nearest_targets(sx, sy, sz, tw, L, image_dz, K, idx, d2):
-    """Indices of the ``K`` nearest targets, nearest first (ties: lower index first), under
-    the metric of :func:`separation`; squared distances in ``d2``. Returns the count."""
-    dq = np.empty(tw.shape[1])
-    m, q = target_distances(sx, sy, sz, tw, L, image_dz, dq)
-    if K == 1:
-        if m < 0:
-            return 0
-        idx[0] = m
-        d2[0] = q
-        return 1
-    return select_nearest(dq, K, idx, d2)
-
-
-#: Cell list of target positions for :func:`cell_nearest` (build with :func:`target_cells`,
-#: fill per snapshot with :func:`fill_target_cells`). The box is cut into ``n_per_axis^3``
-#: cubic cells; ``start (n_cells + 1,)`` and ``items (M,)`` list the targets of cell ``c`` as
-#: ``items[start[c]:start[c + 1]]`` (``fill`` is scratch of the fill); ``offsets (3, n_cells)``
-#: are cell offsets, each cell of the periodic box once, ordered by ``loose_bound2``, a
-#: lower bound of the squared distance from any point of the home cell to any point of the
-#: offset cell (box units; lowered by a round-off margin).
-TargetCells = namedtuple(
-    "TargetCells", ["start", "items", "fill", "n_per_axis", "offsets", "loose_bound2"]
-)
-
-#: targets per cell of :func:`target_cells` (measured fastest for K = 1 and K = 50 at
-#: M = 1e3 and 1e4 in benchmarks/bench_guided.py)
-TARGETS_PER_CELL = 2.0
-
-
-def target_cells(
-    n_targets: int, box_size: float, per_cell: float = TARGETS_PER_CELL, capacity=None
-):
-    """An empty :class:`TargetCells` for ``n_targets`` targets (room for ``capacity``,
-    default ``n_targets``) in a periodic cube of side ``box_size``:
-    ``round((n_targets / per_cell)^(1/3))`` cells per axis (1 to 64)."""
-    n_targets = int(n_targets)
-    capacity = n_targets if capacity is None else int(capacity)
-    nb = int(min(64, max(1, round((max(n_targets, 1) / float(per_cell)) ** (1.0 / 3.0)))))
-    # offsets -floor((nb-1)/2) .. floor(nb/2): every cell once. Along an axis, a point of
-    # the cell at offset j is at least (|j| - 1) cells from the home cell, under the
-    # minimum image too, since |j| <= nb/2.
-    r = np.arange(-((nb - 1) // 2), nb // 2 + 1)
-    ox, oy, oz = (a.ravel() for a in np.meshgrid(r, r, r, indexing="ij"))
-    cells2 = sum(np.maximum(np.abs(o) - 1, 0) ** 2 for o in (ox, oy, oz))
-    order = np.argsort(cells2, kind="stable")
-    cell = float(box_size) / nb
-    bound = np.maximum(np.sqrt(cells2[order]) * cell - _CELL_MARGIN * float(box_size), 0.0)
-    return TargetCells(
-        start=np.zeros(nb**3 + 1, dtype=np.int64),
-        items=np.zeros(max(capacity, 1), dtype=np.int64),
-        fill=np.zeros(nb**3, dtype=np.int64),
-        n_per_axis=nb,
-        offsets=np.ascontiguousarray(np.stack([ox[order], oy[order], oz[order]]), np.int64),
-        loose_bound2=bound * bound,
-    )
-
-
-#: below these target counts :func:`cell_nearest` searches by brute force (measured
-#: crossovers at K = 1 and K = 50, benchmarks/bench_guided.py: M ~ 100 and M ~ 6 K)
-BRUTE_MAX_TARGETS = 100
-BRUTE_PER_CANDIDATE = 6
-
-#: round-off margin of the cell bounds, in box units: far above the error of a wrapped
-#: coordinate or of a computed distance (~1e-15), far below any cell
-_CELL_MARGIN = 1e-9
-
-
-@njit(cache=True, inline="always")
-def _cell_index(x, cells_per_length, nb):
-    i = int(x * cells_per_length)
-    if i >= nb:
-        return nb - 1
-    if i < 0:
-        return 0
-    return i
-
-
-@njit(cache=True, inline="always")
-def _target_cell(tw, m, L, f, nb):
-    return (
-        _cell_index(wrap_coordinate(tw[0, m], L), f, nb) * nb
-        + _cell_index(wrap_coordinate(tw[1, m], L), f, nb)
-    ) * nb + _cell_index(wrap_coordinate(tw[2, m], L), f, nb)
-
-
-@njit(cache=True)
-def fill_target_cells(tw, L, cells):
-    """Sort the targets ``tw (3, M)`` (any finite coordinates; a target's cell is that of its
-    position wrapped into the box) into ``cells`` (counting sort; within a cell in index
-    order). ``M`` must not exceed ``cells.items.size``."""
-    start, items, fill, nb = cells.start, cells.items, cells.fill, cells.n_per_axis
-    if tw.shape[1] > items.shape[0]:
-        raise ValueError("fill_target_cells: more targets than the cell list has room for")
-    f = nb / L
-    start[:] = 0
-    for m in range(tw.shape[1]):
-        start[_target_cell(tw, m, L, f, nb) + 1] += 1
-    for c in range(nb * nb * nb):
-        start[c + 1] += start[c]
-        fill[c] = start[c]
-    for m in range(tw.shape[1]):
-        c = _target_cell(tw, m, L, f, nb)
-        items[fill[c]] = m
-        fill[c] += 1
-
-
-@njit(cache=True, inline="always")
-def _axis_gap(j, frac, nb):
-    """Cells between a point at fraction ``frac`` of its cell and the cell at offset ``j``
-    (minimum image; at ``j = nb/2`` the cell is as far one way as the other)."""
-    if j > 0:
-        gap = j - frac
-        if 2 * j == nb:
-            gap = min(gap, j - 1 + frac)
-        return gap
-    if j < 0:
-        return -j - 1 + frac
-    return 0.0
-
-
-@njit(cache=True, inline="always")
-def _wrap_cell(c, nb):
-    if c >= nb:
-        return c - nb
-    if c < 0:
-        return c + nb
-    return c
-
-
-@njit(cache=True, inline="always")
-def _brute_is_faster(n_targets, K):
-    return n_targets <= max(BRUTE_MAX_TARGETS, BRUTE_PER_CANDIDATE * K)
-
-
-@njit(cache=True)
-def cell_nearest(sx, sy, sz, tw, L, image_dz, cells, K, idx, d2):
-    """The ``K`` nearest targets of a swimmer at ``(sx, sy, sz)`` (any finite coordinates),
-    nearest first, equal distances lower index first, into ``idx[:count]`` with squared
-    distances in ``d2[:count]``; returns ``count = min(K, M)``.
-
-    Same metric, same floating-point distances and same result as :func:`nearest_targets`
-    (the brute-force reference). ``cells`` holds ``tw`` (:func:`fill_target_cells`). Cells
-    are visited in the order of their loose bound; once ``K`` are found, a cell whose exact
-    bound from the swimmer's position exceeds the ``K``-th distance is skipped, and the
-    search ends at the first loose bound beyond it. The image rule only lengthens a
-    separation, so the minimum-image bounds hold under it. With few targets for ``K``
-    (``M <= max(BRUTE_MAX_TARGETS, BRUTE_PER_CANDIDATE K)``) the brute-force search is
-    faster and is used instead.
-    """
-    if _brute_is_faster(tw.shape[1], K):
-        return nearest_targets(sx, sy, sz, tw, L, image_dz, K, idx, d2)
-    return cell_search(sx, sy, sz, tw, L, image_dz, cells, K, idx, d2)
-
-
-@njit(cache=True)
-def cell_search(sx, sy, sz, tw, L, image_dz, cells, K, idx, d2):
-    """The cell-list search of :func:`cell_nearest` whatever the number of targets."""
-    start, items, nb, offsets, loose = (
-        cells.start,
-        cells.items,
-        cells.n_per_axis,
-        cells.offsets,
-        cells.loose_bound2,
-    )
-    f = nb / L
-    cell2 = (L / nb) ** 2
-    margin = _CELL_MARGIN * L
-    inv_L = 1.0 / L
-    gx = wrap_coordinate(sx, L) * f
-    gy = wrap_coordinate(sy, L) * f
-    gz = wrap_coordinate(sz, L) * f
-    ix = _cell_index(gx, 1.0, nb)
-    iy = _cell_index(gy, 1.0, nb)
-    iz = _cell_index(gz, 1.0, nb)
-    fx = min(max(gx - ix, 0.0), 1.0)
-    fy = min(max(gy - iy, 0.0), 1.0)
-    fz = min(max(gz - iz, 0.0), 1.0)
-    cnt = 0
-    worst = math.inf
-    worst_m = -1
-    reach2 = math.inf
-    for o in range(offsets.shape[1]):
-        if loose[o] > reach2:
-            break
-        jx = offsets[0, o]
-        jy = offsets[1, o]
-        jz = offsets[2, o]
-        if cnt == K:
-            ax = _axis_gap(jx, fx, nb)
-            ay = _axis_gap(jy, fy, nb)
-            az = _axis_gap(jz, fz, nb)
-            if (ax * ax + ay * ay + az * az) * cell2 > reach2:
-                continue
-        c = (_wrap_cell(ix + jx, nb) * nb + _wrap_cell(iy + jy, nb)) * nb + _wrap_cell(iz + jz, nb)
-        for p in range(start[c], start[c + 1]):
-            m = items[p]
-            q = _separation2(tw, m, sx, sy, sz, L, inv_L, image_dz)
-            if cnt == K and (q > worst or (q == worst and m > worst_m)):
-                continue
-            cnt = _insert_nearest(idx, d2, cnt, K, q, m)
-            if cnt == K:
-                worst = d2[K - 1]
-                worst_m = idx[K - 1]
-                reach = math.sqrt(worst) + margin
-                reach2 = reach * reach
-    return cnt
 
 
 @njit(cache=True)
@@ -596,6 +277,9 @@ def decide(
     tvb,
     tz,
     cells,
+    lists,
+    i,
+    k,
     t_origin,
     dt_ctrl,
     gp,
@@ -612,8 +296,10 @@ def decide(
     wrapped positions ``tw (3, M)``, sampled velocities ``tv (3, M)``, smoothed velocities
     ``tvb (3, M)`` of the targets that may be chosen (the swarm passes its current targets
     only); for ``gp.j_kind == J_PRECALC`` their unwrapped z paths ``tz (n_t, M)`` at
-    ``t_origin + k dt_ctrl``; ``cells``: the :class:`TargetCells` of ``tw``. Scratch ``idx``
-    (K,) int64, ``d2`` (K,) float64.
+    ``t_origin + k dt_ctrl``; ``cells``: the :class:`TargetCells` of ``tw``; ``lists``: the
+    :class:`turbnav.targetsearch.NeighbourLists` of the swimmers (capacity 0 for none),
+    this swimmer's index ``i`` in them and the control index ``k`` of ``t``. Scratch
+    ``idx`` (K,) int64, ``d2`` (K,) float64.
 
     Outputs: heading ``out_n`` (3,) (unit); ``out_aim`` (7,) the re-aim point (see
     :func:`turbnav.integrate.swimmer_interval`; ``out_aim[0] = 0`` for a held heading);
@@ -626,13 +312,25 @@ def decide(
     sz = wrap_coordinate(z, L)
     # the nearest target decides tracking; the K nearest are needed only when not tracking.
     # With few targets one brute-force distance pass serves both searches.
+    # A valid neighbour list answers both searches: its limit bounds every non-member.
     m_near = -1
-    brute = _brute_is_faster(tw.shape[1], gp.n_candidates if gp.strategy == PRED else 1)
+    K = gp.n_candidates
+    brute = _brute_is_faster(tw.shape[1], K if gp.strategy == PRED else 1)
     dq = np.empty(tw.shape[1] if brute else 0)
+    limit = -1.0
+    if not brute and gp.strategy == PRED:
+        limit = list_limit(lists, i, k, x, y, z, L)
     if brute:
         m_near, _ = target_distances(sx, sy, sz, tw, L, gp.image_dz, dq)
-    elif cell_search(sx, sy, sz, tw, L, gp.image_dz, cells, 1, idx, d2) > 0:
-        m_near = idx[0]
+    else:
+        if limit > 0.0:
+            m_near, q_near = list_distances(lists, i, sx, sy, sz, tw, L, gp.image_dz)
+            if not (q_near <= limit * limit):
+                limit = -1.0
+        if limit <= 0.0:
+            m_near = -1
+            if cell_search(sx, sy, sz, tw, L, gp.image_dz, cells, 1, idx, d2) > 0:
+                m_near = idx[0]
     out_aim[0] = 0.0
     out_rec[0] = -1.0
     out_rec[1] = math.nan
@@ -664,9 +362,20 @@ def decide(
             return MODE_TRACK if rn < gp.r_track else MODE_INTERCEPT
         # interception (Eqs. 7-9 or 11): rank the K nearest
         if brute:
-            cnt = select_nearest(dq, gp.n_candidates, idx, d2)
+            cnt = select_nearest(dq, K, idx, d2)
         else:
-            cnt = cell_search(sx, sy, sz, tw, L, gp.image_dz, cells, gp.n_candidates, idx, d2)
+            # the K nearest in any order (ties in J go to the nearer candidate below)
+            cnt = -1
+            if limit > 0.0:
+                cnt = list_select(lists, i, K, idx, d2)
+                if cnt < K or not (d2[K - 1] <= limit * limit):
+                    cnt = -1
+                else:
+                    count_list_use(lists, i)
+            if cnt < 0:
+                cnt = list_search(
+                    lists, i, k, x, y, z, sx, sy, sz, tw, L, gp.image_dz, cells, K, idx, d2
+                )
         v_s = gp.v_s
         best_j = -math.inf
         best_c = -1
@@ -695,7 +404,9 @@ def decide(
                 if tau > gp.T_p:
                     continue
                 J = (ub[2] + v_s * nz) * tau + tvb[2, m] * (gp.T_p - tau)
-            if J > best_j:
+            if J > best_j or (
+                J == best_j and best_c >= 0 and _before(d2[c], m, d2[best_c], idx[best_c])
+            ):
                 best_j = J
                 best_c = c
                 best_tau = tau
@@ -759,6 +470,7 @@ def advance_guided(
     ubar,
     targets,
     cells,
+    lists,
     gp,
     scratch_idx,
     scratch_d2,
@@ -773,7 +485,8 @@ def advance_guided(
     one interval. ``targets = (tw, tv, tvb, tz)``: wrapped positions, sampled velocities and
     smoothed velocities ``(n_t, 3, M)``, and unwrapped z ``(n_t, M)`` of the precalculated
     targets at the same control times; ``cells``: a :class:`TargetCells` for them, refilled
-    at every control time. ``rec = (pos (n,3,N) f8, vel (n,3,N) f4, n (n,3,N) f4,
+    at every control time; ``lists``: the swimmers'
+    :class:`turbnav.targetsearch.NeighbourLists` (drift from the same paths). ``rec = (pos (n,3,N) f8, vel (n,3,N) f4, n (n,3,N) f4,
     mode (n,N) i1, target (n,N) i4, R (n,N) f4, Rz/R (n,N) f4, tau (n,N) f4, ubar (n,3,N)
     f4)``. ``scratch_idx (N, K)`` int64, ``scratch_d2 (N, K)`` float64.
     """
@@ -806,6 +519,9 @@ def advance_guided(
                 tvb,
                 tz,
                 cells,
+                lists,
+                i,
+                k,
                 t_origin,
                 dt_ctrl,
                 gp,
@@ -1106,6 +822,7 @@ def simulate_guided(
     t_start=None,
     threads=None,
     progress=None,
+    neighbour_lists_on: bool = True,
 ):
     """Integrate guided swimmers (greedy or predictive) against precalculated targets.
 
@@ -1115,7 +832,11 @@ def simulate_guided(
     whole control intervals as in :func:`turbnav.integrate.simulate`; the targets must be
     sampled at exactly those control times (checked). Returns a dict with ``times`` and the
     record arrays named in :data:`GUIDED_RECORD` (one row per control time, the final time
-    included), plus ``T``, ``dt_ctrl``, ``v_s``, ``n_ctrl``.
+    included), plus ``T``, ``dt_ctrl``, ``v_s``, ``n_ctrl``, and ``search``: how many
+    K-nearest searches the predictive controller answered from its neighbour lists
+    (``list_uses``) and how many lists it built (``list_builds``).
+    ``neighbour_lists_on=False`` searches the cell list every time (same results bit for
+    bit; the reference of the tests).
     """
     from .integrate import SCRATCH_COLS
 
@@ -1139,6 +860,10 @@ def simulate_guided(
     sidx = np.zeros((n, K), dtype=np.int64)
     sd2 = np.zeros((n, K))
     cells = target_cells(targets.n_targets, L)
+    if neighbour_lists_on and strategy == PRED:
+        lists = neighbour_lists(n, K, target_drift(targets.pos))
+    else:
+        lists = no_neighbour_lists(n)
     rec = _record_arrays(rf.n_ctrl + 1, n)
 
     def step(fb, k, m, move):
@@ -1159,6 +884,7 @@ def simulate_guided(
             ubar,
             tgt,
             cells,
+            lists,
             gp,
             sidx,
             sd2,
@@ -1167,7 +893,12 @@ def simulate_guided(
         )
 
     drive_windows(flow, rf, step, rec, threads=threads, progress=progress)
-    return _result(rec, rf, substeps, sampling)
+    out = _result(rec, rf, substeps, sampling)
+    out["search"] = {
+        "list_uses": int(lists.uses.sum()),
+        "list_builds": int(lists.builds.sum()),
+    }
+    return out
 
 
 def _result(rec, rf: RunFrame, substeps: int, sampling: str) -> dict:

@@ -37,15 +37,13 @@ from .guidance import (
     _result,
     decide,
     drive_windows,
-    fill_target_cells,
     prepare_run,
     record_guided,
     sample_and_smooth,
     smooth_update,
-    target_cells,
-    wrap_coordinate,
 )
 from .integrate import swimmer_interval
+from .targetsearch import fill_target_cells, no_neighbour_lists, target_cells, wrap_coordinate
 
 __all__ = [
     "ROLE_PURSUER",
@@ -101,6 +99,7 @@ def advance_swarm(
     role,
     n_target,
     cells,
+    lists,
     gp,
     scratch_idx,
     scratch_d2,
@@ -114,9 +113,9 @@ def advance_swarm(
     u at k = 0); (2) election of ``n_target`` targets (serial, stable); (3) targets take the
     baseline heading and update their smoothed velocity ``vbar (3, N)`` with ``u + v_s n``;
     (4) pursuers :func:`turbnav.guidance.decide` against the current targets only
-    (compacted and sorted into ``cells``, a :class:`turbnav.guidance.TargetCells`; a
-    pursuer is never a target, so it never chooses itself) and update
-    ``vbar``; (5) record row ``k - k0`` (``rec`` as in
+    (compacted and sorted into ``cells``, a :class:`turbnav.targetsearch.TargetCells`; a
+    pursuer is never a target, so it never chooses itself; ``lists``: neighbour lists of
+    capacity 0, since the target set changes) and update ``vbar``; (5) record row ``k - k0`` (``rec`` as in
     :func:`turbnav.guidance.advance_guided`, plus ``rec_role (n, N)`` int8) and, when
     ``move``, advance one interval. ``gp.j_kind`` must be ``J_SWARM``.
     """
@@ -185,6 +184,9 @@ def advance_swarm(
                     tvb,
                     dummy_tz,
                     cells,
+                    lists,
+                    i,
+                    k,
                     t_origin,
                     dt_ctrl,
                     gp,
@@ -271,6 +273,7 @@ def simulate_swarm(
     sidx = np.zeros((n, K), dtype=np.int64)
     sd2 = np.zeros((n, K))
     cells = target_cells(n_target, float(flow.box_size), capacity=n)
+    lists = no_neighbour_lists(n)
     rec = _record_arrays(rf.n_ctrl + 1, n)
     rec_role = np.empty((rf.n_ctrl + 1, n), dtype=np.int8)
 
@@ -294,6 +297,7 @@ def simulate_swarm(
             role,
             n_target,
             cells,
+            lists,
             gp,
             sidx,
             sd2,
