@@ -2,7 +2,8 @@
 
 Prints per-swimmer-step costs (ns) measured in the same process on the same 64^3 gridded
 flow, as ratios to a local (surfing) step, for greedy and predictive control at
-N_target = 1e3 and 1e4, and for the swarm at N = 1e3 and 1e4; and the cost of finding the
+N_target = 1e3 and 1e4 (predictive also without its neighbour lists, every search in the
+cell list), and for the swarm at N = 1e3 and 1e4; and the cost of finding the
 nearest and the 50 nearest of M targets per swimmer: the cell-list search
 (``targetsearch.cell_search``, its fill per control time shown apart), the brute-force numba
 search (same result exactly, image rule included; ``targetsearch.cell_nearest`` hands it the
@@ -116,7 +117,11 @@ def main(argv=None):
             for M in (1000, 10000):
                 tg = _targets(M, times)
                 for name, p in params.items():
-                    for strat, label in ((G.GREEDY, "greedy"), (G.PRED, "pred")):
+                    for strat, label, lists_on in (
+                        (G.GREEDY, "greedy", True),
+                        (G.PRED, "pred", True),
+                        (G.PRED, "pred, no lists", False),
+                    ):
                         G.simulate_guided(
                             flow,
                             pos0[:, :10],
@@ -126,20 +131,30 @@ def main(argv=None):
                             _targets(M, times[:3]),
                             p,
                             strat,
+                            neighbour_lists_on=lists_on,
                             **kw,
                         )
                         t = (
                             _best(
                                 lambda: G.simulate_guided(
-                                    flow, pos0, 1.0, T, dt, tg, p, strat, **kw
+                                    flow,
+                                    pos0,
+                                    1.0,
+                                    T,
+                                    dt,
+                                    tg,
+                                    p,
+                                    strat,
+                                    neighbour_lists_on=lists_on,
+                                    **kw,
                                 ),
                                 rep,
                             )
                             / steps
                         )
                         print(
-                            f"  guided {label:6s} N_target = {M:5d}, {name}: {t * 1e9:6.0f} ns"
-                            f" = {t / t_loc:.2f} x local"
+                            f"  guided {label:14s} N_target = {M:5d}, {name}: "
+                            f"{t * 1e9:6.0f} ns = {t / t_loc:.2f} x local"
                         )
         for p_t in (0.1, 0.5):
             p = params["r_track 0.64"]

@@ -17,8 +17,10 @@ CPU time excludes the time other jobs hold the cores, which wall time would coun
 - ``il`` / ``il sorted``: the kernel on the interleaved window (``interp.interleave_frames``,
   components interleaved, x padded by a periodic halo; what flows hand kernels by default);
   ``il0``: the same without its prefetch of the stencil rows (u+A only; random points);
+- ``floor``: a memory floor of ``il`` on the random points: the same 32 stencil rows per
+  point loaded (both cache lines of each row), without any arithmetic;
 
-with the speed-ups ref/new and new/il (random and sorted), and the NumPy-vectorised
+with the speed-ups ref/new and new/il (random and sorted), il/floor, and the NumPy-vectorised
 reference (N = 1e4) measured in the same run. It also prints the memory of the interleaved
 window, the time of ``interleave_frames`` per frame, and (``--store-frames``) the time a
 forward pass over a flow store spends building windows (``StoreFlow.kernel_args``, windows
@@ -29,6 +31,7 @@ drifts on a shared machine hit both); the numbers are noisy, the ratios less so.
 from __future__ import annotations
 
 import argparse
+import math
 import time
 
 import numba
@@ -56,6 +59,26 @@ def _il_no_prefetch(win, t_first, dt_frame, inv_dx, t, x, y, z, want_grad, out):
     """The interleaved kernel without its prefetch of the stencil rows (to separate the
     two levers: layout and prefetch)."""
     interp._il_point(win, t_first, dt_frame, inv_dx, t, x, y, z, want_grad, out, False)
+
+
+@njit
+def _touch_rows(win, t_first, dt_frame, inv_dx, t, x, y, z, want_grad, out):
+    """Memory floor of the interleaved kernel: per point, load the first and the last value
+    of each of the 32 stencil rows it reads (4 z x 4 y x 2 frames, 48 bytes each, so every
+    cache line a row touches), and nothing else; their sum goes to ``out[0]``."""
+    nz = win.shape[1]
+    ny = win.shape[2]
+    ix = int(math.floor(x * inv_dx))
+    iy = int(math.floor(y * inv_dx))
+    iz = int(math.floor(z * inv_dx))
+    s = 0.0
+    for k in range(4):
+        zz = (iz - 1 + k) % nz
+        for q in range(4):
+            yy = (iy - 1 + q) % ny
+            for j in range(2):
+                s += win[j, zz, yy, ix, 0] + win[j, zz, yy, ix + 3, 2]
+    out[0] = s
 
 
 def interleaved_best(fns: dict, repeat: int) -> dict:
@@ -167,11 +190,22 @@ def main(argv=None):
     if args.store_frames:
         store_windows(n, L, args.store_frames, repeat)
 
-    cols = ["ref", "new", "il0", "il", "ref sorted", "new sorted", "il sorted", "grid_eval"]
+    cols = [
+        "ref",
+        "new",
+        "il0",
+        "il",
+        "floor",
+        "ref sorted",
+        "new sorted",
+        "il sorted",
+        "grid_eval",
+    ]
     print(
         f"{'N':>7} {'thr':>3} {'what':>4} | "
         + " ".join(f"{c:>10}" for c in cols)
-        + f" | {'ref/new':>7} {'new/il':>7} {'il0/il':>7} {'sorted':>7} | {'numpy/il':>8}"
+        + f" | {'ref/new':>7} {'new/il':>7} {'il0/il':>7} {'il/floor':>8} {'sorted':>7} |"
+        f" {'numpy/il':>8}"
     )
     old = numba.get_num_threads()
     try:
@@ -195,6 +229,7 @@ def main(argv=None):
                         "new": k(interp.grid_eval_point, rnd),
                         "il0": k(_il_no_prefetch, rnd, win),
                         "il": k(interp.grid_eval_point_interleaved, rnd, win),
+                        "floor": k(_touch_rows, rnd, win),
                         "ref sorted": k(interp.grid_eval_point_reference, srt),
                         "new sorted": k(interp.grid_eval_point, srt),
                         "il sorted": k(interp.grid_eval_point_interleaved, srt, win),
@@ -208,7 +243,7 @@ def main(argv=None):
                         f"{N:>7} {nt:>3} {'u+A' if grad else 'u':>4} | "
                         + " ".join(f"{ns[c]:>10.0f}" for c in cols)
                         + f" | {ns['ref'] / ns['new']:>7.2f} {ns['new'] / ns['il']:>7.2f} "
-                        f"{ns['il0'] / ns['il']:>7.2f} "
+                        f"{ns['il0'] / ns['il']:>7.2f} {ns['il'] / ns['floor']:>8.2f} "
                         f"{ns['new sorted'] / ns['il sorted']:>7.2f} | "
                         f"{ref_np[grad] / ns['il']:>8.0f}",
                         flush=True,

@@ -247,6 +247,26 @@ def test_neighbour_lists_return_the_brute_force_nearest(image_dz, skin):
     assert uses > N * n_t // 4
 
 
+def test_select_smallest_equals_a_lexicographic_sort():
+    """The selection returns the K smallest by (distance, index) as a sort would (with
+    many exact ties, n below, at and above K), the K-th last."""
+    rng = np.random.default_rng(8)
+    for n in (0, 1, 2, 5, 49, 50, 51, 137, 400):
+        for K in (1, 3, 50):
+            q = rng.integers(0, 7, n).astype(float) if n % 2 else rng.uniform(0, 1, n)
+            m = rng.permutation(n * 3)[:n].astype(np.int64)
+            order = np.lexsort((m, q))[:K]
+            idx, d2 = np.full(K, -1, np.int64), np.full(K, -1.0)
+            qq, mm = q.copy(), m.copy()
+            cnt = TS.select_smallest(qq, mm, n, K, idx, d2)
+            assert cnt == min(K, n)
+            assert sorted(zip(d2[:cnt], idx[:cnt])) == sorted(zip(q[order], m[order]))
+            if cnt:
+                assert (d2[cnt - 1], idx[cnt - 1]) == (q[order[-1]], m[order[-1]])
+            # the input is only reordered
+            assert sorted(zip(qq, mm)) == sorted(zip(q, m))
+
+
 def test_list_select_orders_ties_by_index():
     """Equal distances: the K-th is decided by the index, as in the brute-force search."""
     tw = np.array([[0.5, 0.5, 0.5, 0.5, 0.9], [0.5, 0.5, 0.5, 0.5, 0.5], [0.6, 0.4, 0.6, 0.4, 0.5]])
@@ -260,6 +280,9 @@ def test_list_select_orders_ties_by_index():
     assert sorted(idx) == [0, 1, 2] and idx[2] == 2
 
 
-def test_neighbour_lists_refuse_a_bad_skin():
+def test_neighbour_lists_refuse_a_bad_skin_and_a_missing_drift():
     with pytest.raises(ValueError, match="skin_fraction"):
         TS.neighbour_lists(1, 5, np.zeros(2), 0.0)
+    with pytest.raises(ValueError, match="drift"):
+        TS.neighbour_lists(1, 5)
+    assert TS.list_limit(TS.neighbour_lists(1, 5, reuse=False), 0, 0, 0.0, 0.0, 0.0, 1.0) == -1

@@ -49,7 +49,7 @@ from .targetsearch import (
     list_select,
     neighbour_lists,
     no_neighbour_lists,
-    select_nearest,
+    select_smallest,
     separation,
     target_cells,
     target_distances,
@@ -362,7 +362,7 @@ def decide(
             return MODE_TRACK if rn < gp.r_track else MODE_INTERCEPT
         # interception (Eqs. 7-9 or 11): rank the K nearest
         if brute:
-            cnt = select_nearest(dq, K, idx, d2)
+            cnt = select_smallest(dq, np.arange(dq.shape[0]), dq.shape[0], K, idx, d2)
         else:
             # the K nearest in any order (ties in J go to the nearer candidate below)
             cnt = -1

@@ -43,7 +43,7 @@ from .guidance import (
     smooth_update,
 )
 from .integrate import swimmer_interval
-from .targetsearch import fill_target_cells, no_neighbour_lists, target_cells, wrap_coordinate
+from .targetsearch import fill_target_cells, neighbour_lists, target_cells, wrap_coordinate
 
 __all__ = [
     "ROLE_PURSUER",
@@ -114,8 +114,8 @@ def advance_swarm(
     baseline heading and update their smoothed velocity ``vbar (3, N)`` with ``u + v_s n``;
     (4) pursuers :func:`turbnav.guidance.decide` against the current targets only
     (compacted and sorted into ``cells``, a :class:`turbnav.targetsearch.TargetCells`; a
-    pursuer is never a target, so it never chooses itself; ``lists``: neighbour lists of
-    capacity 0, since the target set changes) and update ``vbar``; (5) record row ``k - k0`` (``rec`` as in
+    pursuer is never a target, so it never chooses itself; ``lists``: neighbour lists that
+    serve one search each, since the target set changes) and update ``vbar``; (5) record row ``k - k0`` (``rec`` as in
     :func:`turbnav.guidance.advance_guided`, plus ``rec_role (n, N)`` int8) and, when
     ``move``, advance one interval. ``gp.j_kind`` must be ``J_SWARM``.
     """
@@ -273,7 +273,7 @@ def simulate_swarm(
     sidx = np.zeros((n, K), dtype=np.int64)
     sd2 = np.zeros((n, K))
     cells = target_cells(n_target, float(flow.box_size), capacity=n)
-    lists = no_neighbour_lists(n)
+    lists = neighbour_lists(n, K, reuse=False)
     rec = _record_arrays(rf.n_ctrl + 1, n)
     rec_role = np.empty((rf.n_ctrl + 1, n), dtype=np.int8)
 

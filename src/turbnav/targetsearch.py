@@ -37,6 +37,7 @@ __all__ = [
     "separation",
     "target_distances",
     "select_nearest",
+    "select_smallest",
     "nearest_targets",
     "TargetCells",
     "target_cells",
@@ -114,6 +115,12 @@ def _insert_nearest(idx, d2, cnt, K, q, m):
     return cnt
 
 
+@njit(cache=True, inline="always")
+def _before(qa, ma, qb, mb):
+    """The order of every search here: distance, then target index."""
+    return qa < qb or (qa == qb and ma < mb)
+
+
 @njit(cache=True)
 def target_distances(sx, sy, sz, tw, L, image_dz, dq):
     """Squared distances ``dq (M,)`` from the swimmer to every target under the metric of
@@ -153,6 +160,56 @@ def select_nearest(dq, K, idx, d2):
         cnt = _insert_nearest(idx, d2, cnt, K, q, m)
         if cnt == K:
             worst = d2[K - 1]
+    return cnt
+
+
+@njit(cache=True)
+def select_smallest(q, m, n, K, idx, d2):
+    """The ``K`` smallest of ``(q[p], m[p])``, ``p < n``, in the order distance, then index,
+    into ``idx[:count]``, ``d2[:count]`` (``count = min(K, n)``): **unordered**, but for the
+    ``K``-th, which is last. Reorders ``q[:n]`` and ``m[:n]`` in place (Wirth's selection:
+    linear time, where a sorted list costs an insertion per candidate). Returns the count."""
+    cnt = min(K, n)
+    if cnt < n:
+        kth = cnt - 1
+        lo = 0
+        hi = n - 1
+        while lo < hi:
+            pq = q[kth]
+            pm = m[kth]
+            a = lo
+            b = hi
+            while a <= b:
+                while _before(q[a], m[a], pq, pm):
+                    a += 1
+                while _before(pq, pm, q[b], m[b]):
+                    b -= 1
+                if a <= b:
+                    tq = q[a]
+                    q[a] = q[b]
+                    q[b] = tq
+                    tm = m[a]
+                    m[a] = m[b]
+                    m[b] = tm
+                    a += 1
+                    b -= 1
+            if b < kth:
+                lo = a
+            if kth < a:
+                hi = b
+    last = 0
+    for p in range(cnt):
+        idx[p] = m[p]
+        d2[p] = q[p]
+        if _before(d2[last], idx[last], d2[p], idx[p]):
+            last = p
+    if cnt > 0:
+        tq = d2[last]
+        d2[last] = d2[cnt - 1]
+        d2[cnt - 1] = tq
+        tm = idx[last]
+        idx[last] = idx[cnt - 1]
+        idx[cnt - 1] = tm
     return cnt
 
 
@@ -397,7 +454,8 @@ def cell_search(sx, sy, sz, tw, L, image_dz, cells, K, idx, d2):
 #: within ``reach[i]`` of the swimmer in the torus metric whose ``R_z`` lay less than
 #: ``skin[i]`` above ``image_dz`` (it may cross the rule's threshold and come near).
 #: ``skin[i] = reach[i] - d_K`` at the build, ``d_K`` the ``K``-th distance then;
-#: ``skin_fraction`` = skin / d_K. ``drift (n_t,)``: ``drift[k] - drift[j]`` bounds the
+#: ``skin_fraction`` = skin / d_K; ``reuse``: whether a list serves later control times.
+#: ``drift (n_t,)``: ``drift[k] - drift[j]`` bounds the
 #: displacement of every target between control indices ``j <= k``
 #: (:func:`target_drift`). ``dist2 (N, capacity)``: the members' distances at the last
 #: search. ``last_dK (N,)``: the K-th distance at the last build (0: none).
@@ -415,6 +473,7 @@ NeighbourLists = namedtuple(
         "skin",
         "drift",
         "skin_fraction",
+        "reuse",
         "last_dK",
         "uses",
         "builds",
@@ -427,25 +486,34 @@ NeighbourLists = namedtuple(
 LIST_SKIN = 0.15
 
 
-def neighbour_lists(n_swimmers: int, K: int, drift, skin_fraction: float = LIST_SKIN):
+def neighbour_lists(
+    n_swimmers: int, K: int, drift=None, skin_fraction: float = LIST_SKIN, reuse: bool = True
+):
     """Empty :class:`NeighbourLists` for ``n_swimmers`` swimmers searching ``K`` nearest
-    targets, room for twice the expected ``(1 + skin_fraction)^3 K`` members (a build
-    that finds more leaves the swimmer without a list until its next build)."""
+    targets, room for four times the expected ``(1 + skin_fraction)^3 K`` members (a
+    build that finds more, counting the last column of cells it reads, leaves the swimmer
+    without a list until its next build). ``reuse=False``: a list serves only the search
+    that built it (a target set that changes between control times, as the swarm's; no
+    ``drift`` needed); each search is then a radius search from the swimmer's previous
+    ``K``-th distance and a selection, cheaper than the cell search's sorted insertion."""
     n, K = int(n_swimmers), int(K)
     f = float(skin_fraction)
     if not (math.isfinite(f) and f > 0):
         raise ValueError(f"skin_fraction must be finite and > 0, got {skin_fraction}")
     capacity = int(math.ceil(4.0 * K * (1.0 + f) ** 3)) + 32
-    return _lists(n, capacity, np.ascontiguousarray(drift, dtype=np.float64), f)
+    if reuse and drift is None:
+        raise ValueError("neighbour lists kept between control times need the targets' drift")
+    drift = np.zeros(1) if drift is None else np.ascontiguousarray(drift, dtype=np.float64)
+    return _lists(n, capacity, drift, f, bool(reuse))
 
 
 def no_neighbour_lists(n_swimmers: int):
     """:class:`NeighbourLists` of capacity 0: every search goes to the cell list (the swarm,
     whose target set changes at every control time)."""
-    return _lists(int(n_swimmers), 0, np.zeros(1), LIST_SKIN)
+    return _lists(int(n_swimmers), 0, np.zeros(1), LIST_SKIN, False)
 
 
-def _lists(n, capacity, drift, f):
+def _lists(n, capacity, drift, f, reuse):
     return NeighbourLists(
         members=np.zeros((n, capacity), dtype=np.int64),
         dist2=np.zeros((n, capacity)),
@@ -456,6 +524,7 @@ def _lists(n, capacity, drift, f):
         skin=np.zeros(n),
         drift=drift,
         skin_fraction=f,
+        reuse=reuse,
         last_dK=np.zeros(n),
         uses=np.zeros(n, dtype=np.int64),
         builds=np.zeros(n, dtype=np.int64),
@@ -489,7 +558,7 @@ def list_limit(lists, i, k, x, y, z, L):
     ``limit = min(reach, L/2) - delta`` (less a round-off margin); a search whose ``K``-th
     member distance is within ``limit`` is exact.
     """
-    if lists.members.shape[1] == 0 or lists.count[i] < 0:
+    if not lists.reuse or lists.count[i] < 0:
         return -1.0
     dx = x - lists.origin[i, 0]
     dy = y - lists.origin[i, 1]
@@ -507,12 +576,6 @@ def list_limit(lists, i, k, x, y, z, L):
 @njit(cache=True, inline="always")
 def count_list_use(lists, i):
     lists.uses[i] += 1
-
-
-@njit(cache=True, inline="always")
-def _before(qa, ma, qb, mb):
-    """The order of every search here: distance, then target index."""
-    return qa < qb or (qa == qb and ma < mb)
 
 
 @njit(cache=True)
@@ -538,55 +601,9 @@ def list_distances(lists, i, sx, sy, sz, tw, L, image_dz):
 @njit(cache=True)
 def list_select(lists, i, K, idx, d2):
     """The ``K`` nearest members of swimmer ``i``'s list (distances from
-    :func:`list_distances` or :func:`build_list`) into ``idx[:count]``, ``d2[:count]``,
-    ``count = min(K, members)``, **unordered** but for the ``K``-th nearest, which is last
-    (a selection, Wirth's algorithm, in place: the members are a set). Returns the count."""
-    members = lists.members[i]
-    dq = lists.dist2[i]
-    n = lists.count[i]
-    cnt = min(K, n)
-    if cnt < n:
-        kth = cnt - 1
-        lo = 0
-        hi = n - 1
-        while lo < hi:
-            pq = dq[kth]
-            pm = members[kth]
-            a = lo
-            b = hi
-            while a <= b:
-                while _before(dq[a], members[a], pq, pm):
-                    a += 1
-                while _before(pq, pm, dq[b], members[b]):
-                    b -= 1
-                if a <= b:
-                    tq = dq[a]
-                    dq[a] = dq[b]
-                    dq[b] = tq
-                    tm = members[a]
-                    members[a] = members[b]
-                    members[b] = tm
-                    a += 1
-                    b -= 1
-            if b < kth:
-                lo = a
-            if kth < a:
-                hi = b
-    # the K-th nearest last: the largest of the first cnt
-    last = 0
-    for p in range(cnt):
-        idx[p] = members[p]
-        d2[p] = dq[p]
-        if _before(d2[last], idx[last], d2[p], idx[p]):
-            last = p
-    if cnt > 0:
-        tq = d2[last]
-        d2[last] = d2[cnt - 1]
-        d2[cnt - 1] = tq
-        tm = idx[last]
-        idx[last] = idx[cnt - 1]
-        idx[cnt - 1] = tm
-    return cnt
+    :func:`list_distances` or :func:`build_list`), as :func:`select_smallest` gives them
+    (reordering the members, a set); returns the count."""
+    return select_smallest(lists.dist2[i], lists.members[i], lists.count[i], K, idx, d2)
 
 
 @njit(cache=True, inline="always")
