@@ -8,7 +8,12 @@ process. Prints wall times and the ratio guided (or swarm) / local. To compare t
 versions, run it once per version (``PYTHONPATH=<checkout>/src``), alternating.
 
     python benchmarks/bench_guided_jobs.py RESULTS_DIR [--flow dns64] [--config config/config.yaml]
-        [--guided-speeds 0.22 0.89 4] [--swarm-speeds 2 4]
+        [--guided-speeds 0.22 0.89 4] [--swarm-speeds 2 4] [--skins off 0.1 0.15 0.2]
+
+``--skins``: time every predictive job once per neighbour-list skin fraction
+(``targetsearch.LIST_SKIN`` is the default; ``off``: every search in the cell list), the
+settings interleaved over ``--rounds`` rounds in this process, with the searches answered
+from a list and the lists built.
 """
 
 from __future__ import annotations
@@ -31,6 +36,71 @@ def _timed(fn):
     return time.perf_counter() - t0
 
 
+def skin_scan(a):
+    """Predictive jobs of the config at each skin fraction, interleaved (the lists are made
+    inside ``guidance.simulate_guided``; the scan swaps its ``neighbour_lists``)."""
+    import collections
+
+    from turbnav import guidance, targetsearch
+
+    cfg = yaml.safe_load(a.config.read_text())
+    R = a.results
+    card = json.loads((R / "flow" / a.flow / "flow_card.json").read_text())
+    flow = StoreFlow(R / "flow" / a.flow / "store.zarr")
+    n = int(cfg["swimmers"]["n_swimmers"])
+    make = guidance.neighbour_lists
+    search = {}
+
+    def simulate_and_count(*args, **kw):
+        out = simulate(*args, **kw)
+        search.update(out["search"])
+        return out
+
+    simulate = guidance.simulate_guided
+    guidance.simulate_guided = simulate_and_count
+    try:
+        for tok in a.guided_speeds:
+            opt = read_table(R / "local" / a.flow / f"vs{tok}" / "optimum.csv")
+            targets = open_dataset(R / "targets" / a.flow / f"vs{tok}.zarr").load()
+            for variant, vp in cfg["guided"]["variants"].items():
+                spec = GuidedRunSpec(
+                    strategy="pred",
+                    v_s=float(tok),
+                    variant=variant,
+                    variant_params=vp,
+                    n_swimmers=n,
+                )
+                times = collections.defaultdict(list)
+                counts = {}
+                for r in range(a.rounds + 1):
+                    for skin in a.skins:
+                        if skin == "off":
+                            guidance.neighbour_lists = lambda n_, K, d: (
+                                targetsearch.no_neighbour_lists(n_)
+                            )
+                        else:
+                            guidance.neighbour_lists = lambda n_, K, d, f=float(skin): make(
+                                n_, K, d, f
+                            )
+                        t = _timed(
+                            lambda: run_guided(flow, card, spec, targets, opt, progress=False)
+                        )
+                        if r > 0:  # round 0 warms up
+                            times[skin].append(t)
+                        counts[skin] = dict(search)
+                for skin in a.skins:
+                    print(
+                        f"pred v_s {tok} u_rms {variant:9s} skin {skin:>5}: "
+                        + " ".join(f"{t:.2f}" for t in times[skin])
+                        + f" s; {counts[skin]['list_uses']} searches from a list, "
+                        f"{counts[skin]['list_builds']} lists built",
+                        flush=True,
+                    )
+    finally:
+        guidance.neighbour_lists = make
+        guidance.simulate_guided = simulate
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("results", type=Path)
@@ -38,7 +108,12 @@ def main(argv=None):
     ap.add_argument("--config", type=Path, default=Path("config/config.yaml"))
     ap.add_argument("--guided-speeds", nargs="*", default=["0.22", "0.89", "4"])
     ap.add_argument("--swarm-speeds", nargs="*", default=["2", "4"])
+    ap.add_argument("--skins", nargs="*", default=[])
+    ap.add_argument("--rounds", type=int, default=3)
     a = ap.parse_args(argv)
+    if a.skins:
+        skin_scan(a)
+        return
     cfg = yaml.safe_load(a.config.read_text())
     R = a.results
     card = json.loads((R / "flow" / a.flow / "flow_card.json").read_text())

@@ -61,6 +61,16 @@ def _il_no_prefetch(win, t_first, dt_frame, inv_dx, t, x, y, z, want_grad, out):
     interp._il_point(win, t_first, dt_frame, inv_dx, t, x, y, z, want_grad, out, False)
 
 
+@njit(inline="always")
+def _wrap_index(i, n):
+    # a compare, not an integer modulo: a division per row would cost more than the loads
+    if i < 0:
+        return i + n
+    if i >= n:
+        return i - n
+    return i
+
+
 @njit
 def _touch_rows(win, t_first, dt_frame, inv_dx, t, x, y, z, want_grad, out):
     """Memory floor of the interleaved kernel: per point, load the first and the last value
@@ -73,9 +83,9 @@ def _touch_rows(win, t_first, dt_frame, inv_dx, t, x, y, z, want_grad, out):
     iz = int(math.floor(z * inv_dx))
     s = 0.0
     for k in range(4):
-        zz = (iz - 1 + k) % nz
+        zz = _wrap_index(iz - 1 + k, nz)
         for q in range(4):
-            yy = (iy - 1 + q) % ny
+            yy = _wrap_index(iy - 1 + q, ny)
             for j in range(2):
                 s += win[j, zz, yy, ix, 0] + win[j, zz, yy, ix + 3, 2]
     out[0] = s
