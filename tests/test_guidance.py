@@ -462,16 +462,22 @@ def test_guided_run_equals_the_one_cell_search(strategy, monkeypatch):
 def test_predictive_run_with_neighbour_lists_equals_the_cell_search(image_dz):
     """The neighbour lists change nothing: a predictive run (M = 700 targets, so past the
     brute-force size; image rule on and off) records exactly what it records with every
-    search made in the cell list, while most of its K-nearest searches came from a list."""
+    search made in the cell list, and with 2 threads, while most of its K-nearest searches
+    came from a list."""
     import dataclasses
 
     flow, tg, pos0, T, dt = _random_flow_setup(n=150, M=700, T=0.6)
     kw = dict(T_E=0.5, baseline_code=S.SURF, baseline_param=0.3, substeps=2, t_start=0.0)
     p = dataclasses.replace(_params(r_track=0.05), image_dz=image_dz)
+    import numba
+
     on = G.simulate_guided(flow, pos0, 0.6, T, dt, tg, p, G.PRED, **kw)
     off = G.simulate_guided(flow, pos0, 0.6, T, dt, tg, p, G.PRED, neighbour_lists_on=False, **kw)
+    threads = min(2, numba.config.NUMBA_NUM_THREADS)
+    two = G.simulate_guided(flow, pos0, 0.6, T, dt, tg, p, G.PRED, threads=threads, **kw)
     for key in G.GUIDED_RECORD:
         assert np.array_equal(on[key], off[key], equal_nan=True), key
+        assert np.array_equal(on[key], two[key], equal_nan=True), key
     assert off["search"] == {"list_uses": 0, "list_builds": 0}
     assert on["search"]["list_uses"] > on["search"]["list_builds"] > 0
     modes = set(np.unique(on["mode"]))

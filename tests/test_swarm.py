@@ -7,6 +7,7 @@ import pytest
 
 from turbnav import strategies as S
 from turbnav import swarm as W
+from turbnav import targetsearch as TS
 from turbnav.analytic import random_modes
 from turbnav.fields import ModeFlow
 from turbnav.guidance import MODE_INTERCEPT, MODE_TRACK, GuidedParams
@@ -98,7 +99,9 @@ def test_pursuers_choose_current_targets_within_the_horizon():
 
 def test_swarm_equals_the_one_cell_search(monkeypatch):
     """A swarm whose 400 current targets go through the cell list (refilled at every control
-    time) records exactly what it records with a single cell (brute-force order)."""
+    time) records exactly what it records with a single cell (brute-force order), and
+    what it records when every search is the sorted cell search instead of a radius search
+    and a selection."""
     import turbnav.swarm as swarm_module
 
     flow, pos0, params = _setup(n=800)
@@ -109,9 +112,18 @@ def test_swarm_equals_the_one_cell_search(monkeypatch):
     )
     single = W.simulate_swarm(flow, pos0, 1.0, 1.5, 0.05, params, p_target=0.5, T_p=1.0, **KW)
     assert one_cell(400, L).n_per_axis == 6
+    # and without the one-shot neighbour lists: every search by the sorted cell search
+    monkeypatch.undo()
+    monkeypatch.setattr(
+        swarm_module, "neighbour_lists", lambda n, K, reuse: TS.no_neighbour_lists(n)
+    )
+    sorted_search = W.simulate_swarm(
+        flow, pos0, 1.0, 1.5, 0.05, params, p_target=0.5, T_p=1.0, **KW
+    )
     for key, value in cells.items():
         if isinstance(value, np.ndarray):
             assert np.array_equal(value, single[key], equal_nan=True), key
+            assert np.array_equal(value, sorted_search[key], equal_nan=True), key
     assert MODE_INTERCEPT in set(np.unique(cells["mode"]))
 
 

@@ -2,17 +2,19 @@
 
 The metric (:func:`separation`): the minimum-image separation ``R = x_target - x``, then,
 if ``R_z`` exceeds ``image_dz``, the image one box below (``R_z - L_box``). Every search
-here returns the ``K`` nearest targets under it, nearest first, equal distances lower
-target index first, and every one computes each distance with the same formula, so they
-all return the brute-force result bit for bit:
+here returns the ``K`` nearest targets under it, ordered by distance, then target index
+(or, where so stated, the same set with the ``K``-th last), and every one computes each
+distance with the same formula, so they all return the brute-force result bit for bit:
 
 * :func:`target_distances`, :func:`select_nearest`, :func:`nearest_targets`: brute force
   over all targets (the test reference, and the fastest search below about max(100, 6 K)
-  targets);
+  targets); :func:`select_smallest`: the same ``K`` in linear time, unordered but for the
+  ``K``-th, for callers that need the set (the controller ranks the candidates itself);
 * :func:`cell_nearest`, :func:`cell_search`: a cell list of the targets
   (:class:`TargetCells`, filled once per control time by :func:`fill_target_cells`), cells
   visited nearest first until no unvisited cell can hold a nearer target;
-* :func:`list_limit`, :func:`list_distances`, :func:`list_select`, :func:`build_list`:
+* :func:`list_limit`, :func:`list_distances`, :func:`list_select`, :func:`build_list`,
+  :func:`list_search`:
   per-swimmer neighbour lists (:class:`NeighbourLists`) of a fixed set of moving targets,
   for the predictive controller, which needs the ``K`` nearest at most control times. A
   list holds every target within a reach beyond the ``K``-th distance at its build; while
@@ -149,7 +151,8 @@ def select_nearest(dq, K, idx, d2):
     One pass in index order with a sorted list of the best ``K`` so far (insertion; a value
     not below the current K-th is rejected with one comparison). Measured against a binary
     heap, an introselect (``np.partition``) and a histogram preselection: the fastest or
-    within noise at M = 1e3 (benchmarks/bench_guided.py, docs/results.md).
+    within noise at M = 1e3 (benchmarks/bench_guided.py, docs/results.md). Where the order
+    of the ``K`` is not needed, :func:`select_smallest` (the controller's choice).
     """
     cnt = 0
     worst = math.inf
