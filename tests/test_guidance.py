@@ -478,10 +478,24 @@ def test_predictive_run_with_neighbour_lists_equals_the_cell_search(image_dz):
     for key in G.GUIDED_RECORD:
         assert np.array_equal(on[key], off[key], equal_nan=True), key
         assert np.array_equal(on[key], two[key], equal_nan=True), key
-    assert off["search"] == {"list_uses": 0, "list_builds": 0}
+    assert off["search"] == {"list_uses": 0, "list_builds": 0, "nearest_kept": 0}
     assert on["search"]["list_uses"] > on["search"]["list_builds"] > 0
     modes = set(np.unique(on["mode"]))
     assert G.MODE_INTERCEPT in modes and G.MODE_BASELINE in modes
+
+
+def test_greedy_run_with_the_kept_nearest_equals_the_cell_search():
+    """Greedy pursuit keeps its nearest target between control times while no other can
+    have come nearer; it records exactly what the cell search at every control time gives,
+    and the kept target saved searches."""
+    flow, tg, pos0, T, dt = _random_flow_setup(n=150, M=700, T=0.6)
+    kw = dict(T_E=0.5, baseline_code=S.SURF, baseline_param=0.3, substeps=2, t_start=0.0)
+    p = _params(r_track=0.3)
+    on = G.simulate_guided(flow, pos0, 0.6, T, dt, tg, p, G.GREEDY, **kw)
+    off = G.simulate_guided(flow, pos0, 0.6, T, dt, tg, p, G.GREEDY, neighbour_lists_on=False, **kw)
+    for key in G.GUIDED_RECORD:
+        assert np.array_equal(on[key], off[key], equal_nan=True), key
+    assert on["search"]["nearest_kept"] > 0 and off["search"]["nearest_kept"] == 0
 
 
 def test_guided_run_stops_on_a_non_finite_flow_sample():

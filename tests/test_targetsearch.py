@@ -204,31 +204,36 @@ def _moving_targets(rng, n_t, M, Lb, image_dz, s_path):
         j = np.arange(M // 3)
         side = np.where(j % 2 == 0, 1.0, -1.0)  # down through the threshold, or up
         t = np.arange(n_t)[:, None]
-        pos[:, 0, j] = s_path[:, 0, None] + rng.uniform(-0.15, 0.15, j.size) * Lb
-        pos[:, 1, j] = s_path[:, 1, None] + rng.uniform(-0.15, 0.15, j.size) * Lb
+        # some right above the swimmer: after crossing they are the nearest
+        spread = np.where(j % 3 == 0, 0.02, 0.15) * Lb
+        pos[:, 0, j] = s_path[:, 0, None] + rng.uniform(-1, 1, j.size) * spread
+        pos[:, 1, j] = s_path[:, 1, None] + rng.uniform(-1, 1, j.size) * spread
         start = image_dz + side * rng.uniform(0.0, 0.05, j.size) * Lb
         pos[:, 2, j] = s_path[:, 2, None] + start[None] - side[None] * 0.0005 * Lb * t
     return pos
 
 
-@pytest.mark.parametrize("image_dz", [np.inf, 0.3, 1.0, 1.49])
+@pytest.mark.parametrize("image_dz", [np.inf, 0.1, 0.3, 1.0, 1.49])
 @pytest.mark.parametrize("skin", [0.05, 0.3])
 def test_neighbour_lists_return_the_brute_force_nearest(image_dz, skin):
     """Swimmers and targets moving over many control times (swimmers unwrapped, leaving
     the box; targets crossing the image threshold both ways): every search through the
     neighbour lists returns exactly the brute-force K nearest (as a set; the K-th last),
-    and most searches are answered from a list."""
+    and the kept nearest target is the brute-force nearest; most searches are answered from
+    a list, and some nearest-target searches are saved."""
     rng = np.random.default_rng(17)
     Lb, M, K, n_t, N = 3.0, 700, 20, 80, 6
     s0 = rng.uniform(-4, 7, (3, N))
     v = rng.normal(scale=0.001 * Lb, size=(3, N))
     v[:, ::2] = 0.0  # resting swimmers: only the targets' drift expires their lists
-    uses = 0
+    uses = kept_uses = 0
     for i in range(N):
         s_path = (s0[:, i][None] + np.arange(n_t)[:, None] * v[:, i][None])[:, :, None]
         pos = _moving_targets(rng, n_t, M, Lb, image_dz, s_path)
         tw_all = np.ascontiguousarray(pos - Lb * np.floor(pos / Lb))
-        lists = TS.neighbour_lists(1, K, TS.target_drift(pos), skin)
+        drift = TS.target_drift(pos)
+        lists = TS.neighbour_lists(1, K, drift, skin)
+        kept = TS.neighbour_lists(1, 1, drift, skin)  # the nearest alone, as greedy uses it
         cells = TS.target_cells(M, Lb)
         idx, d2 = np.zeros(K, np.int64), np.zeros(K)
         ref_i, ref_d = np.zeros(K, np.int64), np.zeros(K)
@@ -243,8 +248,15 @@ def test_neighbour_lists_return_the_brute_force_nearest(image_dz, skin):
             order = np.lexsort((idx, d2))
             assert np.array_equal(idx[order], ref_i) and np.array_equal(d2[order], ref_d)
             assert d2[K - 1] == ref_d[K - 1] and idx[K - 1] == ref_i[K - 1]
-    print("uses", uses, "of", N * n_t)
-    assert uses > N * n_t // 4
+            m, q = TS.nearest_kept(
+                kept, 0, k, x, y, z, sx, sy, sz, tw, Lb, image_dz, cells, idx, d2
+            )
+            assert (m, q) == (ref_i[0], ref_d[0])
+        kept_uses += int(kept.near_uses[0])
+    # with image_dz = 0.1 a third of the targets crowd the band right above the swimmer,
+    # more than a list holds: its searches go to the cells (still exact, checked above)
+    assert uses > N * n_t // 5 or image_dz == 0.1
+    assert kept_uses > N * n_t // 10
 
 
 def test_select_smallest_equals_a_lexicographic_sort():
@@ -286,3 +298,34 @@ def test_neighbour_lists_refuse_a_bad_skin_and_a_missing_drift():
     with pytest.raises(ValueError, match="drift"):
         TS.neighbour_lists(1, 5)
     assert TS.list_limit(TS.neighbour_lists(1, 5, reuse=False), 0, 0, 0.0, 0.0, 0.0, 1.0) == -1
+
+
+@pytest.mark.parametrize("image_dz", [0.1, np.inf])
+def test_kept_nearest_gives_way_to_a_target_crossing_the_image_threshold(image_dz):
+    """A resting swimmer, its nearest target 0.25 below, the runner-up 0.5 away, and a
+    target 0.12 above sinking through the image threshold 0.1: far (its image one box
+    below) until it crosses, then the nearest. The kept nearest must give way at once;
+    without the rule the sinking target is the nearest as soon as it is within 0.25."""
+    Lb, n_t = 3.0, 12
+    t = np.arange(n_t)
+    pos = np.zeros((n_t, 3, 3))
+    pos[:, :, 0] = [1.5, 1.5, 1.25]  # 0.25 below
+    pos[:, :, 1] = [2.0, 1.5, 1.5]  # 0.5 to the side
+    pos[:, 0, 2], pos[:, 1, 2] = 1.5, 1.5
+    pos[:, 2, 2] = 1.5 + 0.12 - 0.01 * t  # sinks through dz = 0.1 at t = 2
+    tw_all = np.ascontiguousarray(pos)
+    kept = TS.neighbour_lists(1, 1, TS.target_drift(pos))
+    cells = TS.target_cells(3, Lb, per_cell=1.0)
+    idx, d2 = np.zeros(2, np.int64), np.zeros(2)
+    ref_i, ref_d = np.zeros(1, np.int64), np.zeros(1)
+    got = []
+    for k in range(n_t):
+        TS.fill_target_cells(tw_all[k], Lb, cells)
+        m, q = TS.nearest_kept(
+            kept, 0, k, 1.5, 1.5, 1.5, 1.5, 1.5, 1.5, tw_all[k], Lb, image_dz, cells, idx, d2
+        )
+        TS.nearest_targets(1.5, 1.5, 1.5, tw_all[k], Lb, image_dz, 1, ref_i, ref_d)
+        assert (m, q) == (ref_i[0], ref_d[0])
+        got.append(m)
+    assert got[0] == (0 if np.isfinite(image_dz) else 2) and got[-1] == 2
+    assert kept.near_uses[0] > 0

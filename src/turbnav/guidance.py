@@ -40,13 +40,13 @@ from .integrate import swimmer_interval
 from .targetsearch import (
     _before,
     _brute_is_faster,
-    cell_search,
     count_list_use,
     fill_target_cells,
     list_distances,
     list_limit,
     list_search,
     list_select,
+    nearest_kept,
     neighbour_lists,
     no_neighbour_lists,
     select_smallest,
@@ -328,9 +328,9 @@ def decide(
             if not (q_near <= limit * limit):
                 limit = -1.0
         if limit <= 0.0:
-            m_near = -1
-            if cell_search(sx, sy, sz, tw, L, gp.image_dz, cells, 1, idx, d2) > 0:
-                m_near = idx[0]
+            m_near, _ = nearest_kept(
+                lists, i, k, x, y, z, sx, sy, sz, tw, L, gp.image_dz, cells, idx, d2
+            )
     out_aim[0] = 0.0
     out_rec[0] = -1.0
     out_rec[1] = math.nan
@@ -834,7 +834,8 @@ def simulate_guided(
     record arrays named in :data:`GUIDED_RECORD` (one row per control time, the final time
     included), plus ``T``, ``dt_ctrl``, ``v_s``, ``n_ctrl``, and ``search``: how many
     K-nearest searches the predictive controller answered from its neighbour lists
-    (``list_uses``) and how many lists it built (``list_builds``).
+    (``list_uses``), how many lists it built (``list_builds``), and how many
+    nearest-target searches the kept nearest target saved (``nearest_kept``).
     ``neighbour_lists_on=False`` searches the cell list every time (same results bit for
     bit; the reference of the tests).
     """
@@ -857,10 +858,11 @@ def simulate_guided(
     hd = np.zeros((3, n))
     aim = np.zeros((n, 7))
     ubar = np.zeros((3, n))
-    sidx = np.zeros((n, K), dtype=np.int64)
-    sd2 = np.zeros((n, K))
+    # room for the 2 nearest (targetsearch.nearest_kept) even when K = 1
+    sidx = np.zeros((n, max(K, 2)), dtype=np.int64)
+    sd2 = np.zeros((n, max(K, 2)))
     cells = target_cells(targets.n_targets, L)
-    if neighbour_lists_on and strategy == PRED:
+    if neighbour_lists_on:
         lists = neighbour_lists(n, K, target_drift(targets.pos))
     else:
         lists = no_neighbour_lists(n)
@@ -897,6 +899,7 @@ def simulate_guided(
     out["search"] = {
         "list_uses": int(lists.uses.sum()),
         "list_builds": int(lists.builds.sum()),
+        "nearest_kept": int(lists.near_uses.sum()),
     }
     return out
 

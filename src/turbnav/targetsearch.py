@@ -55,6 +55,7 @@ __all__ = [
     "list_select",
     "build_list",
     "list_search",
+    "nearest_kept",
 ]
 
 
@@ -463,7 +464,10 @@ def cell_search(sx, sy, sz, tw, L, image_dz, cells, K, idx, d2):
 #: (:func:`target_drift`). ``dist2 (N, capacity)``: the members' distances at the last
 #: search. ``last_dK (N,)``: the K-th distance at the last build (0: none).
 #: ``uses``/``builds (N,)``: searches answered from the list and lists built, per swimmer.
-#: The members are a set (in no order).
+#: The members are a set (in no order). ``near``, ``near_runner_up``, ``near_origin``,
+#: ``near_k`` (N,): the nearest target found by the last search of :func:`nearest_kept`,
+#: the second-nearest distance then, and where and when that search was made;
+#: ``near_uses``: nearest-target searches it saved.
 NeighbourLists = namedtuple(
     "NeighbourLists",
     [
@@ -480,6 +484,11 @@ NeighbourLists = namedtuple(
         "last_dK",
         "uses",
         "builds",
+        "near",
+        "near_runner_up",
+        "near_origin",
+        "near_k",
+        "near_uses",
     ],
 )
 
@@ -531,6 +540,11 @@ def _lists(n, capacity, drift, f, reuse):
         last_dK=np.zeros(n),
         uses=np.zeros(n, dtype=np.int64),
         builds=np.zeros(n, dtype=np.int64),
+        near=np.full(n, -1, dtype=np.int64),
+        near_runner_up=np.zeros(n),
+        near_origin=np.zeros((n, 3)),
+        near_k=np.zeros(n, dtype=np.int64),
+        near_uses=np.zeros(n, dtype=np.int64),
     )
 
 
@@ -751,3 +765,56 @@ def set_list_skin(lists, i, skin, d_K):
     ``d_K``, its ``K``-th distance at the build, sets the reach of the next build."""
     lists.skin[i] = skin
     lists.last_dK[i] = d_K
+
+
+@njit(cache=True)
+def nearest_kept(lists, i, k, x, y, z, sx, sy, sz, tw, L, image_dz, cells, idx, d2):
+    """The nearest target of swimmer ``i`` (unwrapped ``(x, y, z)``, wrapped ``(sx, sy,
+    sz)``) at control index ``k``: ``(index, squared distance)``, ``(-1, inf)`` for none.
+
+    The last search found the nearest target and the second-nearest distance ``d_2``. Since
+    then every separation has moved by at most ``delta`` (the swimmer's displacement plus
+    the targets' drift bound), so every other target is now farther than
+    ``min(d_2, image_dz, L/2) - delta`` (``image_dz`` only under an active image rule: a
+    target that crosses it downwards comes no nearer than ``image_dz - delta``; one that
+    crosses upwards is farther than ``L/2 - delta``). While the kept target is nearer than
+    that, it is still the nearest and costs one distance; otherwise a cell search of the 2
+    nearest (scratch ``idx``, ``d2`` of size >= 2) finds it and keeps it. Without ``reuse``,
+    a plain search of the nearest.
+    """
+    inv_L = 1.0 / L
+    if not lists.reuse:
+        if cell_search(sx, sy, sz, tw, L, image_dz, cells, 1, idx, d2) == 0:
+            return -1, math.inf
+        return idx[0], d2[0]
+    m = lists.near[i]
+    if m >= 0:
+        margin = _CELL_MARGIN * L
+        dx = x - lists.near_origin[i, 0]
+        dy = y - lists.near_origin[i, 1]
+        dz = z - lists.near_origin[i, 2]
+        delta = (
+            math.sqrt(dx * dx + dy * dy + dz * dz)
+            + (lists.drift[k] - lists.drift[lists.near_k[i]])
+            + 2.0 * margin
+        )
+        bound = min(lists.near_runner_up[i], 0.5 * L)
+        if image_dz < 0.5 * L:
+            bound = min(bound, image_dz)
+        bound -= delta
+        if bound > 0.0:
+            q = _separation2(tw, m, sx, sy, sz, L, inv_L, image_dz)
+            if q < bound * bound:
+                lists.near_uses[i] += 1
+                return m, q
+    cnt = cell_search(sx, sy, sz, tw, L, image_dz, cells, 2, idx, d2)
+    if cnt == 0:
+        lists.near[i] = -1
+        return -1, math.inf
+    lists.near[i] = idx[0]
+    lists.near_runner_up[i] = math.sqrt(d2[1]) if cnt == 2 else math.inf
+    lists.near_origin[i, 0] = x
+    lists.near_origin[i, 1] = y
+    lists.near_origin[i, 2] = z
+    lists.near_k[i] = k
+    return idx[0], d2[0]
