@@ -647,8 +647,9 @@ def build_list(lists, i, k, x, y, z, tw, L, image_dz, cells, reach, width):
     targets ``tw`` in ``cells``) with every target within ``reach``, plus, when the image
     rule is active, those within ``reach`` in the torus metric whose ``R_z`` lies less than
     ``width`` above the threshold (radius search over the cells); their distances go to
-    ``lists.dist2[i]``. Returns the member count, or -1 (no list) when they exceed the
-    capacity. The list is not valid before :func:`set_list_skin`."""
+    ``lists.dist2[i]``. Returns the member count, or -1 (no list) when they could exceed the
+    capacity (the members so far plus the next column of cells read). The list is not
+    valid before :func:`set_list_skin`."""
     members = lists.members[i]
     dq = lists.dist2[i]
     capacity = members.shape[0]
