@@ -559,6 +559,17 @@ def target_drift(pos):
     return np.concatenate([[0.0], np.cumsum(step)])
 
 
+@njit(cache=True, inline="always")
+def _moved_since(lists, k, x, y, z, origin, k0):
+    """How far any separation from a swimmer now at unwrapped ``(x, y, z)`` (control index
+    ``k``) can have moved since it was at ``origin`` at index ``k0``: its own displacement
+    plus the targets' drift bound."""
+    dx = x - origin[0]
+    dy = y - origin[1]
+    dz = z - origin[2]
+    return math.sqrt(dx * dx + dy * dy + dz * dz) + (lists.drift[k] - lists.drift[k0])
+
+
 @njit(cache=True)
 def list_limit(lists, i, k, x, y, z, L):
     """For swimmer ``i`` at unwrapped ``(x, y, z)`` at control index ``k``: a distance
@@ -577,14 +588,8 @@ def list_limit(lists, i, k, x, y, z, L):
     """
     if not lists.reuse or lists.count[i] < 0:
         return -1.0
-    dx = x - lists.origin[i, 0]
-    dy = y - lists.origin[i, 1]
-    dz = z - lists.origin[i, 2]
     margin = _CELL_MARGIN * L
-    delta = math.sqrt(dx * dx + dy * dy + dz * dz) + (
-        lists.drift[k] - lists.drift[lists.k_built[i]]
-    )
-    delta += margin
+    delta = _moved_since(lists, k, x, y, z, lists.origin[i], lists.k_built[i]) + margin
     if not (delta < lists.skin[i]):
         return -1.0
     return min(lists.reach[i], 0.5 * L) - delta - margin
@@ -791,13 +796,8 @@ def nearest_kept(lists, i, k, x, y, z, sx, sy, sz, tw, L, image_dz, cells, idx, 
     m = lists.near[i]
     if m >= 0:
         margin = _CELL_MARGIN * L
-        dx = x - lists.near_origin[i, 0]
-        dy = y - lists.near_origin[i, 1]
-        dz = z - lists.near_origin[i, 2]
         delta = (
-            math.sqrt(dx * dx + dy * dy + dz * dz)
-            + (lists.drift[k] - lists.drift[lists.near_k[i]])
-            + 2.0 * margin
+            _moved_since(lists, k, x, y, z, lists.near_origin[i], lists.near_k[i]) + 2.0 * margin
         )
         bound = min(lists.near_runner_up[i], 0.5 * L)
         if image_dz < 0.5 * L:
