@@ -36,6 +36,15 @@ def _timed(fn):
     return time.perf_counter() - t0
 
 
+def _workflow(a):
+    """The config, results directory, flow card, flow store and swimmer count of the run."""
+    cfg = yaml.safe_load(a.config.read_text())
+    R = a.results
+    card = json.loads((R / "flow" / a.flow / "flow_card.json").read_text())
+    flow = StoreFlow(R / "flow" / a.flow / "store.zarr")
+    return cfg, R, card, flow, int(cfg["swimmers"]["n_swimmers"])
+
+
 def skin_scan(a):
     """Predictive jobs of the config at each skin fraction, interleaved (the lists are made
     inside ``guidance.simulate_guided``; the scan swaps its ``neighbour_lists``)."""
@@ -43,11 +52,7 @@ def skin_scan(a):
 
     from turbnav import guidance, targetsearch
 
-    cfg = yaml.safe_load(a.config.read_text())
-    R = a.results
-    card = json.loads((R / "flow" / a.flow / "flow_card.json").read_text())
-    flow = StoreFlow(R / "flow" / a.flow / "store.zarr")
-    n = int(cfg["swimmers"]["n_swimmers"])
+    cfg, R, card, flow, n = _workflow(a)
     make = guidance.neighbour_lists
     search = {}
 
@@ -114,11 +119,7 @@ def main(argv=None):
     if a.skins:
         skin_scan(a)
         return
-    cfg = yaml.safe_load(a.config.read_text())
-    R = a.results
-    card = json.loads((R / "flow" / a.flow / "flow_card.json").read_text())
-    flow = StoreFlow(R / "flow" / a.flow / "store.zarr")
-    n = int(cfg["swimmers"]["n_swimmers"])
+    cfg, R, card, flow, n = _workflow(a)
     variants = cfg["guided"]["variants"]
     warm = set()
 

@@ -520,8 +520,8 @@ def neighbour_lists(
 
 
 def no_neighbour_lists(n_swimmers: int):
-    """:class:`NeighbourLists` of capacity 0: every search goes to the cell list (the swarm,
-    whose target set changes at every control time)."""
+    """:class:`NeighbourLists` of capacity 0 and no reuse: every search goes to the cell
+    list (the reference that the lists are checked against, ``neighbour_lists_on=False``)."""
     return _lists(int(n_swimmers), 0, np.zeros(1), LIST_SKIN, False)
 
 
