@@ -157,7 +157,8 @@ def _gp(
 
 def _decide(gp, x, ub, tw, tvb, tz=None, t=0.0, dt=0.1):
     M = tw.shape[1]
-    tz = np.zeros((2, M)) if tz is None else tz
+    # tests write the paths time-major (n_t, M); decide takes them target-major
+    tz = np.zeros((M, 2)) if tz is None else np.ascontiguousarray(np.asarray(tz).T)
     n = np.zeros(3)
     aim = np.zeros(7)
     rec = np.zeros(4)

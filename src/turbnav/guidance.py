@@ -165,52 +165,66 @@ def intercept(rx, ry, rz, wx, wy, wz, v_s, h_max):
         if c <= 0.0:
             return math.inf, h
         return _positive_root_fast(a, rx * wx + ry * wy + pz * wz, c), h
-    # a >= 0: candidates h_max and the roots of D(h) = q2 h^2 + 2 q1 h + q0 in [0, h_max]
+    # a >= 0: the candidates are h_max and the roots of D(h) = q2 h^2 + 2 q1 h + q0 in
+    # [0, h_max]; they are tried from the highest down and the first reachable one is the
+    # answer (the highest h with a solution), so the roots are needed only when h_max fails
+    tau = _intercept_at(rx, ry, rz, wx, wy, wz, v_s, a, h_max, h_max)
+    if tau < math.inf:
+        return tau, h_max
     b0 = rx * wx + ry * wy + rz * wz
     c0 = rx * rx + ry * ry + rz * rz
     q2 = wz * wz - a
     q1 = b0 * wz - a * rz
     q0 = b0 * b0 - a * c0
-    best_h = -1.0
-    best_tau = math.inf
-    for cand in range(3):
-        if cand == 0:
-            h = h_max
-        else:
-            # roots of D(h)
-            if abs(q2) < 1e-300:
-                if cand == 2 or q1 == 0.0:
-                    continue
-                h = -q0 / (2.0 * q1)
-            else:
-                disc = q1 * q1 - q2 * q0
-                if disc < 0.0:
-                    continue
-                sdisc = math.sqrt(disc)
-                h = (-q1 - sdisc) / q2 if cand == 1 else (-q1 + sdisc) / q2
-        if not (h >= 0.0 and h <= h_max) or h <= best_h:
-            continue
-        pz = rz + h
-        b = rx * wx + ry * wy + pz * wz
-        c = rx * rx + ry * ry + pz * pz
-        if not (b < 0.0) or c <= 0.0:
-            continue
-        D = b * b - a * c
-        if D < -1e-10 * (b * b + abs(a * c)):
-            continue
-        # at a root of D the double root is -b/a; clip round-off below zero
-        if D < 0.0:
-            D = 0.0
-        if a <= 1e-300:
-            tau = -c / (2.0 * b)
-        else:
-            tau = c / (math.sqrt(D) - b)
-        if tau > 0.0 and math.isfinite(tau):
-            best_h = h
-            best_tau = tau
-    if best_h < 0.0:
+    if abs(q2) < 1e-300:
+        if q1 == 0.0:
+            return math.inf, 0.0
+        h = -q0 / (2.0 * q1)
+        tau = _intercept_at(rx, ry, rz, wx, wy, wz, v_s, a, h, h_max)
+        if tau < math.inf:
+            return tau, h
         return math.inf, 0.0
-    return best_tau, best_h
+    disc = q1 * q1 - q2 * q0
+    if disc < 0.0:
+        return math.inf, 0.0
+    sdisc = math.sqrt(disc)
+    h_lo = (-q1 - sdisc) / q2
+    h_hi = (-q1 + sdisc) / q2
+    if h_lo > h_hi:
+        h_lo, h_hi = h_hi, h_lo
+    tau = _intercept_at(rx, ry, rz, wx, wy, wz, v_s, a, h_hi, h_max)
+    if tau < math.inf:
+        return tau, h_hi
+    tau = _intercept_at(rx, ry, rz, wx, wy, wz, v_s, a, h_lo, h_max)
+    if tau < math.inf:
+        return tau, h_lo
+    return math.inf, 0.0
+
+
+@njit(cache=True, inline="always")
+def _intercept_at(rx, ry, rz, wx, wy, wz, v_s, a, h, h_max):
+    """For ``a = |w|^2 - v_s^2 >= 0``: the first time ``tau > 0`` at which aim point ``R +
+    h z_hat`` is reached, or inf (also for ``h`` outside ``[0, h_max]`` or NaN)."""
+    if not (h >= 0.0 and h <= h_max):
+        return math.inf
+    pz = rz + h
+    b = rx * wx + ry * wy + pz * wz
+    c = rx * rx + ry * ry + pz * pz
+    if not (b < 0.0) or c <= 0.0:
+        return math.inf
+    D = b * b - a * c
+    if D < -1e-10 * (b * b + abs(a * c)):
+        return math.inf
+    # at a root of D the double root is -b/a; clip round-off below zero
+    if D < 0.0:
+        D = 0.0
+    if a <= 1e-300:
+        tau = -c / (2.0 * b)
+    else:
+        tau = c / (math.sqrt(D) - b)
+    if tau > 0.0 and math.isfinite(tau):
+        return tau
+    return math.inf
 
 
 @njit(cache=True)
@@ -251,16 +265,18 @@ def smooth_series(series, alpha: float):
 
 @njit(cache=True)
 def _target_z_at(tz, m, t, t_origin, dt_ctrl):
-    """z of precalculated target ``m`` at time ``t`` (linear between its control times)."""
-    n = tz.shape[0]
+    """z of precalculated target ``m`` at time ``t`` (linear between its control times);
+    ``tz (M, n_t)``, one target's path contiguous so that both ends of the interval share a
+    cache line (the candidates' times differ, so rows of a time-major array would not)."""
+    n = tz.shape[1]
     f = (t - t_origin) / dt_ctrl
     if f <= 0.0:
-        return tz[0, m]
+        return tz[m, 0]
     k = int(math.floor(f))
     if k >= n - 1:
-        return tz[n - 1, m]
+        return tz[m, n - 1]
     r = f - k
-    return tz[k, m] + r * (tz[k + 1, m] - tz[k, m])
+    return tz[m, k] + r * (tz[m, k + 1] - tz[m, k])
 
 
 @njit(cache=True)
@@ -295,7 +311,7 @@ def decide(
     baseline heading); smoothed flow velocity ``ub`` (3,); targets at this control time:
     wrapped positions ``tw (3, M)``, sampled velocities ``tv (3, M)``, smoothed velocities
     ``tvb (3, M)`` of the targets that may be chosen (the swarm passes its current targets
-    only); for ``gp.j_kind == J_PRECALC`` their unwrapped z paths ``tz (n_t, M)`` at
+    only); for ``gp.j_kind == J_PRECALC`` their unwrapped z paths ``tz (M, n_t)`` at
     ``t_origin + k dt_ctrl``; ``cells``: the :class:`TargetCells` of ``tw``; ``lists``: the
     :class:`turbnav.targetsearch.NeighbourLists` of the swimmers (capacity 0 for none),
     this swimmer's index ``i`` in them and the control index ``k`` of ``t``. Scratch
@@ -397,7 +413,7 @@ def decide(
                 J = (
                     ub[2] * min(tau, gp.T_E)
                     + v_s * nz * tau
-                    + tz[tz.shape[0] - 1, m]
+                    + tz[m, tz.shape[1] - 1]
                     - _target_z_at(tz, m, t + tau, t_origin, dt_ctrl)
                 )
             else:
@@ -483,7 +499,7 @@ def advance_guided(
     parallel): sample u and A, update the smoothed flow velocity ``ubar (3, N)`` (set to u
     at k = 0), :func:`decide`, record row ``k - k0`` of ``rec``, and (when ``move``) advance
     one interval. ``targets = (tw, tv, tvb, tz)``: wrapped positions, sampled velocities and
-    smoothed velocities ``(n_t, 3, M)``, and unwrapped z ``(n_t, M)`` of the precalculated
+    smoothed velocities ``(n_t, 3, M)``, and unwrapped z paths ``(M, n_t)`` of the precalculated
     targets at the same control times; ``cells``: a :class:`TargetCells` for them, refilled
     at every control time; ``lists``: the swimmers'
     :class:`turbnav.targetsearch.NeighbourLists` (drift from the same paths). ``rec = (pos (n,3,N) f8, vel (n,3,N) f4, n (n,3,N) f4,
@@ -677,7 +693,7 @@ class TargetPaths:
         """``(tw, tv, tvb, tz)`` for :func:`advance_guided`."""
         tw = np.ascontiguousarray(self.pos - box_size * np.floor(self.pos / box_size))
         tvb = np.ascontiguousarray(smooth_series(self.vel, alpha))
-        tz = np.ascontiguousarray(self.pos[:, 2, :])
+        tz = np.ascontiguousarray(self.pos[:, 2, :].T)
         return tw, np.ascontiguousarray(self.vel), tvb, tz
 
 

@@ -103,9 +103,11 @@ def _axis(s, n):
     One floor and one (floating) modulo per axis; the 4 indices then need one conditional
     each (compiled to cmov), never a ``%`` in the 64-node loop.
     """
-    fl = math.floor(s)
+    # np.floor, not math.floor: numba's math.floor returns an integer, and the round trip
+    # costs two conversions (same value below 2^63; callers reject |s| >= 2^50)
+    fl = np.floor(s)
     f = s - fl  # in [0, 1]; may round to exactly 1.0 for tiny negative s, which is harmless
-    i0 = int(fl - n * math.floor(fl * (1.0 / n)))
+    i0 = int(fl - n * np.floor(fl * (1.0 / n)))
     # fl * (1/n) may round across an integer: one correction either way restores [0, n)
     if i0 >= n:
         i0 -= n
@@ -122,7 +124,7 @@ def _time_pair(tau, m):
     """Frame pair ``(j0, j1)`` and time weights ``(b0, a)`` (``b0 = 1 - a`` of frame j0,
     ``a`` of frame j1) at scaled time ``tau = (t - t_first)/dt_frame`` in a window of m
     frames: snapped to a frame within TIME_SNAP, clamped to the window ends."""
-    jf = math.floor(tau)
+    jf = np.floor(tau)
     a = tau - jf
     if a < TIME_SNAP:  # at (or a rounding error past) frame jf
         a = 0.0

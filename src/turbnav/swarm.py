@@ -126,7 +126,7 @@ def advance_swarm(
     ttv = np.empty((3, n))
     ttvb = np.empty((3, n))
     tmap = np.empty(n, dtype=np.int64)
-    dummy_tz = np.zeros((1, n))
+    dummy_tz = np.zeros((n, 1))
     rec4_all = np.empty((n, 4))
     mode_all = np.empty(n, dtype=np.int8)
     for kk in range(n_ctrl):

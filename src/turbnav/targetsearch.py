@@ -62,7 +62,7 @@ __all__ = [
 @njit(cache=True)
 def wrap_coordinate(x, L):
     """``x`` mapped into ``[0, L)`` (``L`` itself for tiny negative x is harmless here)."""
-    return x - L * math.floor(x / L)
+    return x - L * np.floor(x / L)
 
 
 @njit(cache=True)
@@ -73,12 +73,15 @@ def separation(sx, sy, sz, tx, ty, tz, L, image_dz):
     exceeds ``image_dz`` the image one box below is used: ``R_z - L``. With
     ``image_dz >= L/2`` the rule never fires.
     """
+    # rounded as in _separation2, so that both choose the same image; the one division
+    # moves out of the callers' loops, three per call did not
+    inv_L = 1.0 / L
     dx = tx - sx
     dy = ty - sy
     dz = tz - sz
-    dx -= L * math.floor(dx / L + 0.5)
-    dy -= L * math.floor(dy / L + 0.5)
-    dz -= L * math.floor(dz / L + 0.5)
+    dx -= L * np.floor(dx * inv_L + 0.5)
+    dy -= L * np.floor(dy * inv_L + 0.5)
+    dz -= L * np.floor(dz * inv_L + 0.5)
     if dz > image_dz:
         dz -= L
     return dx, dy, dz
@@ -88,13 +91,17 @@ def separation(sx, sy, sz, tx, ty, tz, L, image_dz):
 def _separation2(tw, m, sx, sy, sz, L, inv_L, image_dz):
     """Squared separation from the swimmer to target ``m`` under the metric of
     :func:`separation`, branch-free minimum image (a rounding, not comparisons: the sign of
-    a raw difference is random, and mispredicted branches cost more than the arithmetic)."""
+    a raw difference is random, and mispredicted branches cost more than the arithmetic).
+
+    The roundings here and in the other distances use ``np.floor``: numba's ``math.floor``
+    returns an integer, a round trip of two conversions per component in the searches'
+    innermost loops (the value is the same for ``|x| < 2^63``)."""
     dx = tw[0, m] - sx
     dy = tw[1, m] - sy
     dz = tw[2, m] - sz
-    dx -= L * math.floor(dx * inv_L + 0.5)
-    dy -= L * math.floor(dy * inv_L + 0.5)
-    dz -= L * math.floor(dz * inv_L + 0.5)
+    dx -= L * np.floor(dx * inv_L + 0.5)
+    dy -= L * np.floor(dy * inv_L + 0.5)
+    dz -= L * np.floor(dz * inv_L + 0.5)
     dz = dz - L if dz > image_dz else dz
     return dx * dx + dy * dy + dz * dz
 
@@ -633,15 +640,15 @@ def _band_distance2(tw, m, sx, sy, sz, L, inv_L, image_dz, width, margin):
     """Squared torus distance to target ``m`` if its ``R_z`` lies in
     ``(image_dz, image_dz + width]`` (modulo ``L``, round-off included), else inf."""
     zb = tw[2, m] - sz - image_dz
-    zb -= L * math.floor(zb * inv_L)
+    zb -= L * np.floor(zb * inv_L)
     if zb >= L - margin:
         zb -= L
     elif zb > width + margin:
         return math.inf
     dx = tw[0, m] - sx
     dy = tw[1, m] - sy
-    dx -= L * math.floor(dx * inv_L + 0.5)
-    dy -= L * math.floor(dy * inv_L + 0.5)
+    dx -= L * np.floor(dx * inv_L + 0.5)
+    dy -= L * np.floor(dy * inv_L + 0.5)
     rz = image_dz + zb
     return dx * dx + dy * dy + rz * rz
 
