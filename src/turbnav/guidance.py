@@ -276,7 +276,8 @@ def _target_z_at(tz, m, t, t_origin, dt_ctrl):
     if k >= n - 1:
         return tz[m, n - 1]
     r = f - k
-    return tz[m, k] + r * (tz[m, k + 1] - tz[m, k])
+    ku = np.uint64(k)
+    return tz[m, ku] + r * (tz[m, ku + np.uint64(1)] - tz[m, ku])
 
 
 @njit(cache=True)
@@ -399,10 +400,11 @@ def decide(
         best_h = 0.0
         for c in range(cnt):
             m = idx[c]
-            rx, ry, rz = separation(sx, sy, sz, tw[0, m], tw[1, m], tw[2, m], L, gp.image_dz)
-            wx = tvb[0, m] - ub[0]
-            wy = tvb[1, m] - ub[1]
-            wz = tvb[2, m] - ub[2]
+            mu = np.uint64(m)  # no negative-index wraparound (targetsearch._separation2)
+            rx, ry, rz = separation(sx, sy, sz, tw[0, mu], tw[1, mu], tw[2, mu], L, gp.image_dz)
+            wx = tvb[0, mu] - ub[0]
+            wy = tvb[1, mu] - ub[1]
+            wz = tvb[2, mu] - ub[2]
             tau, h = intercept(rx, ry, rz, wx, wy, wz, v_s, gp.aim_margin)
             if not (tau > 0.0 and tau < math.inf):
                 continue
@@ -413,8 +415,8 @@ def decide(
                 J = (
                     ub[2] * min(tau, gp.T_E)
                     + v_s * nz * tau
-                    + tz[m, tz.shape[1] - 1]
-                    - _target_z_at(tz, m, t + tau, t_origin, dt_ctrl)
+                    + tz[mu, tz.shape[1] - 1]
+                    - _target_z_at(tz, mu, t + tau, t_origin, dt_ctrl)
                 )
             else:
                 if tau > gp.T_p:

@@ -95,7 +95,9 @@ def _separation2(tw, m, sx, sy, sz, L, inv_L, image_dz):
 
     The roundings here and in the other distances use ``np.floor``: numba's ``math.floor``
     returns an integer, a round trip of two conversions per component in the searches'
-    innermost loops (the value is the same for ``|x| < 2^63``)."""
+    innermost loops (the value is the same for ``|x| < 2^63``). Callers index targets
+    with ``np.uint64``: numba then omits its negative-index wraparound (a shift, a mask and
+    an add per index, in loops of a few dozen instructions)."""
     dx = tw[0, m] - sx
     dy = tw[1, m] - sy
     dz = tw[2, m] - sz
@@ -440,8 +442,8 @@ def cell_search(sx, sy, sz, tw, L, image_dz, cells, K, idx, d2):
             continue
         c = _offset_cell(ix, iy, iz, jx, jy, jz, nb)
         for p in range(start[c], start[c + 1]):
-            m = items[p]
-            q = _separation2(tw, m, sx, sy, sz, L, inv_L, image_dz)
+            m = items[np.uint64(p)]
+            q = _separation2(tw, np.uint64(m), sx, sy, sz, L, inv_L, image_dz)
             if cnt == K and (q > worst or (q == worst and m > worst_m)):
                 continue
             cnt = _insert_nearest(idx, d2, cnt, K, q, m)
@@ -619,7 +621,7 @@ def list_distances(lists, i, sx, sy, sz, tw, L, image_dz):
     m_best = -1
     for p in range(lists.count[i]):
         m = members[p]
-        q = _separation2(tw, m, sx, sy, sz, L, inv_L, image_dz)
+        q = _separation2(tw, np.uint64(m), sx, sy, sz, L, inv_L, image_dz)
         dq[p] = q
         if _before(q, m, best, m_best):
             best = q
@@ -636,21 +638,31 @@ def list_select(lists, i, K, idx, d2):
 
 
 @njit(cache=True, inline="always")
-def _band_distance2(tw, m, sx, sy, sz, L, inv_L, image_dz, width, margin):
-    """Squared torus distance to target ``m`` if its ``R_z`` lies in
-    ``(image_dz, image_dz + width]`` (modulo ``L``, round-off included), else inf."""
-    zb = tw[2, m] - sz - image_dz
-    zb -= L * np.floor(zb * inv_L)
-    if zb >= L - margin:
-        zb -= L
-    elif zb > width + margin:
-        return math.inf
+def _member_distance2(tw, m, sx, sy, sz, L, inv_L, image_dz, band, width, margin, r2):
+    """For a list build: ``(q, inside)``, the squared separation ``q`` to target ``m`` under
+    the metric of :func:`separation` and whether the target is a member, i.e. ``q <= r2``
+    or (``band``) its ``R_z`` lies in ``(image_dz, image_dz + width]`` (modulo ``L``,
+    round-off included) and its squared torus distance is ``<= r2``.
+
+    Branch-free (selects, no early return): whether a target is inside is as unpredictable
+    as it is frequent, and a misprediction per target cost more than the arithmetic of both
+    distances."""
     dx = tw[0, m] - sx
     dy = tw[1, m] - sy
+    dz = tw[2, m] - sz
     dx -= L * np.floor(dx * inv_L + 0.5)
     dy -= L * np.floor(dy * inv_L + 0.5)
+    dz -= L * np.floor(dz * inv_L + 0.5)
+    dz = dz - L if dz > image_dz else dz
+    dxy = dx * dx + dy * dy
+    q = dxy + dz * dz
+    zb = tw[2, m] - sz - image_dz
+    zb -= L * np.floor(zb * inv_L)
+    wrapped = zb >= L - margin
+    zb = zb - L if wrapped else zb
     rz = image_dz + zb
-    return dx * dx + dy * dy + rz * rz
+    in_band = band & (wrapped | (zb <= width + margin))
+    return q, (q <= r2) | (in_band & (dxy + rz * rz <= r2))
 
 
 @njit(cache=True)
@@ -720,14 +732,12 @@ def build_list(lists, i, k, x, y, z, tw, L, image_dz, cells, reach, width):
                     return -1
                 # written unconditionally, kept by the count: the test is unpredictable
                 for p in range(p0, p1):
-                    m = items[p]
-                    q = _separation2(tw, m, sx, sy, sz, L, inv_L, image_dz)
-                    inside = q <= r_in2
-                    if band and not inside:
-                        qb = _band_distance2(tw, m, sx, sy, sz, L, inv_L, image_dz, width, margin)
-                        inside = qb <= r_in2
-                    members[cnt] = m
-                    dq[cnt] = q
+                    m = items[np.uint64(p)]
+                    q, inside = _member_distance2(
+                        tw, np.uint64(m), sx, sy, sz, L, inv_L, image_dz, band, width, margin, r_in2
+                    )
+                    members[np.uint64(cnt)] = m
+                    dq[np.uint64(cnt)] = q
                     cnt += 1 if inside else 0
     lists.count[i] = cnt
     lists.origin[i, 0] = x
