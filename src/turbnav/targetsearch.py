@@ -73,18 +73,24 @@ def separation(sx, sy, sz, tx, ty, tz, L, image_dz):
     exceeds ``image_dz`` the image one box below is used: ``R_z - L``. With
     ``image_dz >= L/2`` the rule never fires.
     """
-    # rounded as in _separation2, so that both choose the same image; the one division
-    # moves out of the callers' loops, three per call did not
+    # a product with 1/L, as in _separation2, so that both choose the same image (and the
+    # division by L leaves the callers' loops)
     inv_L = 1.0 / L
-    dx = tx - sx
-    dy = ty - sy
-    dz = tz - sz
-    dx -= L * np.floor(dx * inv_L + 0.5)
-    dy -= L * np.floor(dy * inv_L + 0.5)
-    dz -= L * np.floor(dz * inv_L + 0.5)
+    dx = _min_image(tx - sx, L, inv_L)
+    dy = _min_image(ty - sy, L, inv_L)
+    dz = _min_image(tz - sz, L, inv_L)
     if dz > image_dz:
         dz -= L
     return dx, dy, dz
+
+
+@njit(cache=True, inline="always")
+def _min_image(d, L, inv_L):
+    """``d`` minus the nearest multiple of ``L`` (``inv_L = 1/L``): the minimum image of a
+    coordinate difference, by a rounding (branch-free). ``np.floor``, not ``math.floor``:
+    numba's ``math.floor`` returns an integer, a round trip of two conversions per
+    component in the searches' innermost loops (same value for ``|d/L| < 2^63``)."""
+    return d - L * np.floor(d * inv_L + 0.5)
 
 
 @njit(cache=True, inline="always")
@@ -93,17 +99,12 @@ def _separation2(tw, m, sx, sy, sz, L, inv_L, image_dz):
     :func:`separation`, branch-free minimum image (a rounding, not comparisons: the sign of
     a raw difference is random, and mispredicted branches cost more than the arithmetic).
 
-    The roundings here and in the other distances use ``np.floor``: numba's ``math.floor``
-    returns an integer, a round trip of two conversions per component in the searches'
-    innermost loops (the value is the same for ``|x| < 2^63``). Callers index targets
-    with ``np.uint64``: numba then omits its negative-index wraparound (a shift, a mask and
-    an add per index, in loops of a few dozen instructions)."""
-    dx = tw[0, m] - sx
-    dy = tw[1, m] - sy
-    dz = tw[2, m] - sz
-    dx -= L * np.floor(dx * inv_L + 0.5)
-    dy -= L * np.floor(dy * inv_L + 0.5)
-    dz -= L * np.floor(dz * inv_L + 0.5)
+    Callers index targets with ``np.uint64``: numba then omits its negative-index
+    wraparound (a shift, a mask and an add per index, in loops of a few dozen
+    instructions)."""
+    dx = _min_image(tw[0, m] - sx, L, inv_L)
+    dy = _min_image(tw[1, m] - sy, L, inv_L)
+    dz = _min_image(tw[2, m] - sz, L, inv_L)
     dz = dz - L if dz > image_dz else dz
     return dx * dx + dy * dy + dz * dz
 
@@ -644,15 +645,11 @@ def _member_distance2(tw, m, sx, sy, sz, L, inv_L, image_dz, band, width, margin
     or (``band``) its ``R_z`` lies in ``(image_dz, image_dz + width]`` (modulo ``L``,
     round-off included) and its squared torus distance is ``<= r2``.
 
-    Branch-free (selects, no early return): whether a target is inside is as unpredictable
-    as it is frequent, and a misprediction per target cost more than the arithmetic of both
-    distances."""
-    dx = tw[0, m] - sx
-    dy = tw[1, m] - sy
-    dz = tw[2, m] - sz
-    dx -= L * np.floor(dx * inv_L + 0.5)
-    dy -= L * np.floor(dy * inv_L + 0.5)
-    dz -= L * np.floor(dz * inv_L + 0.5)
+    Branch-free (selects, no early return): about a quarter of the targets a build reads
+    are kept, in no predictable order."""
+    dx = _min_image(tw[0, m] - sx, L, inv_L)
+    dy = _min_image(tw[1, m] - sy, L, inv_L)
+    dz = _min_image(tw[2, m] - sz, L, inv_L)
     dz = dz - L if dz > image_dz else dz
     dxy = dx * dx + dy * dy
     q = dxy + dz * dz
