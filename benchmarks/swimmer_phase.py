@@ -17,6 +17,14 @@ and end time of every job; its ``results/`` the run datasets). Printed, not asse
 Guided and swarm steps cost more than local ones (``benchmarks/bench_guided.py``); counting
 them at the local rate makes the bound a lower bound, so the ratio is conservative. The
 per-rule ratio (sum of job walls / (steps / rate)) says where the time beyond the bound goes.
+
+A second bound counts every step at its own cost, from the same run: each job's log ends
+with its cost split (:func:`turbnav.jobs.cost_split_text`: seconds in the integration
+kernels, in frame reads, in the output write, and the rest), so the kernel-time bound is
+(sum of the jobs' kernel seconds) / cores, and phase / kernel bound is what the jobs' fixed
+costs and the scheduler's idle cores add to the integration itself. It needs no step rate
+measured afterwards, so the machine's drift between the workflow and this script does not
+enter it. Jobs whose log has no cost line (an older version) are counted and named.
 """
 
 from __future__ import annotations
@@ -84,12 +92,27 @@ def main():
     recs = jobs(args.run_dir)
     if not recs:
         raise SystemExit(f"no swimmer jobs in {args.run_dir / '.snakemake' / 'metadata'}")
-    per = {r: {"jobs": 0, "wall": 0.0, "steps": 0} for r in RULES}
+    from turbnav.jobs import COST_STAGES, read_cost_split
+
+    split_keys = (*COST_STAGES, "other")
+    per = {
+        r: {"jobs": 0, "wall": 0.0, "steps": 0, "split": 0, **dict.fromkeys(split_keys, 0.0)}
+        for r in RULES
+    }
+    no_split = []
     for r in recs:
         p = per[r["rule"]]
         p["jobs"] += 1
         p["wall"] += r["endtime"] - r["starttime"]
         p["steps"] += swimmer_steps(args.run_dir / r["output"])
+        logs = r.get("log") or []
+        split = read_cost_split(args.run_dir / logs[0]) if logs else None
+        if split is None:
+            no_split.append(r["output"])
+            continue
+        p["split"] += 1
+        for key in split_keys:
+            p[key] += split[key]
     phase = max(r["endtime"] for r in recs) - min(r["starttime"] for r in recs)
     rate = step_rate(args.run_dir / "results" / "flow" / args.flow / "store.zarr", args.repeat)
     total = sum(p["steps"] for p in per.values())
@@ -107,6 +130,24 @@ def main():
         f"swimmer phase {phase:.0f} s wall; bound {total / 1e9:.3f} G steps / rate / "
         f"{args.cores} cores = {bound:.0f} s; phase / bound = {phase / bound:.2f}"
     )
+    print("cost split from the job logs (s, summed over the jobs of a rule):")
+    for rule, p in per.items():
+        if p["split"]:
+            cols = ", ".join(f"{key} {p[key]:.1f}" for key in split_keys)
+            print(
+                f"{rule:>10}: {p['split']:4d} jobs, {cols}; "
+                f"wall / kernels {sum(p[k] for k in split_keys) / p['kernels']:.2f}"
+            )
+    kernels = sum(p["kernels"] for p in per.values())
+    if kernels > 0:
+        kbound = kernels / args.cores
+        print(
+            f"kernel-time bound: {kernels:.0f} s of kernels / {args.cores} cores = "
+            f"{kbound:.0f} s; phase / kernel-time bound = {phase / kbound:.2f}; "
+            f"sum of job walls / cores = {sum(p['wall'] for p in per.values()) / args.cores:.0f} s"
+        )
+    if no_split:
+        print(f"{len(no_split)} job(s) without a cost line in their log, e.g. {no_split[0]}")
 
 
 if __name__ == "__main__":

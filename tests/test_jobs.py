@@ -95,6 +95,14 @@ def test_threads_equal_serial_and_logs_stay_apart(store, tmp_path, capsys):
         assert f"vs0.5/{s}-" in log.splitlines()[-1]
         others = [f"{o}-{q}" for o, q in RUNS if (o, q) != (s, p)]
         assert not any(f"vs0.5/{o}:" in log for o in others), log
+        # the cost line: every stage reported, integration and writing charged (the test
+        # flow's kernels may take under the line's 0.1 ms resolution), and (tallies being per
+        # thread) no job's stages add up to more than its own wall time
+        split = jobs.read_cost_split(threaded / "logs" / f"{tag}.log")
+        assert split is not None, log
+        assert min(split[k] for k in jobs.COST_STAGES) >= 0, split
+        assert split["kernels"] + split["frames"] > 0 and split["write"] > 0, split
+        assert split["other"] >= 0 and sum(split[k] for k in jobs.COST_STAGES) <= split["wall"]
 
 
 def test_script_form_echoes_and_equals_in_process(store, tmp_path, capsys):

@@ -56,6 +56,7 @@ from .targetsearch import (
     target_drift,
     wrap_coordinate,
 )
+from .timing import stage
 
 __all__ = [
     "GREEDY",
@@ -810,7 +811,10 @@ def drive_windows(flow, rf: RunFrame, step, rec, threads=None, progress=None) ->
             w_a = rf.t_start + k * rf.dt_ctrl
             w_b = min(rf.t_start + (k + (m if move else 0)) * rf.dt_ctrl, hi)
             pos_before = rf.pos.copy()
-            step(flow.kernel_args(max(min(w_a, hi), lo), max(w_b, lo)), k, m, move)
+            with stage("frames"):
+                fb = flow.kernel_args(max(min(w_a, hi), lo), max(w_b, lo))
+            with stage("kernels"):
+                step(fb, k, m, move)
             _check_finite(
                 flow, times, k, m, pos_before, rf.pos, rec[0][k : k + m], rec[1][k : k + m], True
             )

@@ -87,6 +87,7 @@ from numba import njit, prange
 from . import strategies as _strat
 from .fields import eval_point
 from .linalg import expm_phi3
+from .timing import stage
 
 SAMPLING_EVERY_STEP = 0
 SAMPLING_PAPER = 1
@@ -698,7 +699,8 @@ def simulate(
             kg = k_begin + k
             w_a = t_origin + kg * dt_ctrl
             w_b = min(t_origin + (kg + m) * dt_ctrl, hi)
-            args = flow.kernel_args(max(w_a, lo), w_b)
+            with stage("frames"):
+                args = flow.kernel_args(max(w_a, lo), w_b)
             if record:
                 rp, rv, rn, do_rec = rec_pos[k : k + m], rec_vel[k : k + m], rec_nz[k : k + m], True
             elif k == 0:
@@ -708,36 +710,51 @@ def simulate(
             else:
                 rp, rv, rn, do_rec = no_pos, no_vel, no_nz, False
             pos_before = pos.copy()
-            advance_local(
-                args,
-                pos,
-                hist,
-                n_hist,
-                t_origin,
-                kg,
-                m,
-                dt_ctrl,
-                substeps,
-                v_s,
-                code,
-                param,
-                mode,
-                ctrl,
-                hd,
-                do_rec,
-                rp,
-                rv,
-                rn,
-            )
+            with stage("kernels"):
+                advance_local(
+                    args,
+                    pos,
+                    hist,
+                    n_hist,
+                    t_origin,
+                    kg,
+                    m,
+                    dt_ctrl,
+                    substeps,
+                    v_s,
+                    code,
+                    param,
+                    mode,
+                    ctrl,
+                    hd,
+                    do_rec,
+                    rp,
+                    rv,
+                    rn,
+                )
             _check_finite(flow, times, k, m, pos_before, pos, rp, rv, do_rec)
             k += m
             if report is not None:
                 report(k * dt_ctrl)
         t_end = t_origin + (k_begin + n_ctrl) * dt_ctrl
-        args = flow.kernel_args(max(min(t_end, hi), lo), min(t_end, hi))
-        record_control(
-            args, pos, t_end, code, param, v_s, mode, ctrl, hd, rec_pos, rec_vel, rec_nz, n_rec - 1
-        )
+        with stage("frames"):
+            args = flow.kernel_args(max(min(t_end, hi), lo), min(t_end, hi))
+        with stage("kernels"):
+            record_control(
+                args,
+                pos,
+                t_end,
+                code,
+                param,
+                v_s,
+                mode,
+                ctrl,
+                hd,
+                rec_pos,
+                rec_vel,
+                rec_nz,
+                n_rec - 1,
+            )
         _check_finite(
             flow, times, n_ctrl, 0, pos, pos, rec_pos[n_rec - 1 :], rec_vel[n_rec - 1 :], True
         )

@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import sys
 import threading
 import time
@@ -45,6 +46,8 @@ __all__ = [
     "swarm_job",
     "verified_store",
     "check_in_process",
+    "cost_split_text",
+    "read_cost_split",
 ]
 
 
@@ -166,6 +169,7 @@ def _run_job(tag, output, threads, log, in_process, body):
     process, messages go to the log only (parallel jobs would mix on the console)."""
     from ._numba import set_threads
     from .store import clean_stale_outputs, write_dataset_atomic
+    from .timing import stage, stage_tally
 
     t0 = time.perf_counter()
     if in_process:
@@ -173,10 +177,47 @@ def _run_job(tag, output, threads, log, in_process, body):
     with JobLog(log[0] if log else None, echo=None if in_process else sys.stdout) as jl:
         clean_stale_outputs(output, log=jl)
         n_threads = set_threads(threads)
-        ds, summary = body(jl, n_threads)
-        write_dataset_atomic(ds, output[0])
-        jl(f"[{tag}] {summary} ({time.perf_counter() - t0:.2f} s, {n_threads} thread(s))")
+        with stage_tally() as tally:
+            ds, summary = body(jl, n_threads)
+            with stage("write"):
+                write_dataset_atomic(ds, output[0])
+        wall = time.perf_counter() - t0
+        jl(cost_split_text(tag, wall, tally))
+        jl(f"[{tag}] {summary} ({wall:.2f} s, {n_threads} thread(s))")
     return ds
+
+
+def cost_split_text(tag: str, wall: float, tally: dict) -> str:
+    """The job log's cost line: wall time, the seconds of each stage of the tally
+    (:mod:`turbnav.timing`) and the rest ("other": store check, set-up, dataset building).
+    ``benchmarks/swimmer_phase.py`` reads the ``kernels`` figure back (:func:`read_cost_split`)."""
+    parts = [f"{name} {tally.get(name, 0.0):.4f} s" for name in COST_STAGES]
+    other = wall - sum(tally.get(name, 0.0) for name in COST_STAGES)
+    return f"[{tag}] cost split: wall {wall:.4f} s = " + ", ".join(parts) + f", other {other:.4f} s"
+
+
+#: stages of a job's cost line, in order
+COST_STAGES = ("kernels", "frames", "write")
+
+_COST_LINE = re.compile(r"\] cost split: wall ([0-9.]+) s = (.*), other (-?[0-9.]+) s$")
+
+
+def read_cost_split(log_path) -> dict | None:
+    """The cost line of a job log as ``{"wall": s, "kernels": s, "frames": s, "write": s,
+    "other": s}``; None if the log has none (a job of an older version, or one that failed)."""
+    try:
+        lines = Path(log_path).read_text().splitlines()
+    except OSError:
+        return None
+    for line in reversed(lines):
+        m = _COST_LINE.search(line)
+        if m:
+            out = {"wall": float(m.group(1)), "other": float(m.group(3))}
+            for part in m.group(2).split(", "):
+                name, value, _unit = part.split(" ")
+                out[name] = float(value)
+            return out
+    return None
 
 
 def _card(path) -> dict:
