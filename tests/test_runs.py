@@ -72,8 +72,16 @@ def test_dataset_layout_and_chi(flow_and_card, tmp_path):
     )
     write_dataset_atomic(ds, tmp_path / "run.zarr")
     back = open_dataset(tmp_path / "run.zarr")
-    np.testing.assert_array_equal(back.z.values, ds.z.values)
+    # the result codec is lossless: every variable comes back bit for bit, with its dtype
+    for name, var in ds.variables.items():
+        assert back[name].dtype == var.dtype, name
+        np.testing.assert_array_equal(back[name].values, var.values, err_msg=name)
     assert back.attrs["run_key"] == "vs0.5/up-0"
+    assert [type(c).__name__ for c in back.z.encoding["compressors"]] == ["BloscCodec"]
+    # a dataset read back and written again keeps the codec it carries
+    write_dataset_atomic(back.load(), tmp_path / "again.zarr")
+    again = open_dataset(tmp_path / "again.zarr")
+    np.testing.assert_array_equal(again.z.values, ds.z.values)
 
 
 def test_targets_from_real_runs_reproduce_chi(flow_and_card):

@@ -131,3 +131,60 @@ def test_store_flow_streams_a_window(tmp_path):
         flow.kernel_args(1.85, 2.0)
     with pytest.raises(ValueError, match="outside"):
         flow.kernel_args(-0.1, 0.1)
+
+
+def test_shared_frames_are_built_once_and_viewed_by_every_flow(tmp_path, monkeypatch):
+    import threading
+
+    from turbnav import store as store_mod
+
+    monkeypatch.setattr(store_mod, "_SHARED", type(store_mod._SHARED)())
+    p = tmp_path / "flow.zarr"
+    frames = _write(p, nt=20)
+    flows = [StoreFlow(p, share_frames=True) for _ in range(4)]
+    got = {}
+
+    def first_window(i):  # concurrent first callers: one build, the others wait for it
+        got[i] = flows[i].kernel_args(0.55, 0.75)
+
+    th = [threading.Thread(target=first_window, args=(i,)) for i in range(4)]
+    for t in th:
+        t.start()
+    for t in th:
+        t.join()
+    assert sum(f.frames_read for f in flows) == 20  # every frame read once in all
+    streaming = StoreFlow(p)
+    for i in range(4):
+        kind, win, t_first, dt, inv_dx, _ = got[i]
+        ref = streaming.kernel_args(0.55, 0.75)
+        assert kind == KIND_GRID_IL and t_first == ref[2] and dt == ref[3] and inv_dx == ref[4]
+        np.testing.assert_array_equal(win, ref[1])
+        np.testing.assert_array_equal(win, interleave_frames(frames[5:9]))
+        assert np.shares_memory(win, got[0][1])  # views of one array
+    # the time range is still checked, and planar windows still stream
+    with pytest.raises(ValueError, match="outside the stored flow time range"):
+        flows[0].kernel_args(1.85, 2.0)
+    np.testing.assert_array_equal(flows[1].kernel_args(0.55, 0.75, layout="planar")[1], frames[5:9])
+
+    # a rewritten store is a new key: a new flow sees the new frames, not the old ones
+    import shutil
+
+    shutil.rmtree(p)
+    new_frames = frames * 2
+    with FlowStoreWriter(
+        p, n=8, box_size=L, viscosity=0.01, source="test", provenance={"seed": 0}
+    ) as w:
+        for i in range(20):
+            w.write_frame(i, i * 0.1, new_frames[i])
+    fresh = StoreFlow(p, share_frames=True)
+    np.testing.assert_array_equal(
+        fresh.kernel_args(0.55, 0.75)[1], interleave_frames(new_frames[5:9])
+    )
+    assert len(store_mod._SHARED) == 1  # the old store's frames were dropped
+
+    # over the budget: the flow streams (its windows are its own, not shared)
+    monkeypatch.setattr(store_mod, "SHARED_FRAMES_BYTES", 1000)
+    small = StoreFlow(p, share_frames=True)
+    win = small.kernel_args(0.55, 0.75)[1]
+    np.testing.assert_array_equal(win, interleave_frames(new_frames[5:9]))
+    assert small._shared is False and small.frames_read < 20

@@ -24,7 +24,10 @@ What makes the second form safe:
 
 The store check (:func:`turbnav.store.verify_flow_store`, every frame against its write-time
 checksum) is done once per store and process while the store's files are unchanged (same
-size, mtime and inode of every file), instead of once per job.
+size, mtime and inode of every file), instead of once per job. For the same reason in-process
+jobs open their flow with ``share_frames`` (:func:`turbnav.store.shared_frames`): the
+store's frames are read and converted to the kernels' layout once per process, and every
+job's windows are views into that one array.
 """
 
 from __future__ import annotations
@@ -246,7 +249,11 @@ def local_job(input, output, params, wildcards, threads, log, in_process=False):
         check = verified_store(input.store)
         jl(_verified_text("local", check))
         ds = run_ensemble(
-            StoreFlow(input.store), card, spec, threads=n_threads, progress=_progress(jl)
+            StoreFlow(input.store, share_frames=in_process),
+            card,
+            spec,
+            threads=n_threads,
+            progress=_progress(jl),
         )
         ds.attrs["flow_store"] = str(input.store)
         ds.attrs["flow_checks_overridden"] = ",".join(card.get("overrides") or []) or "none"
@@ -277,7 +284,7 @@ def guided_job(input, output, params, wildcards, threads, log, in_process=False)
         check = verified_store(input.store)
         jl(_verified_text("guided", check))
         ds = run_guided(
-            StoreFlow(input.store),
+            StoreFlow(input.store, share_frames=in_process),
             card,
             spec,
             open_dataset(input.targets),
@@ -315,7 +322,7 @@ def swarm_job(input, output, params, wildcards, threads, log, in_process=False):
             **_swimmer_kwargs(sw),
         )
         ds = run_swarm(
-            StoreFlow(input.store),
+            StoreFlow(input.store, share_frames=in_process),
             card,
             spec,
             read_table(input.optimum),

@@ -31,6 +31,7 @@ import json
 import math
 import os
 import shutil
+import threading
 import time as _time
 import zlib
 from collections import OrderedDict
@@ -49,7 +50,7 @@ from .fields import (
     grid_eval,
     interleaved_bundle,
 )
-from .interp import TIME_SNAP
+from .interp import TIME_SNAP, interleave_frames, interleaved_shape
 
 import warnings
 
@@ -626,13 +627,21 @@ class StoreFlow(Flow):
     (``block_bytes`` each, at least one window; windows are views into it: the interleaved
     block for kernels, the planar read block only for ``evaluate`` and planar windows) plus a
     small LRU cache of single frames (``max_cached_frames``), so it does not grow with the
-    flow duration.
+    flow duration; unless opened with ``share_frames``, which trades that bound for one
+    process-wide copy of the whole converted store (:func:`shared_frames`).
     """
 
     _range_name = "the stored flow time range (simulation units)"
 
-    def __init__(self, path_or_ds, max_cached_frames: int = 4):
+    def __init__(self, path_or_ds, max_cached_frames: int = 4, share_frames: bool = False):
+        """``share_frames``: take interleaved windows from one process-wide array of the
+        whole store's converted frames (:func:`shared_frames`), built by the first flow of
+        the process that asks for it and a view for every later one: what in-process
+        workflow jobs do, where each job would otherwise read and convert every frame again.
+        Falls back to streaming when the converted store exceeds
+        :data:`SHARED_FRAMES_BYTES` or the store has no path on disk."""
         self.ds = path_or_ds if hasattr(path_or_ds, "attrs") else open_flow_store(path_or_ds)
+        self.share_frames = bool(share_frames)
         self._vel = self.ds["velocity"]
         self.times = np.asarray(self.ds["time"].values, dtype=np.float64)
         self.t_first = float(self.times[0])
@@ -753,6 +762,16 @@ class StoreFlow(Flow):
         check_layout(layout)
         self.check_times(float(t_start), float(t_end))
         j0, j1 = frame_window(t_start, t_end, self.t_first, self.dt_frame, self.times.size)
+        if layout == "interleaved" and self.share_frames:
+            if getattr(self, "_shared", None) is None:
+                self._shared = shared_frames(self)
+            if self._shared is not False:
+                return interleaved_bundle(
+                    self._shared[j0 : j1 + 1],
+                    self.t_first + j0 * self.dt_frame,
+                    self.dt_frame,
+                    self.inv_dx,
+                )
         if layout == "interleaved":
             if getattr(self, "_il", None) is None:
                 self._il = InterleavedWindows(self.n, self.times.size, self._planar_frame)
@@ -823,6 +842,72 @@ class StoreFlow(Flow):
         return grid_eval(frames, t_first, dt_frame, self._L, t_arg, x, y, z, want_grad=want_grad)
 
 
+#: most bytes of converted frames :func:`shared_frames` keeps in a process (all flows
+#: together; the default 64^3 flow takes about 0.8 GB)
+SHARED_FRAMES_BYTES = 3 * 2**30
+
+_SHARED_LOCK = threading.Lock()
+#: (store path, file stamps) -> {"lock": per-store build lock, "frames": array or None}
+_SHARED: OrderedDict[tuple, dict] = OrderedDict()
+
+
+def _frames_key(flow: StoreFlow):
+    """(resolved store path, size/mtime/inode of the velocity array's metadata and every
+    chunk file), or None for a store without a path on disk. A rewritten store gets a new
+    key, so its old frames are never handed out."""
+    src = (getattr(flow._vel, "encoding", {}) or {}).get("source") or getattr(
+        flow.ds, "encoding", {}
+    ).get("source")
+    if not src:
+        return None
+    root = Path(src).resolve()
+    stamps = []
+    try:
+        for f in sorted((root / "velocity").rglob("*")):
+            if f.is_file():
+                st = f.stat()
+                stamps.append(
+                    (f.relative_to(root).as_posix(), st.st_size, st.st_mtime_ns, st.st_ino)
+                )
+    except OSError:
+        return None
+    return (str(root), tuple(stamps))
+
+
+def shared_frames(flow: StoreFlow):
+    """All frames of ``flow``'s store as one interleaved float32 array
+    (``interleaved_shape(n_frames, n)``), shared by every :class:`StoreFlow` of the process
+    opened on the same unchanged store; False when it cannot be shared (larger than
+    :data:`SHARED_FRAMES_BYTES`, or no store path). Thread-safe: concurrent first callers
+    wait for one build. Kernels only read it; the least recently used stores are dropped
+    beyond the budget (windows already handed out stay valid, being references)."""
+    n_frames = flow.times.size
+    nbytes = 4 * int(np.prod(interleaved_shape(n_frames, flow.n)))
+    key = _frames_key(flow) if nbytes <= SHARED_FRAMES_BYTES else None
+    if key is None:
+        return False
+    with _SHARED_LOCK:
+        for old in [k for k in _SHARED if k[0] == key[0] and k != key]:
+            del _SHARED[old]  # the same store rewritten since
+        entry = _SHARED.setdefault(key, {"lock": threading.Lock(), "frames": None})
+        _SHARED.move_to_end(key)
+    with entry["lock"]:
+        if entry["frames"] is None:
+            frames = np.empty(interleaved_shape(n_frames, flow.n), dtype=np.float32)
+            scratch = np.empty((3, flow.n, flow.n, flow.n), dtype=np.float32)
+            for j in range(n_frames):
+                interleave_frames(flow._planar_frame(j, scratch)[None], out=frames[j : j + 1])
+            entry["frames"] = frames
+    with _SHARED_LOCK:
+        total = 0
+        for k in reversed(list(_SHARED)):
+            arr = _SHARED[k]["frames"]
+            total += 0 if arr is None else arr.nbytes
+            if total > SHARED_FRAMES_BYTES and k != key:
+                del _SHARED[k]
+    return entry["frames"]
+
+
 #: variables and attributes that must be finite in every dataset written by the workflow
 FINITE_VARIABLES = ("chi_z",)
 FINITE_ATTRS = ("threshold_chi_z",)
@@ -854,14 +939,32 @@ def check_finite_dataset(ds, path="<dataset>") -> None:
                 )
 
 
+def result_compressors() -> tuple:
+    """Codecs of the numeric arrays of a result dataset: Blosc LZ4 after a byte shuffle.
+    On trajectories (chaotic float positions and velocities) the shuffle groups the bytes
+    that do repeat (signs, exponents), so this both compresses better and writes faster
+    than Zarr's default Zstd (``docs/results.md``, "Result writes")."""
+    from zarr.codecs import BloscCodec
+
+    return (BloscCodec(cname="lz4", clevel=5, shuffle="shuffle"),)
+
+
 def write_dataset_atomic(ds, path) -> None:
     """Write an xarray Dataset as a Zarr v3 store at ``path`` atomically.
 
-    Refuses (:class:`NonFiniteDataError`, nothing written) a dataset whose ``chi_z`` or
+    Numeric variables without a codec of their own get :func:`result_compressors`; the
+    values stored are the dataset's, bit for bit (the codecs are lossless). Refuses
+    (:class:`NonFiniteDataError`, nothing written) a dataset whose ``chi_z`` or
     ``threshold_chi_z`` is not finite: such a result must never look finished."""
     check_finite_dataset(ds, path)
+    codecs = result_compressors()
+    encoding = {
+        name: {"compressors": codecs}
+        for name, var in ds.variables.items()
+        if var.dtype.kind in "biuf" and not {"compressors", "compressor"} & set(var.encoding)
+    }
     with atomic_path(path) as tmp:
-        ds.to_zarr(str(tmp), mode="w", zarr_format=3, consolidated=False)
+        ds.to_zarr(str(tmp), mode="w", zarr_format=3, consolidated=False, encoding=encoding)
 
 
 def open_dataset(path):
