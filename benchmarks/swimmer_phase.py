@@ -56,6 +56,20 @@ def jobs(run_dir: Path) -> list[dict]:
     return out
 
 
+def other_job_seconds(run_dir: Path, t0: float, t1: float) -> tuple[int, float]:
+    """Jobs of the other rules (tables, targets, figures) that ran within [t0, t1], and their
+    job-seconds inside it: what the swimmer phase's cores also did. A job with several
+    outputs has one metadata record per output, counted once."""
+    seen = set()
+    for f in (run_dir / ".snakemake" / "metadata").rglob("*"):
+        if f.is_file():
+            rec = json.loads(f.read_text())
+            a, b = rec.get("starttime"), rec.get("endtime")
+            if rec.get("rule") not in RULES and a and b and a < t1 and b > t0:
+                seen.add((rec["rule"], a, b))
+    return len(seen), sum(min(b, t1) - max(a, t0) for _, a, b in seen)
+
+
 def swimmer_steps(path: Path) -> int:
     """Swimmer-steps of one run dataset (integration substeps summed over swimmers)."""
     a = xr.open_zarr(path, consolidated=False).attrs
@@ -131,20 +145,30 @@ def main():
         f"{args.cores} cores = {bound:.0f} s; phase / bound = {phase / bound:.2f}"
     )
     print("cost split from the job logs (s, summed over the jobs of a rule):")
+    local = per["local_run"]
+    local_ns = 1e9 * local["kernels"] / local["steps"] if local["split"] else None
     for rule, p in per.items():
         if p["split"]:
             cols = ", ".join(f"{key} {p[key]:.1f}" for key in split_keys)
+            ns = 1e9 * p["kernels"] / p["steps"]
+            vs = f" = {ns / local_ns:.2f} x local" if local_ns else ""
             print(
                 f"{rule:>10}: {p['split']:4d} jobs, {cols}; "
-                f"wall / kernels {sum(p[k] for k in split_keys) / p['kernels']:.2f}"
+                f"wall / kernels {sum(p[k] for k in split_keys) / p['kernels']:.2f}; "
+                f"kernel {ns:.0f} ns per swimmer-step{vs}"
             )
     kernels = sum(p["kernels"] for p in per.values())
     if kernels > 0:
         kbound = kernels / args.cores
+        t0 = min(r["starttime"] for r in recs)
+        n_other, other_s = other_job_seconds(args.run_dir, t0, t0 + phase)
+        walls = sum(p["wall"] for p in per.values())
         print(
             f"kernel-time bound: {kernels:.0f} s of kernels / {args.cores} cores = "
             f"{kbound:.0f} s; phase / kernel-time bound = {phase / kbound:.2f}; "
-            f"sum of job walls / cores = {sum(p['wall'] for p in per.values()) / args.cores:.0f} s"
+            f"sum of job walls / cores = {walls / args.cores:.0f} s; "
+            f"{n_other} jobs of other rules in the phase, {other_s:.0f} s of job time; "
+            f"cores idle {max(0.0, args.cores * phase - walls - other_s):.0f} core-s"
         )
     if no_split:
         print(f"{len(no_split)} job(s) without a cost line in their log, e.g. {no_split[0]}")
