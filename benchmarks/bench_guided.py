@@ -1,7 +1,8 @@
 """Benchmark: guided and swarm control steps against a local step, and the target search.
 
 Prints per-swimmer-step costs (ns) measured in the same process on the same 64^3 gridded
-flow, as ratios to a local (surfing) step, for greedy and predictive control at
+flow, as ratios to a local (surfing) step (run alternately with each, so that a drift of the
+machine's speed cancels), for greedy and predictive control at
 N_target = 1e3 and 1e4 (predictive also without its neighbour lists, every search in the
 cell list), and for the swarm at N = 1e3 and 1e4; and the cost of finding the
 nearest and the 50 nearest of M targets per swimmer: the cell-list search
@@ -9,7 +10,8 @@ nearest and the 50 nearest of M targets per swimmer: the cell-list search
 search (same result exactly, image rule included; ``targetsearch.cell_nearest`` hands it the
 small-M cases where it is faster), and
 ``scipy.spatial.cKDTree(boxsize=L)`` (minimum image only: it cannot express the rule, so it
-is a lower bound for a tree-based search).
+is a lower bound for a tree-based search); and the selection of the 50 smallest of n
+distances, ``targetsearch.select_smallest`` against Wirth's selection (its predecessor).
 
     python benchmarks/bench_guided.py [--quick]
 """
@@ -21,6 +23,7 @@ import math
 import time
 
 import numpy as np
+from numba import njit
 
 from turbnav import guidance as G
 from turbnav import strategies as S
@@ -50,6 +53,16 @@ def _targets(M, times, seed=2):
     return G.TargetPaths(times=times, pos=pos, vel=np.repeat(v[None], times.size, axis=0))
 
 
+def _paired(fn, fn_ref, repeat):
+    """Best times of ``fn`` and of the reference ``fn_ref``, run alternately: on a shared
+    machine whose speed drifts over seconds, a ratio of adjacent runs is what holds."""
+    best, best_ref = math.inf, math.inf
+    for _ in range(repeat):
+        best_ref = min(best_ref, _best(fn_ref, 1))
+        best = min(best, _best(fn, 1))
+    return best, best_ref
+
+
 def _best(fn, repeat):
     best = math.inf
     for _ in range(repeat):
@@ -69,7 +82,7 @@ def main(argv=None):
     dt, n_ctrl, sub = 0.005, (10 if a.quick else 40), 10
     T = n_ctrl * dt
     times = np.arange(n_ctrl + 1) * dt
-    rep = 2 if a.quick else 3
+    rep = 4 if a.quick else 6
     # radii as in the embedded flow: r_track = 10 eta ~ 0.64 (paper variant) and a small one
     # (0.05) where almost every swimmer intercepts: the expensive case
     params = {
@@ -95,23 +108,21 @@ def main(argv=None):
             strategy_param=0.7,
             t_start=0.0,
         )
-        t_loc = (
-            _best(
-                lambda: simulate(
-                    flow,
-                    pos0,
-                    1.0,
-                    T,
-                    dt,
-                    substeps=sub,
-                    strategy_code=S.SURF,
-                    strategy_param=0.7,
-                    t_start=0.0,
-                ),
-                rep,
+
+        def local(pos0=pos0):
+            simulate(
+                flow,
+                pos0,
+                1.0,
+                T,
+                dt,
+                substeps=sub,
+                strategy_code=S.SURF,
+                strategy_param=0.7,
+                t_start=0.0,
             )
-            / steps
-        )
+
+        t_loc = _best(local, rep) / steps
         print(f"N = {N}: local (surf) step {t_loc * 1e9:.0f} ns")
         if N == 1000:
             for M in (1000, 10000):
@@ -134,36 +145,33 @@ def main(argv=None):
                             neighbour_lists_on=lists_on,
                             **kw,
                         )
-                        t = (
-                            _best(
-                                lambda: G.simulate_guided(
-                                    flow,
-                                    pos0,
-                                    1.0,
-                                    T,
-                                    dt,
-                                    tg,
-                                    p,
-                                    strat,
-                                    neighbour_lists_on=lists_on,
-                                    **kw,
-                                ),
-                                rep,
-                            )
-                            / steps
+                        t, t_ref = _paired(
+                            lambda: G.simulate_guided(
+                                flow,
+                                pos0,
+                                1.0,
+                                T,
+                                dt,
+                                tg,
+                                p,
+                                strat,
+                                neighbour_lists_on=lists_on,
+                                **kw,
+                            ),
+                            local,
+                            rep,
                         )
                         print(
                             f"  guided {label:14s} N_target = {M:5d}, {name}: "
-                            f"{t * 1e9:6.0f} ns = {t / t_loc:.2f} x local"
+                            f"{t / steps * 1e9:6.0f} ns = {t / t_ref:.2f} x local"
                         )
         for p_t in (0.1, 0.5):
             p = params["r_track 0.64"]
             W.simulate_swarm(flow, pos0[:, :20], 1.0, 2 * dt, dt, p, p_t, 1.0, **kw)
-            t = (
-                _best(lambda: W.simulate_swarm(flow, pos0, 1.0, T, dt, p, p_t, 1.0, **kw), rep)
-                / steps
+            t, t_ref = _paired(
+                lambda: W.simulate_swarm(flow, pos0, 1.0, T, dt, p, p_t, 1.0, **kw), local, rep
             )
-            print(f"  swarm p_target = {p_t}: {t * 1e9:6.0f} ns = {t / t_loc:.2f} x local")
+            print(f"  swarm p_target = {p_t}: {t / steps * 1e9:6.0f} ns = {t / t_ref:.2f} x local")
 
     # the search alone: nearest and 50 nearest of M targets for N swimmers, per swimmer
     from scipy.spatial import cKDTree
@@ -188,11 +196,86 @@ def main(argv=None):
                 f"(brute/cells {t_b / t_c:.1f}); cKDTree {t_q * 1e6:.2f} us; per control "
                 f"time: cell fill {t_fill * 1e3:.3f} ms, tree build {tree_build * 1e3:.2f} ms"
             )
+    # the unordered K smallest of n distances (the controller's candidate set): the
+    # library's histogram selection against Wirth's selection (its predecessor, kept here)
+    for n, K in ((100, 50), (300, 50), (1000, 50)):
+        q_rows = (rng.uniform(-L / 2, L / 2, (2000, 3, n)) ** 2).sum(axis=1)
+        hist, wirth = _selections(q_rows, K)
+        t_h = _best(hist, 5) / q_rows.shape[0]
+        t_w = _best(wirth, 5) / q_rows.shape[0]
+        print(
+            f"{K} smallest of {n}: histogram selection {t_h * 1e9:.0f} ns, Wirth "
+            f"{t_w * 1e9:.0f} ns (Wirth/histogram {t_w / t_h:.2f}; copies of the row included)"
+        )
+
+
+@njit(cache=True)
+def _wirth_select(q, m, n, K, idx, d2):
+    """Wirth's selection of the K smallest (distance, then index), the K-th last: the
+    reference of the histogram selection (reorders ``q``, ``m``)."""
+    cnt = min(K, n)
+    if cnt < n:
+        kth = cnt - 1
+        lo = 0
+        hi = n - 1
+        while lo < hi:
+            pq = q[kth]
+            pm = m[kth]
+            a = lo
+            b = hi
+            while a <= b:
+                while TS._before(q[a], m[a], pq, pm):
+                    a += 1
+                while TS._before(pq, pm, q[b], m[b]):
+                    b -= 1
+                if a <= b:
+                    q[a], q[b] = q[b], q[a]
+                    m[a], m[b] = m[b], m[a]
+                    a += 1
+                    b -= 1
+            if b < kth:
+                lo = a
+            if kth < a:
+                hi = b
+    last = 0
+    for p in range(cnt):
+        idx[p] = m[p]
+        d2[p] = q[p]
+        if TS._before(d2[last], idx[last], d2[p], idx[p]):
+            last = p
+    if cnt > 0:
+        d2[last], d2[cnt - 1] = d2[cnt - 1], d2[last]
+        idx[last], idx[cnt - 1] = idx[cnt - 1], idx[last]
+    return cnt
+
+
+@njit(cache=True)
+def _select_rows(q_rows, K, wirth):
+    n = q_rows.shape[1]
+    q = np.empty(n)
+    m = np.empty(n, np.int64)
+    idx = np.empty(K, np.int64)
+    d2 = np.empty(K)
+    s = 0.0
+    for r in range(q_rows.shape[0]):
+        q[:] = q_rows[r]
+        m[:] = np.arange(n)
+        if wirth:
+            c = _wirth_select(q, m, n, K, idx, d2)
+        else:
+            c = TS.select_smallest(q, m, n, K, idx, d2)
+        s += d2[c - 1]
+    return s
+
+
+def _selections(q_rows, K):
+    a = _select_rows(q_rows, K, False)
+    b = _select_rows(q_rows, K, True)
+    assert a == b, "the two selections disagree on the K-th"
+    return lambda: _select_rows(q_rows, K, False), lambda: _select_rows(q_rows, K, True)
 
 
 def _searches(sw, tw, cells, K):
-    from numba import njit
-
     @njit(cache=True)
     def brute(sw, tw, K, idx, d2):
         s = 0

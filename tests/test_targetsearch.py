@@ -275,8 +275,31 @@ def test_select_smallest_equals_a_lexicographic_sort():
             assert sorted(zip(d2[:cnt], idx[:cnt])) == sorted(zip(q[order], m[order]))
             if cnt:
                 assert (d2[cnt - 1], idx[cnt - 1]) == (q[order[-1]], m[order[-1]])
-            # the input is only reordered
-            assert sorted(zip(qq, mm)) == sorted(zip(q, m))
+            # the input is left as it was
+            assert np.array_equal(qq, q) and np.array_equal(mm, m)
+
+
+def test_select_smallest_survives_narrow_wide_and_clustered_values():
+    """The histogram buckets cannot divide a range of a few ulps, overflow on a range near
+    the float64 limit, or separate a cluster that holds the K-th: the result stays exact."""
+    rng = np.random.default_rng(9)
+    n, K = 200, 50
+    cases = {
+        "few ulps": 1.0 + rng.integers(0, 4, n) * np.finfo(float).eps,
+        "denormal": rng.integers(0, 5, n) * 5e-324,
+        "near the limit": rng.choice([-1.7e308, 0.0, 1.7e308], n),
+        "wide": 10.0 ** rng.uniform(-300, 300, n),
+        "cluster at the K-th": np.concatenate(
+            [rng.uniform(0, 1, 40), 5 + rng.uniform(0, 1e-9, 160)]
+        ),
+    }
+    for name, q in cases.items():
+        m = rng.permutation(n).astype(np.int64)
+        order = np.lexsort((m, q))[:K]
+        idx, d2 = np.full(K, -1, np.int64), np.full(K, -1.0)
+        assert TS.select_smallest(q, m, n, K, idx, d2) == K, name
+        assert sorted(zip(d2, idx)) == sorted(zip(q[order], m[order])), name
+        assert (d2[-1], idx[-1]) == (q[order[-1]], m[order[-1]]), name
 
 
 def test_list_select_orders_ties_by_index():

@@ -8,8 +8,9 @@ distance with the same formula, so they all return the brute-force result bit fo
 
 * :func:`target_distances`, :func:`select_nearest`, :func:`nearest_targets`: brute force
   over all targets (the test reference, and the fastest search below about max(100, 6 K)
-  targets); :func:`select_smallest`: the same ``K`` in linear time, unordered but for the
-  ``K``-th, for callers that need the set (the controller ranks the candidates itself);
+  targets); :func:`select_smallest`: the same ``K`` in linear time (a histogram
+  selection), unordered but for the ``K``-th, for callers that need the set (the
+  controller ranks the candidates itself);
 * :func:`cell_nearest`, :func:`cell_search`: a cell list of the targets
   (:class:`TargetCells`, filled once per control time by :func:`fill_target_cells`), cells
   visited nearest first until no unvisited cell can hold a nearer target;
@@ -177,53 +178,88 @@ def select_nearest(dq, K, idx, d2):
     return cnt
 
 
+@njit(cache=True, inline="always")
+def _bucket(q, lo, scale, top):
+    """Histogram bucket of ``q`` in :func:`select_smallest`: non-decreasing in ``q`` (a
+    subtraction, a product with ``scale >= 0`` and a truncation each keep the order)."""
+    x = (q - lo) * scale
+    return int(x) if x < top else top
+
+
 @njit(cache=True)
 def select_smallest(q, m, n, K, idx, d2):
     """The ``K`` smallest of ``(q[p], m[p])``, ``p < n``, in the order distance, then index,
     into ``idx[:count]``, ``d2[:count]`` (``count = min(K, n)``): **unordered**, but for the
-    ``K``-th, which is last. Reorders ``q[:n]`` and ``m[:n]`` in place (Wirth's selection:
-    linear time, where a sorted list costs an insertion per candidate). Returns the count."""
+    ``K``-th, which is last. ``q`` finite; ``q`` and ``m`` are read only. Returns the count.
+
+    A histogram selection in linear time: the ``q`` are counted into about ``n`` buckets of
+    equal width between their extremes; every entry of a bucket below the one that holds
+    the ``K``-th is taken (written unconditionally and counted, since a taken/not-taken
+    branch on a random order mispredicts half the time), and the few of that bucket are
+    ranked by insertion (its speed against Wirth's selection: docs/results.md).
+    """
     cnt = min(K, n)
-    if cnt < n:
-        kth = cnt - 1
-        lo = 0
-        hi = n - 1
-        while lo < hi:
-            pq = q[kth]
-            pm = m[kth]
-            a = lo
-            b = hi
-            while a <= b:
-                while _before(q[a], m[a], pq, pm):
-                    a += 1
-                while _before(pq, pm, q[b], m[b]):
-                    b -= 1
-                if a <= b:
-                    tq = q[a]
-                    q[a] = q[b]
-                    q[b] = tq
-                    tm = m[a]
-                    m[a] = m[b]
-                    m[b] = tm
-                    a += 1
-                    b -= 1
-            if b < kth:
-                lo = a
-            if kth < a:
-                hi = b
-    last = 0
-    for p in range(cnt):
-        idx[p] = m[p]
-        d2[p] = q[p]
-        if _before(d2[last], idx[last], d2[p], idx[p]):
-            last = p
-    if cnt > 0:
+    if cnt <= 0:
+        return 0
+    if cnt == n:
+        last = 0
+        for p in range(cnt):
+            idx[p] = m[p]
+            d2[p] = q[p]
+            if _before(d2[last], idx[last], d2[p], idx[p]):
+                last = p
         tq = d2[last]
         d2[last] = d2[cnt - 1]
         d2[cnt - 1] = tq
         tm = idx[last]
         idx[last] = idx[cnt - 1]
         idx[cnt - 1] = tm
+        return cnt
+    lo = math.inf
+    hi = -math.inf
+    for p in range(n):
+        lo = min(lo, q[p])
+        hi = max(hi, q[p])
+    n_buckets = min(max(n, 16), 1024)
+    top = n_buckets - 1
+    # all in one bucket (equal values, or a range too narrow to divide) stays exact
+    scale = n_buckets / (hi - lo) if hi > lo else 0.0
+    if not (scale < math.inf):
+        scale = 0.0
+    counts = np.zeros(n_buckets, dtype=np.int64)
+    for p in range(n):
+        counts[_bucket(q[p], lo, scale, top)] += 1
+    below = 0
+    b_kth = 0
+    while below + counts[b_kth] < cnt:
+        below += counts[b_kth]
+        b_kth += 1
+    # below < cnt <= K: the unconditional write stays inside idx, d2
+    w = 0
+    for p in range(n):
+        idx[w] = m[p]
+        d2[w] = q[p]
+        w += _bucket(q[p], lo, scale, top) < b_kth
+    need = cnt - below
+    have = 0
+    for p in range(n):
+        if _bucket(q[p], lo, scale, top) != b_kth:
+            continue
+        qp = q[p]
+        mp = m[p]
+        if have == need and not _before(qp, mp, d2[cnt - 1], idx[cnt - 1]):
+            continue
+        if have < need:
+            j = below + have
+            have += 1
+        else:
+            j = cnt - 1
+        while j > below and _before(qp, mp, d2[j - 1], idx[j - 1]):
+            d2[j] = d2[j - 1]
+            idx[j] = idx[j - 1]
+            j -= 1
+        d2[j] = qp
+        idx[j] = mp
     return cnt
 
 
@@ -634,7 +670,7 @@ def list_distances(lists, i, sx, sy, sz, tw, L, image_dz):
 def list_select(lists, i, K, idx, d2):
     """The ``K`` nearest members of swimmer ``i``'s list (distances from
     :func:`list_distances` or :func:`build_list`), as :func:`select_smallest` gives them
-    (reordering the members, a set); returns the count."""
+    (the members are left in place); returns the count."""
     return select_smallest(lists.dist2[i], lists.members[i], lists.count[i], K, idx, d2)
 
 
