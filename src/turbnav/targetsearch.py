@@ -240,26 +240,17 @@ def select_smallest(q, m, n, K, idx, d2):
         idx[w] = m[p]
         d2[w] = q[p]
         w += _bucket(q[p], lo, scale, top) < b_kth
+    # the K-th's bucket fills the rest, idx[below:cnt], as a sorted list
     need = cnt - below
+    tail_idx = idx[below:cnt]
+    tail_d2 = d2[below:cnt]
     have = 0
     for p in range(n):
         if _bucket(q[p], lo, scale, top) != b_kth:
             continue
-        qp = q[p]
-        mp = m[p]
-        if have == need and not _before(qp, mp, d2[cnt - 1], idx[cnt - 1]):
+        if have == need and not _before(q[p], m[p], tail_d2[need - 1], tail_idx[need - 1]):
             continue
-        if have < need:
-            j = below + have
-            have += 1
-        else:
-            j = cnt - 1
-        while j > below and _before(qp, mp, d2[j - 1], idx[j - 1]):
-            d2[j] = d2[j - 1]
-            idx[j] = idx[j - 1]
-            j -= 1
-        d2[j] = qp
-        idx[j] = mp
+        have = _insert_nearest(tail_idx, tail_d2, have, need, q[p], m[p])
     return cnt
 
 
