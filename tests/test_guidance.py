@@ -98,6 +98,113 @@ def test_intercept_of_a_fleeing_target_is_unreachable():
     assert (tau, h) == (pytest.approx(1.0), 0.0)
 
 
+def _aim_time_branched(rx, ry, rz, wx, wy, wz, a, h, h_max):
+    """Reference for ``a >= 0``: first time ``aim point R + h z_hat`` is reached, with an
+    early return for every failed condition (the library's solve before it was written
+    branch-free)."""
+    if not (h >= 0.0 and h <= h_max):
+        return math.inf
+    pz = rz + h
+    b = rx * wx + ry * wy + pz * wz
+    c = rx * rx + ry * ry + pz * pz
+    if not (b < 0.0) or c <= 0.0:
+        return math.inf
+    D = b * b - a * c
+    if D < -1e-10 * (b * b + abs(a * c)):
+        return math.inf
+    D = max(D, 0.0)
+    tau = -c / (2.0 * b) if a <= 1e-300 else c / (math.sqrt(D) - b)
+    return tau if tau > 0.0 and math.isfinite(tau) else math.inf
+
+
+def _intercept_branched(rx, ry, rz, wx, wy, wz, v_s, h_max):
+    """Plain-Python reference of Eq. 8 that evaluates only the branch it needs."""
+    a = wx * wx + wy * wy + wz * wz - v_s * v_s
+    if a < 0.0:
+        pz = rz + h_max
+        b = rx * wx + ry * wy + pz * wz
+        c = rx * rx + ry * ry + pz * pz
+        if c <= 0.0:
+            return math.inf, h_max
+        sd = math.sqrt(b * b - a * c)
+        return ((b + sd) / (-a) if b >= 0.0 else c / (sd - b)), h_max
+    tau = _aim_time_branched(rx, ry, rz, wx, wy, wz, a, h_max, h_max)
+    if tau < math.inf:
+        return tau, h_max
+    b0 = rx * wx + ry * wy + rz * wz
+    c0 = rx * rx + ry * ry + rz * rz
+    q2, q1, q0 = wz * wz - a, b0 * wz - a * rz, b0 * b0 - a * c0
+    if abs(q2) < 1e-300:
+        if q1 == 0.0:
+            return math.inf, 0.0
+        h = -q0 / (2.0 * q1)
+        tau = _aim_time_branched(rx, ry, rz, wx, wy, wz, a, h, h_max)
+        return (tau, h) if tau < math.inf else (math.inf, 0.0)
+    disc = q1 * q1 - q2 * q0
+    if disc < 0.0:
+        return math.inf, 0.0
+    h_lo, h_hi = sorted(((-q1 - math.sqrt(disc)) / q2, (-q1 + math.sqrt(disc)) / q2))
+    for h in (h_hi, h_lo):
+        tau = _aim_time_branched(rx, ry, rz, wx, wy, wz, a, h, h_max)
+        if tau < math.inf:
+            return tau, h
+    return math.inf, 0.0
+
+
+def _intercept_cases(rng, n):
+    """Random (R, w, v_s) over three decades, and the degenerate cases of the solve: a
+    swimmer exactly as fast as the drift (a = 0), a vanishing q2 (|w_xy| = v_s), q1 = 0,
+    the aim point on the swimmer (c = 0), no relative motion, a target straight below."""
+    R = rng.normal(size=(n, 3)) * rng.choice([0.01, 0.3, 1.0, 3.0], size=(n, 1))
+    w = rng.normal(size=(n, 3)) * rng.choice([0.01, 0.3, 1.0, 3.0], size=(n, 1))
+    v = rng.uniform(0.2, 2.0, n)
+    cases = [(*R[j], *w[j], v[j]) for j in range(n)]
+    for j in range(200):
+        r, s = R[j], rng.uniform(0.2, 2.0)
+        cases += [
+            (*r, 0.0, 0.0, s, s),  # a = 0, w along z
+            (*r, *(s * np.array([math.cos(j), math.sin(j), 0.0])), s),  # a = 0, q2 = 0
+            (*r, s, 0.0, rng.normal(), s),  # q2 = 0
+            (*r, 0.0, 0.0, 0.0, s),  # a target at rest
+            (0.0, 0.0, -abs(r[2]), *w[j], s),  # below by R_z: c = 0 at h = |R_z|
+            (0.0, 0.0, 0.0, *w[j], s),  # on the target
+            (r[0], r[1], 0.0, 0.0, 0.0, 0.0, s),  # b0 = 0, w = 0: q1 = 0
+        ]
+    return np.array(cases)
+
+
+def test_intercept_candidates_equals_the_branched_solve_bit_for_bit():
+    # the vector loop computes every branch and selects: the chosen lane must be the
+    # branched solve's value exactly (same operations in the same order; no fastmath)
+    rng = np.random.default_rng(11)
+    cases = _intercept_cases(rng, 3000)
+    n = cases.shape[0]
+    for h_max in (0.0, 0.05, 0.7):
+        cand = np.zeros((8, n))
+        cand[:6] = cases[:, :6].T
+        for v_s in (1.0, None):
+            vs = cases[:, 6] if v_s is None else np.full(n, v_s)
+            got = np.empty((2, n))
+            for j in range(n):
+                # one call per v_s value (the kernel takes one speed per decision)
+                G.intercept_candidates(cand[:, j : j + 1], 1, vs[j], h_max)
+                got[:, j] = cand[6:, j]
+            want = np.array([_intercept_branched(*cases[j, :6], vs[j], h_max) for j in range(n)]).T
+            assert np.array_equal(got, want, equal_nan=True)
+            scalar = np.array([G.intercept(*cases[j, :6], vs[j], h_max) for j in range(n)]).T
+            assert np.array_equal(scalar, want, equal_nan=True)
+            # every path of the solve was taken
+            reached = np.isfinite(want[0])
+            assert 0.2 < reached.mean() < 0.95
+    # many candidates in one call (the vectorised loop, with its remainder lanes)
+    cand = np.zeros((8, n))
+    cand[:6] = cases[:, :6].T
+    G.intercept_candidates(cand, n - 3, 1.1, 0.3)
+    want = np.array([_intercept_branched(*cases[j, :6], 1.1, 0.3) for j in range(n - 3)]).T
+    assert np.array_equal(cand[6:, : n - 3], want, equal_nan=True)
+    assert np.all(cand[6:, n - 3 :] == 0.0)
+
+
 # ---------------------------------------------------------------------------------------
 # smoothing
 # ---------------------------------------------------------------------------------------
@@ -182,8 +289,7 @@ def _decide(gp, x, ub, tw, tvb, tz=None, t=0.0, dt=0.1):
         0.0,
         dt,
         gp,
-        np.zeros(K, np.int64),
-        np.zeros(K),
+        G.decision_scratch(K, M),
         n,
         aim,
         rec,

@@ -12,12 +12,14 @@ in :mod:`turbnav.swarm`; one code path for every formula):
 * :func:`intercept` -- the interception time ``tau`` and aim height ``h`` of paper Eq. 8:
   ``|R' + w tau| = v_s tau`` with ``R' = R + h z_hat`` and ``w = vbar_target - ubar``, the
   smallest positive root of a quadratic in ``tau``, at the highest reachable ``h`` in
-  ``[0, h_max]`` (``h_max`` = the aim margin, 10 eta in the paper).
+  ``[0, h_max]`` (``h_max`` = the aim margin, 10 eta in the paper);
+  :func:`intercept_candidates` solves it for all candidates of a decision in one vector loop.
 * :func:`smooth_update` -- causal exponential smoothing ``s_k = s_{k-1} + a (x_k - s_{k-1})``
   with ``a = 1 - exp(-dt_ctrl / tau_s)``, initialised with the first sample ``s_0 = x_0``.
 * :func:`decide` -- the control of one swimmer at one control time: greedy (Eq. 6) or
   predictive (Eq. 10: track / intercept / baseline), with the ranking of Eq. 9
-  (precalculated targets) or Eq. 11 (swarm horizon ``T_p``).
+  (precalculated targets) or Eq. 11 (swarm horizon ``T_p``); its scratch comes from
+  :func:`decision_scratch`, allocated once per block of swimmers by the drivers.
 
 Readings of the paper's terse points are in ``docs/readings.md`` ("Guided strategies").
 
@@ -74,6 +76,9 @@ __all__ = [
     "GuidedParams",
     "TargetPaths",
     "intercept",
+    "intercept_candidates",
+    "decision_scratch",
+    "SWIMMER_BLOCK",
     "smooth_update",
     "smooth_series",
     "decide",
@@ -134,17 +139,81 @@ KernelParams = namedtuple(
 # ----------------------------------------------------------------------------------------
 
 
-@njit(cache=True)
-def _positive_root_fast(a, b, c):
-    """The positive root of ``a tau^2 + 2 b tau + c = 0`` for ``a < 0 < c`` (the roots have
-    opposite signs), written without cancellation for either sign of ``b``."""
+@njit(cache=True, inline="always")
+def _aim_time(rx, ry, rz, wx, wy, wz, a, h, h_max):
+    """For ``a = |w|^2 - v_s^2 >= 0``: the first time ``tau > 0`` at which aim point ``R +
+    h z_hat`` is reached, or inf (also for ``h`` outside ``[0, h_max]`` or NaN).
+
+    Every quantity is computed and the answer chosen by selects: the callers evaluate it
+    for many candidates in a loop that LLVM vectorises, so no branch may leave it early
+    (a NaN or inf on a lane that is not chosen is harmless; the callers compile with
+    ``error_model='numpy'``, so a division by zero gives inf instead of raising)."""
+    pz = rz + h
+    b = rx * wx + ry * wy + pz * wz
+    c = rx * rx + ry * ry + pz * pz
+    D = b * b - a * c
+    # a root of D is a double root tau = -b/a: round-off below zero is clipped, not lost
+    reachable = (
+        (h >= 0.0)
+        & (h <= h_max)
+        & (b < 0.0)
+        & (not (c <= 0.0))
+        & (not (D < -1e-10 * (b * b + abs(a * c))))
+    )
+    D = 0.0 if D < 0.0 else D
+    tau = -c / (2.0 * b) if a <= 1e-300 else c / (math.sqrt(D) - b)
+    return tau if reachable & (tau > 0.0) & (tau < math.inf) else math.inf
+
+
+@njit(cache=True, inline="always")
+def _intercept_lanes(rx, ry, rz, wx, wy, wz, v_s, h_max):
+    """The body of :func:`intercept`, branch-free (see :func:`_aim_time`): all candidate
+    aim heights are tried and the highest reachable one is selected."""
+    a = wx * wx + wy * wy + wz * wz - v_s * v_s
+    # a < 0: a swimmer faster than the drift reaches every aim point; the roots of
+    # a tau^2 + 2 b tau + c = 0 have opposite signs, the positive one written without
+    # cancellation for either sign of b
+    pz = rz + h_max
+    b = rx * wx + ry * wy + pz * wz
+    c = rx * rx + ry * ry + pz * pz
     sd = math.sqrt(b * b - a * c)
-    if b >= 0.0:
-        return (b + sd) / (-a)
-    return c / (sd - b)
+    root = (b + sd) / (-a) if b >= 0.0 else c / (sd - b)
+    tau_faster = math.inf if c <= 0.0 else root
+    # a >= 0: h_max, else the roots of D(h) = q2 h^2 + 2 q1 h + q0 in [0, h_max], highest
+    # first (a linear D when q2 vanishes)
+    tau_top = _aim_time(rx, ry, rz, wx, wy, wz, a, h_max, h_max)
+    b0 = rx * wx + ry * wy + rz * wz
+    c0 = rx * rx + ry * ry + rz * rz
+    q2 = wz * wz - a
+    q1 = b0 * wz - a * rz
+    q0 = b0 * b0 - a * c0
+    h_lin = -q0 / (2.0 * q1)
+    tau_lin = _aim_time(rx, ry, rz, wx, wy, wz, a, h_lin, h_max)
+    tau_lin = math.inf if q1 == 0.0 else tau_lin
+    h_lin = h_lin if tau_lin < math.inf else 0.0
+    sdisc = math.sqrt(q1 * q1 - q2 * q0)
+    h_1 = (-q1 - sdisc) / q2
+    h_2 = (-q1 + sdisc) / q2
+    swap = h_1 > h_2
+    h_lo = h_2 if swap else h_1
+    h_hi = h_1 if swap else h_2
+    tau_hi = _aim_time(rx, ry, rz, wx, wy, wz, a, h_hi, h_max)
+    tau_lo = _aim_time(rx, ry, rz, wx, wy, wz, a, h_lo, h_max)
+    hi_ok = tau_hi < math.inf
+    lo_ok = tau_lo < math.inf
+    tau_root = tau_hi if hi_ok else (tau_lo if lo_ok else math.inf)
+    h_root = h_hi if hi_ok else (h_lo if lo_ok else 0.0)
+    linear = abs(q2) < 1e-300
+    tau_below = tau_lin if linear else tau_root
+    h_below = h_lin if linear else h_root
+    top_ok = tau_top < math.inf
+    tau_slower = tau_top if top_ok else tau_below
+    h_slower = h_max if top_ok else h_below
+    faster = a < 0.0
+    return (tau_faster if faster else tau_slower), (h_max if faster else h_slower)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def intercept(rx, ry, rz, wx, wy, wz, v_s, h_max):
     """Interception of a target at ``R`` moving with relative velocity ``w`` (paper Eq. 8).
 
@@ -157,75 +226,25 @@ def intercept(rx, ry, rz, wx, wy, wz, v_s, h_max):
     reaches every point, so ``h = h_max``. Otherwise the reachable set in ``h`` is where
     ``b(h) < 0`` and ``D(h) = b^2 - a c >= 0``, ``D`` quadratic in ``h``: its maximum in
     ``[0, h_max]`` is ``h_max`` or a root of ``D`` (where the two roots in ``tau`` merge).
+    :func:`intercept_candidates` is the same computation over many candidates at once.
     """
-    a = wx * wx + wy * wy + wz * wz - v_s * v_s
-    if a < 0.0:
-        h = h_max
-        pz = rz + h
-        c = rx * rx + ry * ry + pz * pz
-        if c <= 0.0:
-            return math.inf, h
-        return _positive_root_fast(a, rx * wx + ry * wy + pz * wz, c), h
-    # a >= 0: the candidates are h_max and the roots of D(h) = q2 h^2 + 2 q1 h + q0 in
-    # [0, h_max]; they are tried from the highest down and the first reachable one is the
-    # answer (the highest h with a solution), so the roots are needed only when h_max fails
-    tau = _intercept_at(rx, ry, rz, wx, wy, wz, v_s, a, h_max, h_max)
-    if tau < math.inf:
-        return tau, h_max
-    b0 = rx * wx + ry * wy + rz * wz
-    c0 = rx * rx + ry * ry + rz * rz
-    q2 = wz * wz - a
-    q1 = b0 * wz - a * rz
-    q0 = b0 * b0 - a * c0
-    if abs(q2) < 1e-300:
-        if q1 == 0.0:
-            return math.inf, 0.0
-        h = -q0 / (2.0 * q1)
-        tau = _intercept_at(rx, ry, rz, wx, wy, wz, v_s, a, h, h_max)
-        if tau < math.inf:
-            return tau, h
-        return math.inf, 0.0
-    disc = q1 * q1 - q2 * q0
-    if disc < 0.0:
-        return math.inf, 0.0
-    sdisc = math.sqrt(disc)
-    h_lo = (-q1 - sdisc) / q2
-    h_hi = (-q1 + sdisc) / q2
-    if h_lo > h_hi:
-        h_lo, h_hi = h_hi, h_lo
-    tau = _intercept_at(rx, ry, rz, wx, wy, wz, v_s, a, h_hi, h_max)
-    if tau < math.inf:
-        return tau, h_hi
-    tau = _intercept_at(rx, ry, rz, wx, wy, wz, v_s, a, h_lo, h_max)
-    if tau < math.inf:
-        return tau, h_lo
-    return math.inf, 0.0
+    return _intercept_lanes(rx, ry, rz, wx, wy, wz, v_s, h_max)
 
 
-@njit(cache=True, inline="always")
-def _intercept_at(rx, ry, rz, wx, wy, wz, v_s, a, h, h_max):
-    """For ``a = |w|^2 - v_s^2 >= 0``: the first time ``tau > 0`` at which aim point ``R +
-    h z_hat`` is reached, or inf (also for ``h`` outside ``[0, h_max]`` or NaN)."""
-    if not (h >= 0.0 and h <= h_max):
-        return math.inf
-    pz = rz + h
-    b = rx * wx + ry * wy + pz * wz
-    c = rx * rx + ry * ry + pz * pz
-    if not (b < 0.0) or c <= 0.0:
-        return math.inf
-    D = b * b - a * c
-    if D < -1e-10 * (b * b + abs(a * c)):
-        return math.inf
-    # at a root of D the double root is -b/a; clip round-off below zero
-    if D < 0.0:
-        D = 0.0
-    if a <= 1e-300:
-        tau = -c / (2.0 * b)
-    else:
-        tau = c / (math.sqrt(D) - b)
-    if tau > 0.0 and math.isfinite(tau):
-        return tau
-    return math.inf
+@njit(cache=True, error_model="numpy")
+def intercept_candidates(cand, cnt, v_s, h_max):
+    """:func:`intercept` for candidates ``c < cnt``: reads ``R`` from ``cand[0:3, c]`` and
+    ``w`` from ``cand[3:6, c]``, writes ``tau`` to ``cand[6, c]`` and ``h`` to ``cand[7, c]``.
+
+    One loop without branches, which LLVM vectorises (8 candidates per AVX-512 register):
+    the interception of the 50 candidates of a predictive decision was most of its cost
+    when each one took the branches of the scalar solve (the speed-up: docs/results.md)."""
+    for c in range(cnt):
+        tau, h = _intercept_lanes(
+            cand[0, c], cand[1, c], cand[2, c], cand[3, c], cand[4, c], cand[5, c], v_s, h_max
+        )
+        cand[6, c] = tau
+        cand[7, c] = h
 
 
 @njit(cache=True)
@@ -281,6 +300,29 @@ def _target_z_at(tz, m, t, t_origin, dt_ctrl):
     return tz[m, ku] + r * (tz[m, ku + np.uint64(1)] - tz[m, ku])
 
 
+#: swimmers per block of the controllers' parallel loops: each block allocates one
+#: :func:`decision_scratch` (an allocation costs about as much as 20 candidates' ranking)
+SWIMMER_BLOCK = 32
+
+
+@njit(cache=True)
+def decision_scratch(K, M):
+    """Scratch of :func:`decide` for ``K`` candidates among at most ``M`` targets: ``(idx,
+    d2)`` of the searches (``max(K, 2)``, int64 and float64), the candidates' geometry
+    ``cand (8, K)`` (see :func:`intercept_candidates`), and, where few targets make the
+    brute-force search faster, the distances ``(M,)`` and the target indices ``0..M-1``
+    that it selects from (else empty)."""
+    k2 = max(K, 2)
+    n_brute = M if _brute_is_faster(M, K) else 0
+    return (
+        np.empty(k2, dtype=np.int64),
+        np.empty(k2),
+        np.empty((8, max(K, 1))),
+        np.empty(n_brute),
+        np.arange(n_brute),
+    )
+
+
 @njit(cache=True)
 def decide(
     x,
@@ -301,8 +343,7 @@ def decide(
     t_origin,
     dt_ctrl,
     gp,
-    idx,
-    d2,
+    scratch,
     out_n,
     out_aim,
     out_rec,
@@ -316,8 +357,8 @@ def decide(
     only); for ``gp.j_kind == J_PRECALC`` their unwrapped z paths ``tz (M, n_t)`` at
     ``t_origin + k dt_ctrl``; ``cells``: the :class:`TargetCells` of ``tw``; ``lists``: the
     :class:`turbnav.targetsearch.NeighbourLists` of the swimmers (capacity 0 for none),
-    this swimmer's index ``i`` in them and the control index ``k`` of ``t``. Scratch
-    ``idx`` (K,) int64, ``d2`` (K,) float64.
+    this swimmer's index ``i`` in them and the control index ``k`` of ``t``; ``scratch``:
+    :func:`decision_scratch` for ``gp.n_candidates`` and at least ``M`` targets.
 
     Outputs: heading ``out_n`` (3,) (unit); ``out_aim`` (7,) the re-aim point (see
     :func:`turbnav.integrate.swimmer_interval`; ``out_aim[0] = 0`` for a held heading);
@@ -333,8 +374,12 @@ def decide(
     # A valid neighbour list answers both searches: its limit bounds every non-member.
     m_near = -1
     K = gp.n_candidates
-    brute = _brute_is_faster(tw.shape[1], K if gp.strategy == PRED else 1)
-    dq = np.empty(tw.shape[1] if brute else 0)
+    idx, d2, cand, dq_all, order = scratch
+    M = tw.shape[1]
+    brute = _brute_is_faster(M, K if gp.strategy == PRED else 1)
+    if brute and dq_all.shape[0] < M:
+        raise ValueError("decide: scratch too small for the targets (decision_scratch)")
+    dq = dq_all[:M]
     limit = -1.0
     if not brute and gp.strategy == PRED:
         limit = list_limit(lists, i, k, x, y, z, L)
@@ -380,7 +425,7 @@ def decide(
             return MODE_TRACK if rn < gp.r_track else MODE_INTERCEPT
         # interception (Eqs. 7-9 or 11): rank the K nearest
         if brute:
-            cnt = select_smallest(dq, np.arange(dq.shape[0]), dq.shape[0], K, idx, d2)
+            cnt = select_smallest(dq, order, M, K, idx, d2)
         else:
             # the K nearest in any order (ties in J go to the nearer candidate below)
             cnt = -1
@@ -399,16 +444,26 @@ def decide(
         best_c = -1
         best_tau = 0.0
         best_h = 0.0
+        # the candidates' R and w gathered, their interceptions solved in one vector loop
         for c in range(cnt):
-            m = idx[c]
-            mu = np.uint64(m)  # no negative-index wraparound (targetsearch._separation2)
+            mu = np.uint64(idx[c])  # no negative-index wraparound (targetsearch._separation2)
             rx, ry, rz = separation(sx, sy, sz, tw[0, mu], tw[1, mu], tw[2, mu], L, gp.image_dz)
-            wx = tvb[0, mu] - ub[0]
-            wy = tvb[1, mu] - ub[1]
-            wz = tvb[2, mu] - ub[2]
-            tau, h = intercept(rx, ry, rz, wx, wy, wz, v_s, gp.aim_margin)
+            cand[0, c] = rx
+            cand[1, c] = ry
+            cand[2, c] = rz
+            cand[3, c] = tvb[0, mu] - ub[0]
+            cand[4, c] = tvb[1, mu] - ub[1]
+            cand[5, c] = tvb[2, mu] - ub[2]
+        intercept_candidates(cand, cnt, v_s, gp.aim_margin)
+        for c in range(cnt):
+            tau = cand[6, c]
             if not (tau > 0.0 and tau < math.inf):
                 continue
+            m = idx[c]
+            mu = np.uint64(m)
+            rz = cand[2, c]
+            wz = cand[5, c]
+            h = cand[7, c]
             nz = (rz + h + wz * tau) / (v_s * tau)
             if gp.j_kind == J_PRECALC:
                 if t + tau > gp.T_end:
@@ -491,8 +546,6 @@ def advance_guided(
     cells,
     lists,
     gp,
-    scratch_idx,
-    scratch_d2,
     rec,
     move,
 ):
@@ -507,11 +560,12 @@ def advance_guided(
     at every control time; ``lists``: the swimmers'
     :class:`turbnav.targetsearch.NeighbourLists` (drift from the same paths). ``rec = (pos (n,3,N) f8, vel (n,3,N) f4, n (n,3,N) f4,
     mode (n,N) i1, target (n,N) i4, R (n,N) f4, Rz/R (n,N) f4, tau (n,N) f4, ubar (n,3,N)
-    f4)``. ``scratch_idx (N, K)`` int64, ``scratch_d2 (N, K)`` float64.
+    f4)``.
     """
     tw_all, tv_all, tvb_all, tz = targets
     n = pos.shape[1]
     rec4_all = np.empty((n, 4))
+    n_blocks = (n + SWIMMER_BLOCK - 1) // SWIMMER_BLOCK
     for kk in range(n_ctrl):
         k = k0 + kk
         t_k = t_origin + k * dt_ctrl
@@ -520,44 +574,57 @@ def advance_guided(
         tv = tv_all[k]
         tvb = tvb_all[k]
         fill_target_cells(tw, gp.box_size, cells)
-        for i in prange(n):
-            row = ctrl[i]
-            sample_and_smooth(fb, pos, i, t_k, k, row, ubar, gp.alpha)
-            nb = row[12:15]
-            rec4 = rec4_all[i]
-            mode = decide(
-                pos[0, i],
-                pos[1, i],
-                pos[2, i],
-                row[0:3],
-                row[3:12],
-                ubar[:, i],
-                t_k,
-                tw,
-                tv,
-                tvb,
-                tz,
-                cells,
-                lists,
-                i,
-                k,
-                t_origin,
-                dt_ctrl,
-                gp,
-                scratch_idx[i],
-                scratch_d2[i],
-                nb,
-                aim[i],
-                rec4,
-            )
-            hd[0, i] = nb[0]
-            hd[1, i] = nb[1]
-            hd[2, i] = nb[2]
-            record_guided(i, kk, pos, row, gp.v_s, nb, mode, rec4, ubar[:, i], rec)
-            if move:
-                swimmer_interval(
-                    fb, pos, hist, n_hist, i, t_k, t_k1, substeps, gp.v_s, hd, aim, sampling, ctrl
+        for block in prange(n_blocks):
+            scratch = decision_scratch(gp.n_candidates, tw.shape[1])
+            for i in range(block * SWIMMER_BLOCK, min(n, (block + 1) * SWIMMER_BLOCK)):
+                row = ctrl[i]
+                sample_and_smooth(fb, pos, i, t_k, k, row, ubar, gp.alpha)
+                nb = row[12:15]
+                rec4 = rec4_all[i]
+                mode = decide(
+                    pos[0, i],
+                    pos[1, i],
+                    pos[2, i],
+                    row[0:3],
+                    row[3:12],
+                    ubar[:, i],
+                    t_k,
+                    tw,
+                    tv,
+                    tvb,
+                    tz,
+                    cells,
+                    lists,
+                    i,
+                    k,
+                    t_origin,
+                    dt_ctrl,
+                    gp,
+                    scratch,
+                    nb,
+                    aim[i],
+                    rec4,
                 )
+                hd[0, i] = nb[0]
+                hd[1, i] = nb[1]
+                hd[2, i] = nb[2]
+                record_guided(i, kk, pos, row, gp.v_s, nb, mode, rec4, ubar[:, i], rec)
+                if move:
+                    swimmer_interval(
+                        fb,
+                        pos,
+                        hist,
+                        n_hist,
+                        i,
+                        t_k,
+                        t_k1,
+                        substeps,
+                        gp.v_s,
+                        hd,
+                        aim,
+                        sampling,
+                        ctrl,
+                    )
 
 
 # ----------------------------------------------------------------------------------------
@@ -880,9 +947,6 @@ def simulate_guided(
     hd = np.zeros((3, n))
     aim = np.zeros((n, 7))
     ubar = np.zeros((3, n))
-    # room for the 2 nearest (targetsearch.nearest_kept) even when K = 1
-    sidx = np.zeros((n, max(K, 2)), dtype=np.int64)
-    sd2 = np.zeros((n, max(K, 2)))
     cells = target_cells(targets.n_targets, L)
     if neighbour_lists_on:
         lists = neighbour_lists(n, K, target_drift(targets.pos))
@@ -910,8 +974,6 @@ def simulate_guided(
             cells,
             lists,
             gp,
-            sidx,
-            sd2,
             tuple(r[k : k + m] for r in rec),
             move,
         )

@@ -32,10 +32,12 @@ from .guidance import (
     PRED,
     STAY_HORIZON,
     STAY_REMAINING,
+    SWIMMER_BLOCK,
     GuidedParams,
     _record_arrays,
     _result,
     decide,
+    decision_scratch,
     drive_windows,
     prepare_run,
     record_guided,
@@ -101,8 +103,6 @@ def advance_swarm(
     cells,
     lists,
     gp,
-    scratch_idx,
-    scratch_d2,
     rec,
     rec_role,
     move,
@@ -129,6 +129,7 @@ def advance_swarm(
     dummy_tz = np.zeros((n, 1))
     rec4_all = np.empty((n, 4))
     mode_all = np.empty(n, dtype=np.int8)
+    n_blocks = (n + SWIMMER_BLOCK - 1) // SWIMMER_BLOCK
     for kk in range(n_ctrl):
         k = k0 + kk
         t_k = t_origin + k * dt_ctrl
@@ -166,40 +167,41 @@ def advance_swarm(
         tv = ttv[:, :m]
         tvb = ttvb[:, :m]
         fill_target_cells(tw, gp.box_size, cells)
-        for i in prange(n):
-            if role[i] == ROLE_PURSUER:
-                row = ctrl[i]
-                nb = row[12:15]
-                rec4 = rec4_all[i]
-                mode_all[i] = decide(
-                    pos[0, i],
-                    pos[1, i],
-                    pos[2, i],
-                    row[0:3],
-                    row[3:12],
-                    ubar[:, i],
-                    t_k,
-                    tw,
-                    tv,
-                    tvb,
-                    dummy_tz,
-                    cells,
-                    lists,
-                    i,
-                    k,
-                    t_origin,
-                    dt_ctrl,
-                    gp,
-                    scratch_idx[i],
-                    scratch_d2[i],
-                    nb,
-                    aim[i],
-                    rec4,
-                )
-                if rec4[0] >= 0:
-                    rec4[0] = tmap[int(rec4[0])]
-                for c in range(3):
-                    hd[c, i] = nb[c]
+        for block in prange(n_blocks):
+            scratch = decision_scratch(gp.n_candidates, m)
+            for i in range(block * SWIMMER_BLOCK, min(n, (block + 1) * SWIMMER_BLOCK)):
+                if role[i] == ROLE_PURSUER:
+                    row = ctrl[i]
+                    nb = row[12:15]
+                    rec4 = rec4_all[i]
+                    mode_all[i] = decide(
+                        pos[0, i],
+                        pos[1, i],
+                        pos[2, i],
+                        row[0:3],
+                        row[3:12],
+                        ubar[:, i],
+                        t_k,
+                        tw,
+                        tv,
+                        tvb,
+                        dummy_tz,
+                        cells,
+                        lists,
+                        i,
+                        k,
+                        t_origin,
+                        dt_ctrl,
+                        gp,
+                        scratch,
+                        nb,
+                        aim[i],
+                        rec4,
+                    )
+                    if rec4[0] >= 0:
+                        rec4[0] = tmap[int(rec4[0])]
+                    for c in range(3):
+                        hd[c, i] = nb[c]
         for i in prange(n):
             row = ctrl[i]
             if role[i] == ROLE_PURSUER:
@@ -270,8 +272,6 @@ def simulate_swarm(
     ubar = np.zeros((3, n))
     vbar = np.zeros((3, n))
     role = np.zeros(n, dtype=np.int8)
-    sidx = np.zeros((n, K), dtype=np.int64)
-    sd2 = np.zeros((n, K))
     cells = target_cells(n_target, float(flow.box_size), capacity=n)
     lists = neighbour_lists(n, K, reuse=False)
     rec = _record_arrays(rf.n_ctrl + 1, n)
@@ -299,8 +299,6 @@ def simulate_swarm(
             cells,
             lists,
             gp,
-            sidx,
-            sd2,
             tuple(r[k : k + m] for r in rec),
             rec_role[k : k + m],
             move,
