@@ -78,6 +78,8 @@ def test_dataset_layout_and_chi(flow_and_card, tmp_path):
         np.testing.assert_array_equal(back[name].values, var.values, err_msg=name)
     assert back.attrs["run_key"] == "vs0.5/up-0"
     assert [type(c).__name__ for c in back.z.encoding["compressors"]] == ["BloscCodec"]
+    # a run's arrays are one chunk each (store.result_chunks)
+    assert back.z.encoding["chunks"] == ds.z.shape
     # a dataset read back and written again keeps the codec it carries
     write_dataset_atomic(back.load(), tmp_path / "again.zarr")
     again = open_dataset(tmp_path / "again.zarr")

@@ -188,3 +188,16 @@ def test_shared_frames_are_built_once_and_viewed_by_every_flow(tmp_path, monkeyp
     win = small.kernel_args(0.55, 0.75)[1]
     np.testing.assert_array_equal(win, interleave_frames(new_frames[5:9]))
     assert small._shared is False and small.frames_read < 20
+
+
+def test_result_chunks_split_only_the_first_axis_above_the_cap():
+    from turbnav.store import RESULT_CHUNK_BYTES, result_chunks
+
+    assert result_chunks((1000, 653), 8) == (1000, 653)
+    assert result_chunks((), 8) == ()
+    assert result_chunks((0, 5), 4) == (1, 5)  # zarr needs chunks of at least 1
+    big = (100_000, 653)
+    rows, cols = result_chunks(big, 8)
+    assert cols == 653 and rows * cols * 8 <= RESULT_CHUNK_BYTES < (rows + 1) * cols * 8
+    # a single row larger than the cap is still one row per chunk
+    assert result_chunks((3, RESULT_CHUNK_BYTES), 8) == (1, RESULT_CHUNK_BYTES)

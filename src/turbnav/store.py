@@ -949,17 +949,38 @@ def result_compressors() -> tuple:
     return (BloscCodec(cname="lz4", clevel=5, shuffle="shuffle"),)
 
 
+#: largest chunk of a result array (bytes): a run's arrays are read whole, and each chunk
+#: is a file and a round trip through zarr's event loop when written
+RESULT_CHUNK_BYTES = 32 * 2**20
+
+
+def result_chunks(shape, itemsize: int) -> tuple:
+    """Chunks of a result array: whole along every axis but the first, which is split only
+    where the array exceeds :data:`RESULT_CHUNK_BYTES` (Zarr's default grid cut a run's
+    5 MB trajectory arrays into 8 chunks, which made the write slower, docs/results.md)."""
+    shape = tuple(int(n) for n in shape)
+    if not shape:
+        return shape
+    row = itemsize * math.prod(shape[1:])
+    rows = max(1, min(shape[0], RESULT_CHUNK_BYTES // max(row, 1)))
+    return (rows, *shape[1:])
+
+
 def write_dataset_atomic(ds, path) -> None:
     """Write an xarray Dataset as a Zarr v3 store at ``path`` atomically.
 
-    Numeric variables without a codec of their own get :func:`result_compressors`; the
-    values stored are the dataset's, bit for bit (the codecs are lossless). Refuses
-    (:class:`NonFiniteDataError`, nothing written) a dataset whose ``chi_z`` or
-    ``threshold_chi_z`` is not finite: such a result must never look finished."""
+    Numeric variables without a codec of their own get :func:`result_compressors` and
+    :func:`result_chunks`; the values stored are the dataset's, bit for bit (the codecs
+    are lossless). Refuses (:class:`NonFiniteDataError`, nothing written) a dataset whose
+    ``chi_z`` or ``threshold_chi_z`` is not finite: such a result must never look
+    finished."""
     check_finite_dataset(ds, path)
     codecs = result_compressors()
     encoding = {
-        name: {"compressors": codecs}
+        name: {
+            "compressors": codecs,
+            "chunks": var.encoding.get("chunks") or result_chunks(var.shape, var.dtype.itemsize),
+        }
         for name, var in ds.variables.items()
         if var.dtype.kind in "biuf" and not {"compressors", "compressor"} & set(var.encoding)
     }
