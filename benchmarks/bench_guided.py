@@ -11,7 +11,9 @@ search (same result exactly, image rule included; ``targetsearch.cell_nearest`` 
 small-M cases where it is faster), and
 ``scipy.spatial.cKDTree(boxsize=L)`` (minimum image only: it cannot express the rule, so it
 is a lower bound for a tree-based search); and the selection of the 50 smallest of n
-distances, ``targetsearch.select_smallest`` against Wirth's selection (its predecessor).
+distances, ``targetsearch.select_smallest`` against Wirth's selection (its predecessor); and
+the Eq. 8 solves of 50 candidates in ``guidance.intercept_candidates`` (one vector loop), with
+the count of packed square roots in its assembly (0: LLVM did not vectorise it).
 
     python benchmarks/bench_guided.py [--quick]
 """
@@ -207,6 +209,35 @@ def main(argv=None):
             f"{K} smallest of {n}: histogram selection {t_h * 1e9:.0f} ns, Wirth "
             f"{t_w * 1e9:.0f} ns (Wirth/histogram {t_w / t_h:.2f}; copies of the row included)"
         )
+    # Eq. 8 for the 50 candidates of a decision in the vector loop, and whether LLVM
+    # vectorised it (a fresh compile: numba does not disassemble code loaded from its cache)
+    K, rows = 50, 4000
+    cand_rows = np.zeros((rows, 8, K))
+    cand_rows[:, :6] = rng.normal(size=(rows, 6, K)) * rng.choice([0.3, 1.0, 3.0], (rows, 1, K))
+    _solve_rows(cand_rows)
+    t_v = _best(lambda: _solve_rows(cand_rows), 5) / (rows * K)
+    fresh = njit(error_model="numpy")(G.intercept_candidates.py_func)
+    fresh(cand_rows[0], K, 1.0, 0.3)
+    asm = fresh.inspect_asm(fresh.signatures[0])
+    packed = sum(
+        line.split()[0] == "vsqrtpd"
+        for line in asm.splitlines()
+        if line.strip() and not line.strip().startswith((".", "#"))
+    )
+    print(
+        f"Eq. 8 solves in intercept_candidates: {t_v * 1e9:.1f} ns per candidate; packed "
+        f"square roots (vsqrtpd) in its assembly: {packed}"
+    )
+
+
+@njit(cache=True)
+def _solve_rows(cand_rows):
+    s = 0.0
+    for r in range(cand_rows.shape[0]):
+        cand = cand_rows[r]
+        G.intercept_candidates(cand, cand.shape[1], 1.0, 0.3)
+        s += cand[7, 0]
+    return s
 
 
 @njit(cache=True)

@@ -566,6 +566,7 @@ def advance_guided(
     n = pos.shape[1]
     rec4_all = np.empty((n, 4))
     n_blocks = (n + SWIMMER_BLOCK - 1) // SWIMMER_BLOCK
+    v_s = gp.v_s
     for kk in range(n_ctrl):
         k = k0 + kk
         t_k = t_origin + k * dt_ctrl
@@ -608,22 +609,10 @@ def advance_guided(
                 hd[0, i] = nb[0]
                 hd[1, i] = nb[1]
                 hd[2, i] = nb[2]
-                record_guided(i, kk, pos, row, gp.v_s, nb, mode, rec4, ubar[:, i], rec)
+                record_guided(i, kk, pos, row, v_s, nb, mode, rec4, ubar[:, i], rec)
                 if move:
                     swimmer_interval(
-                        fb,
-                        pos,
-                        hist,
-                        n_hist,
-                        i,
-                        t_k,
-                        t_k1,
-                        substeps,
-                        gp.v_s,
-                        hd,
-                        aim,
-                        sampling,
-                        ctrl,
+                        fb, pos, hist, n_hist, i, t_k, t_k1, substeps, v_s, hd, aim, sampling, ctrl
                     )
 
 
