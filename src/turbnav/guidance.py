@@ -324,47 +324,32 @@ def decision_scratch(K, M):
 
 
 @njit(cache=True)
-def decide(
-    x,
-    y,
-    z,
-    u,
-    A,
-    ub,
-    t,
-    tw,
-    tv,
-    tvb,
-    tz,
-    cells,
-    lists,
-    i,
-    k,
-    t_origin,
-    dt_ctrl,
-    gp,
-    scratch,
-    out_n,
-    out_aim,
-    out_rec,
-):
-    """Guided control of one swimmer at time ``t``; returns the mode code.
+def decide(pos, row, ubar, i, t, k, targets, cells, lists, gp, scratch, out_n, out_aim, out_rec):
+    """Guided control of swimmer ``i`` at time ``t`` (control index ``k``); returns the
+    mode code.
 
-    Inputs: unwrapped position ``x, y, z``; flow sample ``u`` (3,), ``A`` (9,) (for the
-    baseline heading); smoothed flow velocity ``ub`` (3,); targets at this control time:
-    wrapped positions ``tw (3, M)``, sampled velocities ``tv (3, M)``, smoothed velocities
-    ``tvb (3, M)`` of the targets that may be chosen (the swarm passes its current targets
-    only); for ``gp.j_kind == J_PRECALC`` their unwrapped z paths ``tz (M, n_t)`` at
+    Inputs: unwrapped positions ``pos (3, N)``; this swimmer's flow sample ``row``
+    (``row[3:12]`` = A, for the baseline heading); smoothed flow velocities ``ubar (3, N)``;
+    ``targets = (tw, tv, tvb, tz, t_origin, dt_ctrl)``, the targets that may be chosen at
+    this control time (the swarm passes its current targets only): wrapped positions
+    ``tw (3, M)``, sampled velocities ``tv (3, M)``, smoothed velocities ``tvb (3, M)`` and,
+    for ``gp.j_kind == J_PRECALC``, their unwrapped z paths ``tz (M, n_t)`` at
     ``t_origin + k dt_ctrl``; ``cells``: the :class:`TargetCells` of ``tw``; ``lists``: the
-    :class:`turbnav.targetsearch.NeighbourLists` of the swimmers (capacity 0 for none),
-    this swimmer's index ``i`` in them and the control index ``k`` of ``t``; ``scratch``:
-    :func:`decision_scratch` for ``gp.n_candidates`` and at least ``M`` targets.
+    :class:`turbnav.targetsearch.NeighbourLists` of the swimmers (capacity 0 for none), in
+    which ``i`` is this swimmer's index too; ``scratch``: :func:`decision_scratch` for
+    ``gp.n_candidates`` and at least ``M`` targets.
 
     Outputs: heading ``out_n`` (3,) (unit); ``out_aim`` (7,) the re-aim point (see
     :func:`turbnav.integrate.swimmer_interval`; ``out_aim[0] = 0`` for a held heading);
-    ``out_rec`` (4,): chosen target, an index into the arrays passed (-1 none), ``|R|`` to it, ``R_z/|R|``, ``tau``
-    (NaN unless intercepting).
+    ``out_rec`` (4,): chosen target, an index into the arrays passed (-1 none), ``|R|`` to
+    it, ``R_z/|R|``, ``tau`` (NaN unless intercepting).
     """
+    x = pos[0, i]
+    y = pos[1, i]
+    z = pos[2, i]
+    A = row[3:12]
+    ub = ubar[:, i]
+    tw, tv, tvb, tz, t_origin, dt_ctrl = targets
     L = gp.box_size
     sx = wrap_coordinate(x, L)
     sy = wrap_coordinate(y, L)
@@ -574,6 +559,7 @@ def advance_guided(
         tw = tw_all[k]
         tv = tv_all[k]
         tvb = tvb_all[k]
+        tgt_k = (tw, tv, tvb, tz, t_origin, dt_ctrl)
         fill_target_cells(tw, gp.box_size, cells)
         for block in prange(n_blocks):
             scratch = decision_scratch(gp.n_candidates, tw.shape[1])
@@ -583,28 +569,7 @@ def advance_guided(
                 nb = row[12:15]
                 rec4 = rec4_all[i]
                 mode = decide(
-                    pos[0, i],
-                    pos[1, i],
-                    pos[2, i],
-                    row[0:3],
-                    row[3:12],
-                    ubar[:, i],
-                    t_k,
-                    tw,
-                    tv,
-                    tvb,
-                    tz,
-                    cells,
-                    lists,
-                    i,
-                    k,
-                    t_origin,
-                    dt_ctrl,
-                    gp,
-                    scratch,
-                    nb,
-                    aim[i],
-                    rec4,
+                    pos, row, ubar, i, t_k, k, tgt_k, cells, lists, gp, scratch, nb, aim[i], rec4
                 )
                 hd[0, i] = nb[0]
                 hd[1, i] = nb[1]

@@ -166,6 +166,7 @@ def advance_swarm(
         tw = ttw[:, :m]
         tv = ttv[:, :m]
         tvb = ttvb[:, :m]
+        tgt = (tw, tv, tvb, dummy_tz, t_origin, dt_ctrl)
         fill_target_cells(tw, gp.box_size, cells)
         for block in prange(n_blocks):
             scratch = decision_scratch(gp.n_candidates, m)
@@ -175,28 +176,7 @@ def advance_swarm(
                     nb = row[12:15]
                     rec4 = rec4_all[i]
                     mode_all[i] = decide(
-                        pos[0, i],
-                        pos[1, i],
-                        pos[2, i],
-                        row[0:3],
-                        row[3:12],
-                        ubar[:, i],
-                        t_k,
-                        tw,
-                        tv,
-                        tvb,
-                        dummy_tz,
-                        cells,
-                        lists,
-                        i,
-                        k,
-                        t_origin,
-                        dt_ctrl,
-                        gp,
-                        scratch,
-                        nb,
-                        aim[i],
-                        rec4,
+                        pos, row, ubar, i, t_k, k, tgt, cells, lists, gp, scratch, nb, aim[i], rec4
                     )
                     if rec4[0] >= 0:
                         rec4[0] = tmap[int(rec4[0])]
