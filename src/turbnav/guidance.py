@@ -237,8 +237,8 @@ def intercept_candidates(cand, cnt, v_s, h_max):
     ``w`` from ``cand[3:6, c]``, writes ``tau`` to ``cand[6, c]`` and ``h`` to ``cand[7, c]``.
 
     One loop without branches, which LLVM vectorises (8 candidates per AVX-512 register):
-    the interception of the 50 candidates of a predictive decision was most of its cost
-    when each one took the branches of the scalar solve (the speed-up: docs/results.md)."""
+    with a branched solve per candidate, the interceptions of the 50 candidates were a large
+    part of a predictive decision (measured in docs/results.md)."""
     for c in range(cnt):
         tau, h = _intercept_lanes(
             cand[0, c], cand[1, c], cand[2, c], cand[3, c], cand[4, c], cand[5, c], v_s, h_max
@@ -301,7 +301,8 @@ def _target_z_at(tz, m, t, t_origin, dt_ctrl):
 
 
 #: swimmers per block of the controllers' parallel loops: each block allocates one
-#: :func:`decision_scratch` (an allocation costs about as much as 20 candidates' ranking)
+#: :func:`decision_scratch`, so that a decision allocates nothing (a numba allocation costs
+#: a few candidates' ranking, docs/results.md)
 SWIMMER_BLOCK = 32
 
 
