@@ -287,6 +287,7 @@ def _select_rows(q_rows, K, wirth):
     m = np.empty(n, np.int64)
     idx = np.empty(K, np.int64)
     d2 = np.empty(K)
+    counts = np.zeros(TS.SELECT_BUCKETS, dtype=np.int64)
     s = 0.0
     for r in range(q_rows.shape[0]):
         q[:] = q_rows[r]
@@ -294,7 +295,7 @@ def _select_rows(q_rows, K, wirth):
         if wirth:
             c = _wirth_select(q, m, n, K, idx, d2)
         else:
-            c = TS.select_smallest(q, m, n, K, idx, d2)
+            c = TS.select_smallest(q, m, n, K, idx, d2, counts)
         s += d2[c - 1]
     return s
 

@@ -185,11 +185,11 @@ def _list_step(lists, i, k, x, y, z, tw, Lb, image_dz, cells, K, idx, d2):
     limit = TS.list_limit(lists, i, k, x, y, z, Lb)
     if limit > 0.0:
         TS.list_distances(lists, i, sx, sy, sz, tw, Lb, image_dz)
-        cnt = TS.list_select(lists, i, K, idx, d2)
+        cnt = TS.list_select(lists, i, K, idx, d2, TS.selection_counts())
         if cnt == K and d2[K - 1] <= limit * limit:
             return cnt, True
     return TS.list_search(
-        lists, i, k, x, y, z, sx, sy, sz, tw, Lb, image_dz, cells, K, idx, d2
+        lists, i, k, x, y, z, sx, sy, sz, tw, Lb, image_dz, cells, K, idx, d2, TS.selection_counts()
     ), False
 
 
@@ -270,7 +270,7 @@ def test_select_smallest_equals_a_lexicographic_sort():
             order = np.lexsort((m, q))[:K]
             idx, d2 = np.full(K, -1, np.int64), np.full(K, -1.0)
             qq, mm = q.copy(), m.copy()
-            cnt = TS.select_smallest(qq, mm, n, K, idx, d2)
+            cnt = TS.select_smallest(qq, mm, n, K, idx, d2, TS.selection_counts())
             assert cnt == min(K, n)
             assert sorted(zip(d2[:cnt], idx[:cnt])) == sorted(zip(q[order], m[order]))
             if cnt:
@@ -297,7 +297,7 @@ def test_select_smallest_survives_narrow_wide_and_clustered_values():
         m = rng.permutation(n).astype(np.int64)
         order = np.lexsort((m, q))[:K]
         idx, d2 = np.full(K, -1, np.int64), np.full(K, -1.0)
-        assert TS.select_smallest(q, m, n, K, idx, d2) == K, name
+        assert TS.select_smallest(q, m, n, K, idx, d2, TS.selection_counts()) == K, name
         assert sorted(zip(d2, idx)) == sorted(zip(q[order], m[order])), name
         assert (d2[-1], idx[-1]) == (q[order[-1]], m[order[-1]]), name
 
@@ -311,7 +311,7 @@ def test_list_select_orders_ties_by_index():
     idx, d2 = np.zeros(3, np.int64), np.zeros(3)
     # four at the same distance 0.1, one at 0.4 beyond the reach
     assert TS.build_list(lists, 0, 0, 0.5, 0.5, 0.5, tw, 1.0, np.inf, cells, 0.3, 0.1) == 4
-    assert TS.list_select(lists, 0, 3, idx, d2) == 3
+    assert TS.list_select(lists, 0, 3, idx, d2, TS.selection_counts()) == 3
     assert sorted(idx) == [0, 1, 2] and idx[2] == 2
 
 

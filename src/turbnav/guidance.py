@@ -52,6 +52,7 @@ from .targetsearch import (
     neighbour_lists,
     no_neighbour_lists,
     select_smallest,
+    selection_counts,
     separation,
     target_cells,
     target_distances,
@@ -309,7 +310,8 @@ SWIMMER_BLOCK = 32
 @njit(cache=True)
 def decision_scratch(K, M):
     """Scratch of :func:`decide` for ``K`` candidates among at most ``M`` targets: ``(idx,
-    d2)`` of the searches (``max(K, 2)``, int64 and float64), the candidates' geometry
+    d2)`` of the searches (``max(K, 2)``, int64 and float64), the histogram of their
+    selection (``targetsearch.selection_counts``), the candidates' geometry
     ``cand (8, K)`` (see :func:`intercept_candidates`), and, where few targets make the
     brute-force search faster, the distances ``(M,)`` and the target indices ``0..M-1``
     that it selects from (else empty)."""
@@ -318,6 +320,7 @@ def decision_scratch(K, M):
     return (
         np.empty(k2, dtype=np.int64),
         np.empty(k2),
+        selection_counts(),
         np.empty((8, max(K, 1))),
         np.empty(n_brute),
         np.arange(n_brute),
@@ -360,7 +363,7 @@ def decide(pos, row, ubar, i, t, k, targets, cells, lists, gp, scratch, out_n, o
     # A valid neighbour list answers both searches: its limit bounds every non-member.
     m_near = -1
     K = gp.n_candidates
-    idx, d2, cand, dq_all, order = scratch
+    idx, d2, counts, cand, dq_all, order = scratch
     M = tw.shape[1]
     brute = _brute_is_faster(M, K if gp.strategy == PRED else 1)
     if brute and dq_all.shape[0] < M:
@@ -411,19 +414,19 @@ def decide(pos, row, ubar, i, t, k, targets, cells, lists, gp, scratch, out_n, o
             return MODE_TRACK if rn < gp.r_track else MODE_INTERCEPT
         # interception (Eqs. 7-9 or 11): rank the K nearest
         if brute:
-            cnt = select_smallest(dq, order, M, K, idx, d2)
+            cnt = select_smallest(dq, order, M, K, idx, d2, counts)
         else:
             # the K nearest in any order (ties in J go to the nearer candidate below)
             cnt = -1
             if limit > 0.0:
-                cnt = list_select(lists, i, K, idx, d2)
+                cnt = list_select(lists, i, K, idx, d2, counts)
                 if cnt < K or not (d2[K - 1] <= limit * limit):
                     cnt = -1
                 else:
                     count_list_use(lists, i)
             if cnt < 0:
                 cnt = list_search(
-                    lists, i, k, x, y, z, sx, sy, sz, tw, L, gp.image_dz, cells, K, idx, d2
+                    lists, i, k, x, y, z, sx, sy, sz, tw, L, gp.image_dz, cells, K, idx, d2, counts
                 )
         v_s = gp.v_s
         best_j = -math.inf

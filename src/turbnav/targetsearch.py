@@ -41,6 +41,8 @@ __all__ = [
     "target_distances",
     "select_nearest",
     "select_smallest",
+    "SELECT_BUCKETS",
+    "selection_counts",
     "nearest_targets",
     "TargetCells",
     "target_cells",
@@ -186,11 +188,23 @@ def _bucket(q, lo, scale, top):
     return int(x) if x < top else top
 
 
+#: most histogram buckets of :func:`select_smallest`: the length of its ``counts`` scratch
+SELECT_BUCKETS = 1024
+
+
 @njit(cache=True)
-def select_smallest(q, m, n, K, idx, d2):
+def selection_counts():
+    """Scratch of :func:`select_smallest` (and of the list searches that call it)."""
+    return np.zeros(SELECT_BUCKETS, dtype=np.int64)
+
+
+@njit(cache=True)
+def select_smallest(q, m, n, K, idx, d2, counts):
     """The ``K`` smallest of ``(q[p], m[p])``, ``p < n``, in the order distance, then index,
     into ``idx[:count]``, ``d2[:count]`` (``count = min(K, n)``): **unordered**, but for the
-    ``K``-th, which is last. ``q`` finite; ``q`` and ``m`` are read only. Returns the count.
+    ``K``-th, which is last. ``q`` finite; ``q`` and ``m`` are read only; ``counts``: int64
+    scratch of :data:`SELECT_BUCKETS` (:func:`selection_counts`), so that the hot loops of
+    the controllers allocate nothing. Returns the count.
 
     A histogram selection in linear time: the ``q`` are counted into about ``n`` buckets of
     equal width between their extremes; every entry of a bucket below the one that holds
@@ -220,13 +234,13 @@ def select_smallest(q, m, n, K, idx, d2):
     for p in range(n):
         lo = min(lo, q[p])
         hi = max(hi, q[p])
-    n_buckets = min(max(n, 16), 1024)
+    n_buckets = min(max(n, 16), SELECT_BUCKETS)
     top = n_buckets - 1
     # all in one bucket (equal values, or a range too narrow to divide) stays exact
     scale = n_buckets / (hi - lo) if hi > lo else 0.0
     if not (scale < math.inf):
         scale = 0.0
-    counts = np.zeros(n_buckets, dtype=np.int64)
+    counts[:n_buckets] = 0
     for p in range(n):
         counts[_bucket(q[p], lo, scale, top)] += 1
     below = 0
@@ -658,11 +672,11 @@ def list_distances(lists, i, sx, sy, sz, tw, L, image_dz):
 
 
 @njit(cache=True)
-def list_select(lists, i, K, idx, d2):
+def list_select(lists, i, K, idx, d2, counts):
     """The ``K`` nearest members of swimmer ``i``'s list (distances from
     :func:`list_distances` or :func:`build_list`), as :func:`select_smallest` gives them
-    (the members are left in place); returns the count."""
-    return select_smallest(lists.dist2[i], lists.members[i], lists.count[i], K, idx, d2)
+    (the members are left in place; ``counts`` its scratch); returns the count."""
+    return select_smallest(lists.dist2[i], lists.members[i], lists.count[i], K, idx, d2, counts)
 
 
 @njit(cache=True, inline="always")
@@ -775,9 +789,10 @@ def build_list(lists, i, k, x, y, z, tw, L, image_dz, cells, reach, width):
 
 
 @njit(cache=True)
-def list_search(lists, i, k, x, y, z, sx, sy, sz, tw, L, image_dz, cells, K, idx, d2):
+def list_search(lists, i, k, x, y, z, sx, sy, sz, tw, L, image_dz, cells, K, idx, d2, counts):
     """The ``K`` nearest targets of swimmer ``i`` (unwrapped ``(x, y, z)``, wrapped
-    ``(sx, sy, sz)``) through a new list; returns the count.
+    ``(sx, sy, sz)``) through a new list (``counts``: the scratch of
+    :func:`select_smallest`); returns the count.
 
     With a previous ``K``-th distance ``d`` of this swimmer, one radius search of reach
     ``(1 + f) d`` (``f = lists.skin_fraction``) builds the list and a selection from it
@@ -792,7 +807,7 @@ def list_search(lists, i, k, x, y, z, sx, sy, sz, tw, L, image_dz, cells, K, idx
         reach = (1.0 + f) * prev
         width = f * prev
         if build_list(lists, i, k, x, y, z, tw, L, image_dz, cells, reach, width) >= K:
-            cnt = list_select(lists, i, K, idx, d2)
+            cnt = list_select(lists, i, K, idx, d2, counts)
             d_K = math.sqrt(d2[K - 1])
             if d_K < reach:
                 set_list_skin(lists, i, min(reach - d_K, width), d_K)
