@@ -287,7 +287,7 @@ def _select_rows(q_rows, K, wirth):
     m = np.empty(n, np.int64)
     idx = np.empty(K, np.int64)
     d2 = np.empty(K)
-    counts = np.zeros(TS.SELECT_BUCKETS, dtype=np.int64)
+    counts = TS.selection_counts()
     s = 0.0
     for r in range(q_rows.shape[0]):
         q[:] = q_rows[r]

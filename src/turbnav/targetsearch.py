@@ -194,8 +194,9 @@ SELECT_BUCKETS = 1024
 
 @njit(cache=True)
 def selection_counts():
-    """Scratch of :func:`select_smallest` (and of the list searches that call it)."""
-    return np.zeros(SELECT_BUCKETS, dtype=np.int64)
+    """Scratch of :func:`select_smallest` (and of the list searches that call it); left
+    uninitialised: each call clears the buckets it uses."""
+    return np.empty(SELECT_BUCKETS, dtype=np.int64)
 
 
 @njit(cache=True)
