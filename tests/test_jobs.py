@@ -105,6 +105,72 @@ def test_threads_equal_serial_and_logs_stay_apart(store, tmp_path, capsys):
         assert split["other"] >= 0 and sum(split[k] for k in jobs.COST_STAGES) <= split["wall"]
 
 
+def test_table_jobs_in_threads_equal_the_library_and_log_apart(store, tmp_path, capsys):
+    """The per-speed tables between local and guided runs (speed optimum, targets) as
+    in-process jobs in two threads: the same tables as the library functions called
+    directly, each message in its own log, nothing on the shared stdout."""
+    import pandas as pd
+
+    from turbnav.analysis import build_target_population, optimum_table, summarize_runs
+    from turbnav.tables import read_table
+
+    runs_dir = tmp_path / "runs"
+    for s, p in RUNS:
+        jobs.local_job(**job_args(store, runs_dir, s, p), in_process=True)
+    capsys.readouterr()
+    runs = [str(runs_dir / f"{s}-{p}-0.5.zarr") for s, p in RUNS]
+
+    def args(name, out, **params):
+        return dict(
+            input=SimpleNamespace(runs=runs),
+            output=[str(tmp_path / out)],
+            params=SimpleNamespace(**params),
+            wildcards=SimpleNamespace(vs="0.5"),
+            threads=1,
+            log=[str(tmp_path / "logs" / f"{name}.log")],
+        )
+
+    errors = []
+
+    def run(fn, a):
+        try:
+            fn(**a, in_process=True)
+        except BaseException as e:  # noqa: BLE001 - reported below
+            errors.append(e)
+
+    th = [
+        threading.Thread(target=run, args=(jobs.speed_optimum_job, args("optimum", "optimum.csv"))),
+        threading.Thread(
+            target=run, args=(jobs.targets_job, args("targets", "targets.zarr", n_target=12))
+        ),
+    ]
+    for t in th:
+        t.start()
+    for t in th:
+        t.join()
+    assert not errors, errors
+    assert capsys.readouterr().out == ""
+
+    datasets = [open_dataset(r) for r in runs]
+    want = optimum_table(summarize_runs(datasets))
+    pd.testing.assert_frame_equal(
+        read_table(tmp_path / "optimum.csv"), want, rtol=1e-7, check_dtype=False
+    )
+    ref = build_target_population(datasets, 12)
+    got = open_dataset(tmp_path / "targets.zarr")
+    assert got.sizes["target"] == ref.sizes["target"] == 12
+    for v in ref.data_vars:
+        np.testing.assert_array_equal(got[v].values, ref[v].values)
+    log_opt = (tmp_path / "logs" / "optimum.log").read_text()
+    log_tgt = (tmp_path / "logs" / "targets.log").read_text()
+    assert "[targets]" in log_tgt and "[targets]" not in log_opt
+    assert "cga" in log_opt and "cga" not in log_tgt
+
+    # the script form echoes its message
+    jobs.targets_job(**args("targets2", "targets2.zarr", n_target=12))
+    assert "[targets] v_s=" in capsys.readouterr().out
+
+
 def test_script_form_echoes_and_equals_in_process(store, tmp_path, capsys):
     jobs.local_job(**job_args(store, tmp_path / "a", "surf", 2))
     assert "<chi_z> =" in capsys.readouterr().out

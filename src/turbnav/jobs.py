@@ -1,4 +1,5 @@
-"""Swimmer jobs of the workflow: one function per Snakemake job (local, guided, swarm run).
+"""Swimmer jobs of the workflow: one function per Snakemake job (local, guided, swarm run),
+and the per-speed tables that stand between local and guided runs (speed optimum, targets).
 
 Each function does one job from its Snakemake arguments (``input``, ``output``, ``params``,
 ``wildcards``, ``threads``, ``log``) and is the one code path of both ways the workflow runs
@@ -47,6 +48,8 @@ __all__ = [
     "local_job",
     "guided_job",
     "swarm_job",
+    "speed_optimum_job",
+    "targets_job",
     "verified_store",
     "check_in_process",
     "cost_split_text",
@@ -332,6 +335,47 @@ def swarm_job(input, output, params, wildcards, threads, log, in_process=False):
         return ds, f"{spec.key()}: <chi_z> = {float(ds.chi_z.mean()):.4f}"
 
     return _run_job("swarm", output, threads, log, in_process, body)
+
+
+def _run_table_job(output, log, in_process, body):
+    """Common frame of a per-speed table job: log (to the log only in process), stale
+    temporaries. ``body(log)`` computes and writes the outputs (atomically)."""
+    from .store import clean_stale_outputs
+
+    with JobLog(log[0] if log else None, echo=None if in_process else sys.stdout) as jl:
+        clean_stale_outputs(output, log=jl)
+        body(jl)
+
+
+def speed_optimum_job(input, output, params, wildcards, threads, log, in_process=False):
+    """The optimal parameters and the baseline of one speed from that speed's local runs
+    (rule ``speed_optimum``; guided and swarm runs of the speed read it)."""
+    from .analysis import optimum_table, summarize_runs
+    from .store import open_dataset
+    from .tables import write_csv_atomic
+
+    def body(jl):
+        optimum = optimum_table(summarize_runs(open_dataset(p) for p in input.runs))
+        write_csv_atomic(optimum, output[0])
+        jl(optimum.to_string())
+
+    _run_table_job(output, log, in_process, body)
+
+
+def targets_job(input, output, params, wildcards, threads, log, in_process=False):
+    """The target population of one speed from all its local runs (rule ``targets``)."""
+    from .analysis import build_target_population
+    from .store import open_dataset, write_dataset_atomic
+
+    def body(jl):
+        ds = build_target_population([open_dataset(p) for p in input.runs], params.n_target)
+        write_dataset_atomic(ds, output[0])
+        jl(
+            f"[targets] v_s={ds.attrs['v_s_u_rms']}: {ds.sizes['target']} of "
+            f"{ds.attrs['n_pool']}, threshold chi_z = {ds.attrs['threshold_chi_z']:.4f}"
+        )
+
+    _run_table_job(output, log, in_process, body)
 
 
 def _verified_text(tag, check) -> str:

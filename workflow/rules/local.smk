@@ -3,7 +3,8 @@
 # config runs only the new jobs and the aggregates that read them.
 
 
-# How swimmer jobs (local_run, guided_run, swarm_run) run, config execution.swimmer_jobs:
+# How swimmer jobs (local_run, guided_run, swarm_run) and the per-speed tables between them
+# (speed_optimum, targets) run, config execution.swimmer_jobs:
 # in_process (default): a `run:` job in a thread of this Snakemake process, which imported
 # turbnav and loaded every numba kernel in onstart, so a job costs its integration and I/O
 # only; it needs --force-use-threads (set by the workflow profile profiles/default; without
@@ -13,7 +14,7 @@
 SWIMMER_JOBS = config.get("execution", {}).get("swimmer_jobs", "in_process")
 IN_PROCESS = SWIMMER_JOBS == "in_process"
 if IN_PROCESS:
-    from turbnav.jobs import guided_job, local_job, swarm_job
+    from turbnav.jobs import guided_job, local_job, speed_optimum_job, swarm_job, targets_job
 
 
 LOCAL_RUN = {
@@ -85,35 +86,77 @@ rule local_summary:
 
 
 # The optimum of one speed from that speed's runs alone: guided and swarm runs read their
-# baseline here, so adding a speed (which rewrites optimum.csv) reruns none of them.
-rule speed_optimum:
-    input:
-        runs=lambda wc: local_runs_at(wc.flow, wc.vs),
-    output:
-        "results/local/{flow}/vs{vs}/optimum.csv",
-    log:
-        f"{LOGS}/local/{{flow}}/vs{{vs}}/optimum.log",
-    conda:
-        CONDA_ENV
-    params:
-        version=VERSION,
-        code=code("speed_optimum.py"),
-    script:
-        "../scripts/speed_optimum.py"
+# baseline here, so adding a speed (which rewrites optimum.csv) reruns none of them. It and
+# the target population of the speed stand between the speed's local runs and its guided
+# and swarm runs, so they run in the same form as swimmer jobs (execution.swimmer_jobs).
+SPEED_OPTIMUM = {
+    "input": dict(runs=lambda wc: local_runs_at(wc.flow, wc.vs)),
+    "output": "results/local/{flow}/vs{vs}/optimum.csv",
+    "log": f"{LOGS}/local/{{flow}}/vs{{vs}}/optimum.log",
+    "params": dict(version=VERSION, code=code("speed_optimum.py")),
+}
 
+TARGETS = {
+    "input": dict(runs=lambda wc: local_runs_at(wc.flow, wc.vs)),
+    "output": "results/targets/{flow}/vs{vs}.zarr",
+    "log": f"{LOGS}/targets/{{flow}}/vs{{vs}}.log",
+    "params": dict(
+        n_target=config["targets"]["n_target"], version=VERSION, code=code("targets.py")
+    ),
+}
 
-rule targets:
-    input:
-        runs=lambda wc: local_runs_at(wc.flow, wc.vs),
-    output:
-        directory("results/targets/{flow}/vs{vs}.zarr"),
-    log:
-        f"{LOGS}/targets/{{flow}}/vs{{vs}}.log",
-    conda:
-        CONDA_ENV
-    params:
-        n_target=config["targets"]["n_target"],
-        version=VERSION,
-        code=code("targets.py"),
-    script:
-        "../scripts/targets.py"
+if IN_PROCESS:
+
+    rule speed_optimum:
+        input:
+            **SPEED_OPTIMUM["input"],
+        output:
+            SPEED_OPTIMUM["output"],
+        log:
+            SPEED_OPTIMUM["log"],
+        params:
+            **SPEED_OPTIMUM["params"],
+        run:
+            speed_optimum_job(input, output, params, wildcards, threads, log, in_process=True)
+
+    rule targets:
+        input:
+            **TARGETS["input"],
+        output:
+            directory(TARGETS["output"]),
+        log:
+            TARGETS["log"],
+        params:
+            **TARGETS["params"],
+        run:
+            targets_job(input, output, params, wildcards, threads, log, in_process=True)
+
+else:
+
+    rule speed_optimum:
+        input:
+            **SPEED_OPTIMUM["input"],
+        output:
+            SPEED_OPTIMUM["output"],
+        log:
+            SPEED_OPTIMUM["log"],
+        conda:
+            CONDA_ENV
+        params:
+            **SPEED_OPTIMUM["params"],
+        script:
+            "../scripts/speed_optimum.py"
+
+    rule targets:
+        input:
+            **TARGETS["input"],
+        output:
+            directory(TARGETS["output"]),
+        log:
+            TARGETS["log"],
+        conda:
+            CONDA_ENV
+        params:
+            **TARGETS["params"],
+        script:
+            "../scripts/targets.py"

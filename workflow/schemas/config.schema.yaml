@@ -162,7 +162,7 @@ properties:
     type: object
     additionalProperties: false
     properties:
-      swimmer_jobs: {enum: [in_process, script], default: in_process, description: "how swimmer jobs (local, guided, swarm runs) run: in_process = in threads of the Snakemake process (needs --force-use-threads, set in profiles/default; no per-job conda environment), script = a fresh Python process per job (use with --sdm conda and cluster executors)"}
+      swimmer_jobs: {enum: [in_process, script], default: in_process, description: "how swimmer jobs (local, guided, swarm runs) and the per-speed tables between them (speed_optimum, targets) run: in_process = in threads of the Snakemake process (needs --force-use-threads, set in profiles/default; no per-job conda environment), script = a fresh Python process per job (use with --sdm conda and cluster executors)"}
   guided:
     type: object
     description: "target-guided navigation (paper Sec. III); lengths in eta, L (integral length) or L_box, times in tau_eta, T_E or T_L"

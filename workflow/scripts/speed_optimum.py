@@ -1,13 +1,8 @@
-"""Snakemake script: the optimal parameters and the baseline of one speed."""
+"""Snakemake script: the optimal parameters and the baseline of one speed.
 
-from turbnav.progress import tee_output
+The ``script`` form of rule speed_optimum; the ``in_process`` form calls the same function
+(config execution.swimmer_jobs, turbnav.jobs)."""
 
-with tee_output(snakemake.log[0]):
-    from turbnav.analysis import optimum_table, summarize_runs
-    from turbnav.store import clean_stale_outputs, open_dataset
-    from turbnav.tables import write_csv_atomic
+from turbnav.jobs import script_args, speed_optimum_job
 
-    clean_stale_outputs(snakemake.output)
-    optimum = optimum_table(summarize_runs(open_dataset(p) for p in snakemake.input.runs))
-    write_csv_atomic(optimum, snakemake.output[0])
-    print(optimum.to_string(), flush=True)
+speed_optimum_job(**script_args(snakemake))
