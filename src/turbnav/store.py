@@ -971,10 +971,19 @@ def write_dataset_atomic(ds, path) -> None:
 
     Numeric variables without a codec of their own get :func:`result_compressors` and
     :func:`result_chunks`; the values stored are the dataset's, bit for bit (the codecs
-    are lossless). Refuses (:class:`NonFiniteDataError`, nothing written) a dataset whose
+    are lossless). A plain numeric dataset (every result of a run) is written by
+    :func:`turbnav.zarr_direct.write_direct`, which makes the same files without Zarr's event
+    loop; any other goes through ``Dataset.to_zarr``. Refuses (:class:`NonFiniteDataError`, nothing written) a dataset whose
     ``chi_z`` or ``threshold_chi_z`` is not finite: such a result must never look
     finished."""
     check_finite_dataset(ds, path)
+    from .zarr_direct import direct_writable, write_direct
+
+    if direct_writable(ds) is None:
+        # the same store, without xarray's per-array round trips through Zarr's event loop
+        with atomic_path(path) as tmp:
+            write_direct(ds, tmp, result_chunks)
+        return
     codecs = result_compressors()
     encoding = {
         name: {
