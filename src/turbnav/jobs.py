@@ -34,7 +34,6 @@ job's windows are views into that one array.
 from __future__ import annotations
 
 import json
-import os
 import re
 import sys
 import threading
@@ -127,25 +126,15 @@ _VERIFIED: dict = {}
 _VERIFIED_LOCK = threading.Lock()
 
 
-def _stat_key(path: Path) -> tuple:
-    key = []
-    for root, dirs, files in os.walk(path):
-        dirs.sort()
-        for f in sorted(files):
-            st = os.stat(os.path.join(root, f))
-            key.append((os.path.join(root, f), st.st_size, st.st_mtime_ns, st.st_ino))
-    return tuple(key)
-
-
 def verified_store(path) -> dict:
     """:func:`turbnav.store.verify_flow_store` of ``path``, once per process while its files
     are unchanged (size, mtime and inode of every file). Returns its result dict plus
     ``cached`` (bool)."""
-    from .store import verify_flow_store
+    from .store import file_stamps, verify_flow_store
 
     p = Path(path).resolve()
     with _VERIFIED_LOCK:
-        key = _stat_key(p)
+        key = file_stamps(p)
         hit = _VERIFIED.get(str(p))
         if hit is not None and hit[0] == key:
             return {**hit[1], "cached": True}

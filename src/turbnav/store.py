@@ -557,6 +557,25 @@ def verify_flow_store(path, progress=None) -> dict:
 _FP_IGNORE = (".snakemake_timestamp",)
 
 
+def file_stamps(root, ignore=()) -> tuple:
+    """``(relative path, size, mtime_ns, inode)`` of every file under ``root`` (names in
+    ``ignore`` left out), each directory's files in name order before its subdirectories:
+    what changes when a file is rewritten in place, added or removed. The stat pass behind
+    the store fingerprint and the in-process caches of store checks and shared frames."""
+    root = os.fspath(root)
+    out = []
+    for top, dirs, names in os.walk(root):
+        dirs.sort()
+        rel_top = os.path.relpath(top, root)
+        prefix = "" if rel_top == "." else rel_top.replace(os.sep, "/") + "/"
+        for name in sorted(names):
+            if name in ignore:
+                continue
+            st = os.stat(os.path.join(top, name))
+            out.append((prefix + name, st.st_size, st.st_mtime_ns, st.st_ino))
+    return tuple(out)
+
+
 def store_fingerprint(path, cache=None) -> dict:
     """Content fingerprint of a store directory: every file's relative path, size and CRC-32,
     hashed into ``digest`` (SHA-256 hex, 16 characters).
@@ -582,24 +601,17 @@ def store_fingerprint(path, cache=None) -> dict:
     files = {}
     h = hashlib.sha256()
     total = 0
-    for root, dirs, names in os.walk(p):
-        dirs.sort()
-        for name in sorted(names):
-            if name in _FP_IGNORE:
-                continue
-            f = Path(root) / name
-            rel = f.relative_to(p).as_posix()
-            st = f.stat()
-            stamp = [st.st_size, st.st_mtime_ns, st.st_ino]
-            prev = old_files.get(rel)
-            if prev is not None and prev[:3] == stamp:
-                crc = prev[3]
-            else:
-                with open(f, "rb") as fh:
-                    crc = zlib.crc32(fh.read())
-            files[rel] = stamp + [crc]
-            total += st.st_size
-            h.update(f"{rel}\0{st.st_size}\0{crc}\n".encode())
+    for rel, size, mtime_ns, ino in file_stamps(p, ignore=_FP_IGNORE):
+        stamp = [size, mtime_ns, ino]
+        prev = old_files.get(rel)
+        if prev is not None and prev[:3] == stamp:
+            crc = prev[3]
+        else:
+            with open(p / rel, "rb") as fh:
+                crc = zlib.crc32(fh.read())
+        files[rel] = stamp + [crc]
+        total += size
+        h.update(f"{rel}\0{size}\0{crc}\n".encode())
     if cache is not None:
         try:
             Path(cache).parent.mkdir(parents=True, exist_ok=True)
@@ -861,17 +873,11 @@ def _frames_key(flow: StoreFlow):
     if not src:
         return None
     root = Path(src).resolve()
-    stamps = []
     try:
-        for f in sorted((root / "velocity").rglob("*")):
-            if f.is_file():
-                st = f.stat()
-                stamps.append(
-                    (f.relative_to(root).as_posix(), st.st_size, st.st_mtime_ns, st.st_ino)
-                )
+        stamps = file_stamps(root / "velocity")
     except OSError:
         return None
-    return (str(root), tuple(stamps))
+    return (str(root), stamps)
 
 
 def shared_frames(flow: StoreFlow):
