@@ -17,11 +17,17 @@ validate_config(config, load_schema(Path(workflow.basedir) / "workflow/schemas/c
 
 onstart:
     # Compile (or load from cache) every numba kernel once in the main process before any
-    # job starts, so parallel jobs never race to compile into one cache (numba #4807,
-    # #10128). The cache directory is keyed on the package version and source digest.
-    from turbnav.warmup import compile_all
+    # job that runs it starts, so parallel jobs never race to compile into one cache (numba
+    # #4807, #10128). The cache directory is keyed on the package version and source digest.
+    # Where only threads of this process run swimmer kernels (in-process swimmer jobs, no
+    # JHTDB speed jobs), they compile in a background thread while the flow jobs run; the
+    # in-process jobs wait for it (turbnav.warmup).
+    from turbnav import warmup
 
-    compile_all()
+    if IN_PROCESS and config["flow"]["source"] != "jhtdb":
+        warmup.start_background()
+    else:
+        warmup.compile_all()
 
 
 include: "workflow/rules/common.smk"

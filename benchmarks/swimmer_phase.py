@@ -6,7 +6,9 @@
 and end time of every job; its ``results/`` the run datasets). Printed, not asserted:
 
 - the swimmer phase: first start to last end of the ``local_run``, ``guided_run`` and
-  ``swarm_run`` jobs, their count and the sum of their wall times;
+  ``swarm_run`` jobs (a start counted after the job's wait for the background numba
+  warm-up, the ``warmup`` stage of its cost line), their count and the sum of their wall
+  times;
 - the swimmer-steps of every run (n_swimmers x control intervals x substeps, from the run
   attributes), per rule;
 - the step rate measured now, in this process: ``run_ensemble`` of 1000 surf swimmers over
@@ -114,6 +116,9 @@ def main():
         for r in RULES
     }
     no_split = []
+    # a job that waited for the background numba warm-up (turbnav.warmup.start_background)
+    # starts its work that much later: the phase begins when the first job's work does
+    work_start = {}
     for r in recs:
         p = per[r["rule"]]
         p["jobs"] += 1
@@ -127,7 +132,9 @@ def main():
         p["split"] += 1
         for key in split_keys:
             p[key] += split[key]
-    phase = max(r["endtime"] for r in recs) - min(r["starttime"] for r in recs)
+        work_start[id(r)] = r["starttime"] + split["warmup"]
+    t_first = min(work_start.get(id(r), r["starttime"]) for r in recs)
+    phase = max(r["endtime"] for r in recs) - t_first
     rate = step_rate(args.run_dir / "results" / "flow" / args.flow / "store.zarr", args.repeat)
     total = sum(p["steps"] for p in per.values())
     bound = total / rate / args.cores
@@ -160,7 +167,7 @@ def main():
     kernels = sum(p["kernels"] for p in per.values())
     if kernels > 0:
         kbound = kernels / args.cores
-        t0 = min(r["starttime"] for r in recs)
+        t0 = t_first
         n_other, other_s = other_job_seconds(args.run_dir, t0, t0 + phase)
         walls = sum(p["wall"] for p in per.values())
         print(

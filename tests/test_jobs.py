@@ -171,6 +171,43 @@ def test_table_jobs_in_threads_equal_the_library_and_log_apart(store, tmp_path, 
     assert "[targets] v_s=" in capsys.readouterr().out
 
 
+def test_in_process_job_waits_for_the_background_warmup(store, tmp_path, monkeypatch):
+    """A job started while the swimmer kernels still compile in the background waits for
+    them (its cost line charges the wait to "warmup"); a failed warm-up fails the job with
+    its cause and leaves no output."""
+    from turbnav import warmup
+
+    monkeypatch.setitem(warmup._BACKGROUND, "thread", None)
+    monkeypatch.setattr(warmup, "compile_dns", lambda: None)
+    monkeypatch.setattr(warmup, "compile_swimmers", lambda: time.sleep(0.6))
+    assert warmup.wait_ready() == 0.0  # none started: nothing to wait for
+    warmup.start_background(verbose=False)
+    jobs.local_job(**job_args(store, tmp_path, "surf", 2), in_process=True)
+    log = tmp_path / "logs" / "surf-2-0.5.log"
+    split = jobs.read_cost_split(log)
+    assert 0.3 < split["warmup"] < split["wall"], split
+    assert "waited" in log.read_text() and "background numba warm-up" in log.read_text()
+    assert warmup.wait_ready() < 0.05  # finished: later jobs do not wait
+
+    def broken():
+        raise ValueError("no compiler")
+
+    monkeypatch.setattr(warmup, "compile_swimmers", broken)
+    warmup.start_background(verbose=False)
+    args = job_args(store, tmp_path, "cga", 30)
+    with pytest.raises(RuntimeError, match="numba warm-up") as err:
+        jobs.local_job(**args, in_process=True)
+    assert isinstance(err.value.__cause__, ValueError)
+    assert not (tmp_path / "cga-30-0.5.zarr").exists()
+    assert "no compiler" in (tmp_path / "logs" / "cga-30-0.5.log").read_text()
+    # an older cost line without the stage reads as 0 s of it
+    old = tmp_path / "old.log"
+    old.write_text(
+        "[local] cost split: wall 2.0 s = kernels 1.5 s, frames 0.1 s, write 0.2 s, other 0.2 s\n"
+    )
+    assert jobs.read_cost_split(old)["warmup"] == 0.0
+
+
 def test_script_form_echoes_and_equals_in_process(store, tmp_path, capsys):
     jobs.local_job(**job_args(store, tmp_path / "a", "surf", 2))
     assert "<chi_z> =" in capsys.readouterr().out

@@ -90,7 +90,12 @@ def test_smoke_workflow_end_to_end(tmp_path):
     # guided: 2 speeds x 2 strategies x 2 variants; swarm: 1 speed x 2 p_target x 1 T_p
     assert counts.get("guided_run") == 8 and counts.get("swarm_run") == 2, counts
 
-    snakemake(tmp_path)
+    run = snakemake(tmp_path)
+    # in-process swimmer jobs and no JHTDB jobs: the swimmer kernels were compiled (or
+    # loaded) in the background while the flow jobs ran
+    out = run.stdout + run.stderr
+    assert "[warmup] DNS kernels ready" in out and "swimmer kernels ready" in out, out[-3000:]
+    assert "(background)" in out
     figures = [f"results/figures/fig{k}.{ext}" for k in range(1, 6) for ext in ("pdf", "png")]
     tables = [
         "results/local/smoke24/optimum.csv",

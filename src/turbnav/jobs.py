@@ -165,6 +165,7 @@ def _run_job(tag, output, threads, log, in_process, body):
     from ._numba import set_threads
     from .store import clean_stale_outputs, write_dataset_atomic
     from .timing import stage, stage_tally
+    from .warmup import wait_ready
 
     t0 = time.perf_counter()
     if in_process:
@@ -173,6 +174,11 @@ def _run_job(tag, output, threads, log, in_process, body):
         clean_stale_outputs(output, log=jl)
         n_threads = set_threads(threads)
         with stage_tally() as tally:
+            if in_process:
+                with stage("warmup"):
+                    waited = wait_ready()
+                if waited > 0.05:
+                    jl(f"[{tag}] waited {waited:.1f} s for the background numba warm-up")
             ds, summary = body(jl, n_threads)
             with stage("write"):
                 write_dataset_atomic(ds, output[0])
@@ -191,15 +197,17 @@ def cost_split_text(tag: str, wall: float, tally: dict) -> str:
     return f"[{tag}] cost split: wall {wall:.4f} s = " + ", ".join(parts) + f", other {other:.4f} s"
 
 
-#: stages of a job's cost line, in order
-COST_STAGES = ("kernels", "frames", "write")
+#: stages of a job's cost line, in order ("warmup": waiting for the background compilation
+#: of the kernels, :func:`turbnav.warmup.start_background`)
+COST_STAGES = ("kernels", "frames", "write", "warmup")
 
 _COST_LINE = re.compile(r"\] cost split: wall ([0-9.]+) s = (.*), other (-?[0-9.]+) s$")
 
 
 def read_cost_split(log_path) -> dict | None:
-    """The cost line of a job log as ``{"wall": s, "kernels": s, "frames": s, "write": s,
-    "other": s}``; None if the log has none (a job of an older version, or one that failed)."""
+    """The cost line of a job log as ``{"wall": s, "other": s}`` plus one entry per stage
+    of :data:`COST_STAGES` (0 for a stage the line does not name, as in logs of versions
+    before it); None if the log has none (a job of an older version, or one that failed)."""
     try:
         lines = Path(log_path).read_text().splitlines()
     except OSError:
@@ -208,6 +216,7 @@ def read_cost_split(log_path) -> dict | None:
         m = _COST_LINE.search(line)
         if m:
             out = {"wall": float(m.group(1)), "other": float(m.group(3))}
+            out.update(dict.fromkeys(COST_STAGES, 0.0))
             for part in m.group(2).split(", "):
                 name, value, _unit = part.split(" ")
                 out[name] = float(value)

@@ -1,14 +1,25 @@
 """Compile every numba kernel once, on tiny inputs, so later parallel jobs only load caches.
 
-Run by the workflow's ``numba_warmup`` rule before any simulation rule: parallel first
-compilations into one cache directory can crash (numba issues #4807, #10128, #10434).
-The argument types here must match those of real runs (float32 C-contiguous frame windows,
-float64 positions), or the real runs would compile again.
+Run in the workflow's ``onstart`` before any job: parallel first compilations into one cache
+directory can crash (numba issues #4807, #10128, #10434). The argument types here must match
+those of real runs (float32 C-contiguous frame windows, float64 positions), or the real runs
+would compile again.
+
+Two parts: the DNS kernels (:func:`compile_dns`, the only kernels the flow jobs run, in
+processes of their own) and the swimmer kernels (:func:`compile_swimmers`). Where every job
+that runs swimmer kernels is a thread of the Snakemake process (in-process swimmer jobs, no
+JHTDB speed jobs), :func:`start_background` compiles the DNS kernels at once and the swimmer
+kernels in a background thread, so a cold cache (a fresh machine, or any edit of the package,
+which keys the cache directory) compiles while the DNS job runs instead of before it; the
+in-process jobs call :func:`wait_ready` first. No other process compiles swimmer kernels in
+that case, so nothing races for the cache.
 """
 
 from __future__ import annotations
 
+import threading
 import time
+import traceback
 
 import numpy as np
 
@@ -37,13 +48,12 @@ def _guided_and_swarm(flow, pos0) -> None:
     simulate_swarm(flow, pos0, 0.5, 0.2, 0.1, params, p_target=0.5, T_p=0.2, **kw)
 
 
-def compile_all(verbose: bool = True) -> float:
-    """Trigger compilation (or cache loading) of every kernel; returns the seconds taken."""
+def compile_swimmers() -> None:
+    """Compile (or load) the kernels of local, guided and swarm runs."""
     from .analytic import random_modes, sample_on_grid
     from .fields import GridFlow, ModeFlow
     from .integrate import simulate
 
-    t0 = time.perf_counter()
     modes = random_modes(4, 2, seed=0)
     n, L = 8, 2 * np.pi
     times = np.arange(4) * 0.1
@@ -67,13 +77,73 @@ def compile_all(verbose: bool = True) -> float:
                 t_start=0.0,
             )
         _guided_and_swarm(flow, pos0)
+
+
+def compile_dns() -> None:
+    """Compile (or load) the kernels of the DNS (the flow jobs)."""
     from .dns import SpectralNS
 
     ns = SpectralNS(8, 0.1, 0.1)
     ns.set_random_initial(0, 0.5, 2.0)
     ns.step_cfl(0.5)
     ns.diagnostics()
+
+
+def compile_all(verbose: bool = True) -> float:
+    """Trigger compilation (or cache loading) of every kernel; returns the seconds taken."""
+    t0 = time.perf_counter()
+    compile_swimmers()
+    compile_dns()
     dt = time.perf_counter() - t0
     if verbose:
         print(f"[warmup] numba kernels ready in {dt:.1f} s", flush=True)
     return dt
+
+
+# the background warm-up of this process: its thread and, once it ended, its error (or None)
+_BACKGROUND: dict = {"thread": None, "error": None}
+
+
+def start_background(verbose: bool = True) -> threading.Thread:
+    """Compile the DNS kernels now and the swimmer kernels in a daemon thread (see the
+    module docstring for when that is safe); :func:`wait_ready` waits for the thread."""
+    t0 = time.perf_counter()
+    compile_dns()
+    if verbose:
+        print(f"[warmup] DNS kernels ready in {time.perf_counter() - t0:.1f} s", flush=True)
+
+    def run():
+        t1 = time.perf_counter()
+        try:
+            compile_swimmers()
+        except BaseException as e:  # noqa: BLE001 - handed to every waiting job
+            _BACKGROUND["error"] = e
+            if verbose:
+                print("[warmup] compiling the swimmer kernels failed:", flush=True)
+                traceback.print_exc()
+            return
+        if verbose:
+            dt = time.perf_counter() - t1
+            print(f"[warmup] swimmer kernels ready in {dt:.1f} s (background)", flush=True)
+
+    th = threading.Thread(target=run, name="turbnav-warmup", daemon=True)
+    _BACKGROUND.update(thread=th, error=None)
+    th.start()
+    return th
+
+
+def wait_ready() -> float:
+    """Wait for the background warm-up of this process, if one was started; returns the
+    seconds waited. Raises RuntimeError (with the warm-up's error as its cause) if the
+    warm-up failed."""
+    th = _BACKGROUND["thread"]
+    if th is None:
+        return 0.0
+    t0 = time.perf_counter()
+    th.join()
+    if _BACKGROUND["error"] is not None:
+        raise RuntimeError(
+            "the numba warm-up of the swimmer kernels failed (its traceback is in the "
+            "Snakemake log)"
+        ) from _BACKGROUND["error"]
+    return time.perf_counter() - t0
