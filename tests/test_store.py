@@ -201,3 +201,27 @@ def test_result_chunks_split_only_the_first_axis_above_the_cap():
     assert cols == 653 and rows * cols * 8 <= RESULT_CHUNK_BYTES < (rows + 1) * cols * 8
     # a single row larger than the cap is still one row per chunk
     assert result_chunks((3, RESULT_CHUNK_BYTES), 8) == (1, RESULT_CHUNK_BYTES)
+
+
+def test_file_stamps_list_every_file_and_see_a_rewrite(tmp_path):
+    from turbnav.store import file_stamps
+
+    root = tmp_path / "s.zarr"
+    for rel in ("zarr.json", "velocity/zarr.json", "velocity/c/0/0", "velocity/c/1/0", "t/c/0"):
+        (root / rel).parent.mkdir(parents=True, exist_ok=True)
+        (root / rel).write_bytes(rel.encode())
+    (root / ".snakemake_timestamp").write_text("")
+    ref = {
+        p.relative_to(root).as_posix(): p.stat()
+        for p in root.rglob("*")
+        if p.is_file() and p.name != ".snakemake_timestamp"
+    }
+    stamps = file_stamps(root, ignore=(".snakemake_timestamp",))
+    assert file_stamps(str(root) + "/", ignore=(".snakemake_timestamp",)) == stamps
+    assert sorted(s[0] for s in stamps) == sorted(ref)
+    for rel, size, mtime_ns, ino in stamps:
+        assert (size, mtime_ns, ino) == (ref[rel].st_size, ref[rel].st_mtime_ns, ref[rel].st_ino)
+    # a directory's files come before its subdirectories (the fingerprint's order)
+    assert [s[0] for s in stamps][:2] == ["zarr.json", "t/c/0"]
+    (root / "velocity/c/1/0").write_bytes(b"other bytes")
+    assert file_stamps(root, ignore=(".snakemake_timestamp",)) != stamps

@@ -562,12 +562,13 @@ def file_stamps(root, ignore=()) -> tuple:
     ``ignore`` left out), each directory's files in name order before its subdirectories:
     what changes when a file is rewritten in place, added or removed. The stat pass behind
     the store fingerprint and the in-process caches of store checks and shared frames."""
-    root = os.fspath(root)
+    root = os.fspath(root).rstrip(os.sep) or os.sep
+    skip = len(root) + 1
     out = []
     for top, dirs, names in os.walk(root):
         dirs.sort()
-        rel_top = os.path.relpath(top, root)
-        prefix = "" if rel_top == "." else rel_top.replace(os.sep, "/") + "/"
+        # os.walk joins below root, so the relative path is a slice (relpath is 10x dearer)
+        prefix = top[skip:].replace(os.sep, "/") + "/" if len(top) > len(root) else ""
         for name in sorted(names):
             if name in ignore:
                 continue
