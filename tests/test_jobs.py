@@ -11,7 +11,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from turbnav import jobs
+from turbnav import jobs, table_jobs
 from turbnav.analytic import random_modes, sample_on_grid
 from turbnav.store import FlowStoreError, FlowStoreWriter, open_dataset
 
@@ -139,9 +139,11 @@ def test_table_jobs_in_threads_equal_the_library_and_log_apart(store, tmp_path, 
             errors.append(e)
 
     th = [
-        threading.Thread(target=run, args=(jobs.speed_optimum_job, args("optimum", "optimum.csv"))),
         threading.Thread(
-            target=run, args=(jobs.targets_job, args("targets", "targets.zarr", n_target=12))
+            target=run, args=(table_jobs.speed_optimum_job, args("optimum", "optimum.csv"))
+        ),
+        threading.Thread(
+            target=run, args=(table_jobs.targets_job, args("targets", "targets.zarr", n_target=12))
         ),
     ]
     for t in th:
@@ -167,7 +169,7 @@ def test_table_jobs_in_threads_equal_the_library_and_log_apart(store, tmp_path, 
     assert "cga" in log_opt and "cga" not in log_tgt
 
     # the script form echoes its message
-    jobs.targets_job(**args("targets2", "targets2.zarr", n_target=12))
+    table_jobs.targets_job(**args("targets2", "targets2.zarr", n_target=12))
     assert "[targets] v_s=" in capsys.readouterr().out
 
 

@@ -64,7 +64,14 @@ def test_cost_line_reads_back(tmp_path):
     line = cost_split_text("local", 3.25, {"kernels": 2.5, "frames": 0.25, "write": 0.1255})
     log.write_text("[local] store verified\n" + line + "\n[local] key: <chi_z> = 0.1\n")
     split = read_cost_split(log)
-    assert split == {"wall": 3.25, "kernels": 2.5, "frames": 0.25, "write": 0.1255, "other": 0.3745}
+    assert split == {
+        "wall": 3.25,
+        "kernels": 2.5,
+        "frames": 0.25,
+        "write": 0.1255,
+        "warmup": 0.0,
+        "other": 0.3745,
+    }
     assert read_cost_split(tmp_path / "missing.log") is None
     log.write_text("no cost line\n")
     assert read_cost_split(log) is None

@@ -1,5 +1,7 @@
-"""Swimmer jobs of the workflow: one function per Snakemake job (local, guided, swarm run),
-and the per-speed tables that stand between local and guided runs (speed optimum, targets).
+"""Swimmer jobs of the workflow: one function per Snakemake job (local, guided, swarm run).
+The per-speed tables between local and guided runs are in :mod:`turbnav.table_jobs`, and
+the log sink both use in :mod:`turbnav.joblog` (kept apart so that each stage's code digest,
+:mod:`turbnav.digest`, reaches only the modules it runs).
 
 Each function does one job from its Snakemake arguments (``input``, ``output``, ``params``,
 ``wildcards``, ``threads``, ``log``) and is the one code path of both ways the workflow runs
@@ -38,8 +40,9 @@ import re
 import sys
 import threading
 import time
-import traceback
 from pathlib import Path
+
+from .joblog import JobLog, script_args
 
 __all__ = [
     "JobLog",
@@ -47,60 +50,11 @@ __all__ = [
     "local_job",
     "guided_job",
     "swarm_job",
-    "speed_optimum_job",
-    "targets_job",
     "verified_store",
     "check_in_process",
     "cost_split_text",
     "read_cost_split",
 ]
-
-
-class JobLog:
-    """Per-job log sink: ``log("text")`` appends a line to the job's log file (and, with
-    ``echo``, to that stream). As a context manager it opens the file (truncating it) and,
-    on an exception, writes the traceback into the file before re-raising, so the log of a
-    failed job says why. Thread-safe per instance; ``path=None`` only echoes."""
-
-    def __init__(self, path=None, echo=None):
-        self.path = None if path is None else Path(path)
-        self.echo = echo
-        self._fh = None
-        self._lock = threading.Lock()
-
-    def __enter__(self):
-        if self.path is not None:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            self._fh = open(self.path, "w")
-        return self
-
-    def __exit__(self, exc_type, exc, tb):
-        if exc_type is not None:
-            self("".join(traceback.format_exception(exc_type, exc, tb)).rstrip("\n"))
-        if self._fh is not None:
-            self._fh.close()
-            self._fh = None
-        return False
-
-    def __call__(self, msg: str) -> None:
-        with self._lock:
-            if self._fh is not None:
-                self._fh.write(msg + "\n")
-                self._fh.flush()
-            if self.echo is not None:
-                print(msg, file=self.echo, flush=True)
-
-
-def script_args(snakemake) -> dict:
-    """The keyword arguments of a job function from the ``snakemake`` object of a script."""
-    return {
-        "input": snakemake.input,
-        "output": snakemake.output,
-        "params": snakemake.params,
-        "wildcards": snakemake.wildcards,
-        "threads": snakemake.threads,
-        "log": snakemake.log,
-    }
 
 
 def check_in_process() -> None:
@@ -333,47 +287,6 @@ def swarm_job(input, output, params, wildcards, threads, log, in_process=False):
         return ds, f"{spec.key()}: <chi_z> = {float(ds.chi_z.mean()):.4f}"
 
     return _run_job("swarm", output, threads, log, in_process, body)
-
-
-def _run_table_job(output, log, in_process, body):
-    """Common frame of a per-speed table job: log (to the log only in process), stale
-    temporaries. ``body(log)`` computes and writes the outputs (atomically)."""
-    from .store import clean_stale_outputs
-
-    with JobLog(log[0] if log else None, echo=None if in_process else sys.stdout) as jl:
-        clean_stale_outputs(output, log=jl)
-        body(jl)
-
-
-def speed_optimum_job(input, output, params, wildcards, threads, log, in_process=False):
-    """The optimal parameters and the baseline of one speed from that speed's local runs
-    (rule ``speed_optimum``; guided and swarm runs of the speed read it)."""
-    from .analysis import optimum_table, summarize_runs
-    from .store import open_dataset
-    from .tables import write_csv_atomic
-
-    def body(jl):
-        optimum = optimum_table(summarize_runs(open_dataset(p) for p in input.runs))
-        write_csv_atomic(optimum, output[0])
-        jl(optimum.to_string())
-
-    _run_table_job(output, log, in_process, body)
-
-
-def targets_job(input, output, params, wildcards, threads, log, in_process=False):
-    """The target population of one speed from all its local runs (rule ``targets``)."""
-    from .analysis import build_target_population
-    from .store import open_dataset, write_dataset_atomic
-
-    def body(jl):
-        ds = build_target_population([open_dataset(p) for p in input.runs], params.n_target)
-        write_dataset_atomic(ds, output[0])
-        jl(
-            f"[targets] v_s={ds.attrs['v_s_u_rms']}: {ds.sizes['target']} of "
-            f"{ds.attrs['n_pool']}, threshold chi_z = {ds.attrs['threshold_chi_z']:.4f}"
-        )
-
-    _run_table_job(output, log, in_process, body)
 
 
 def _verified_text(tag, check) -> str:
