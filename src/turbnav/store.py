@@ -953,7 +953,9 @@ def result_compressors() -> tuple:
     than Zarr's default Zstd (``docs/results.md``, "Result writes")."""
     from zarr.codecs import BloscCodec
 
-    return (BloscCodec(cname="lz4", clevel=5, shuffle="shuffle"),)
+    from .zarr_direct import BLOSC_CONFIG  # the one definition, shared with the direct writer
+
+    return (BloscCodec(**BLOSC_CONFIG),)
 
 
 #: largest chunk of a result array (bytes): a run's arrays are read whole, and each chunk
@@ -979,10 +981,10 @@ def write_dataset_atomic(ds, path) -> None:
     Numeric variables without a codec of their own get :func:`result_compressors` and
     :func:`result_chunks`; the values stored are the dataset's, bit for bit (the codecs
     are lossless). A plain numeric dataset (every result of a run) is written by
-    :func:`turbnav.zarr_direct.write_direct`, which makes the same files without Zarr's event
-    loop; any other goes through ``Dataset.to_zarr``. Refuses (:class:`NonFiniteDataError`, nothing written) a dataset whose
-    ``chi_z`` or ``threshold_chi_z`` is not finite: such a result must never look
-    finished."""
+    :func:`turbnav.zarr_direct.write_direct`, which makes the same files without Zarr's
+    event loop; any other goes through ``Dataset.to_zarr``. Refuses
+    (:class:`NonFiniteDataError`, nothing written) a dataset whose ``chi_z`` or
+    ``threshold_chi_z`` is not finite: such a result must never look finished."""
     check_finite_dataset(ds, path)
     from .zarr_direct import direct_writable, write_direct
 

@@ -41,7 +41,8 @@ import numpy as np
 
 __all__ = ["direct_writable", "write_direct", "BLOSC_CONFIG"]
 
-#: the Blosc configuration of every result array (besides ``typesize``, the item size)
+#: the Blosc configuration of every result array (besides ``typesize``, the item size);
+#: ``store.result_compressors`` builds Zarr's codec for the xarray path from it
 BLOSC_CONFIG = {"cname": "lz4", "clevel": 5, "shuffle": "shuffle", "blocksize": 0}
 _SHUFFLE = {"noshuffle": 0, "shuffle": 1, "bitshuffle": 2}
 
