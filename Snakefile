@@ -2,6 +2,7 @@
 #   snakemake --cores 2                                  # default config (embedded DNS flow)
 #   snakemake --cores 2 --configfile config/smoke.yaml   # tiny end-to-end run (CI)
 #   snakemake --cores 2 --configfile config/ensemble.yaml  # 8 flows: ensemble statistics
+#   snakemake --cores 2 tuning --configfile config/ensemble.yaml config/studies/swarm_tuning.yaml
 from pathlib import Path
 
 from turbnav.pipeline.config import load_schema, validate_config
@@ -51,6 +52,7 @@ include: "workflow/rules/swarm.smk"
 include: "workflow/rules/figures.smk"
 include: "workflow/rules/headline.smk"
 include: "workflow/rules/ensemble.smk"
+include: "workflow/rules/tuning.smk"
 
 
 rule all:
@@ -64,3 +66,4 @@ rule all:
         [f"{swarm_dir(n)}/summary.csv" for n in SWARM_FLOWS],
         [f"{headline_dir(n)}/headline.csv" for n in GUIDED_FLOWS],
         ENSEMBLE_OUTPUTS,
+        TUNING_OUTPUTS,
