@@ -34,6 +34,8 @@ from turbnav.swim.modes import (
     MODE_TRACK,
     PRED,
     STAY_HORIZON,
+    TRACK_AIM_ABOVE,
+    TRACK_AIM_BASELINE,
 )
 from turbnav.swim.search_brute import (
     precedes,
@@ -54,7 +56,7 @@ from turbnav.swim.search_lists import (
 )
 from turbnav.swim.smoothing import smooth_update
 
-__all__ = ["SWIMMER_BLOCK", "decision_scratch", "sample_and_smooth", "decide"]
+__all__ = ["SWIMMER_BLOCK", "CAND_ROWS", "decision_scratch", "sample_and_smooth", "decide"]
 
 
 @njit(cache=True)
@@ -91,29 +93,36 @@ def _target_z_at(tz, m, t, t_origin, dt_ctrl):
 #: a few candidates' ranking, docs/history/2026-12-21-vectorised-interceptions.md)
 SWIMMER_BLOCK = 32
 
+#: rows of the candidates' scratch of :func:`decision_scratch`
+CAND_ROWS = 10
+
 
 @njit(cache=True)
 def decision_scratch(K, M):
     """Scratch of :func:`decide` for ``K`` candidates among at most ``M`` targets: ``(idx,
     d2)`` of the searches (``max(K, 2)``, int64 and float64), the histogram of their
     selection (:func:`turbnav.swim.search_brute.selection_counts`), the candidates'
-    geometry ``cand (8, K)`` (see :func:`turbnav.swim.interception.intercept_candidates`),
-    and, where few targets make the brute-force search faster, the distances ``(M,)`` and
-    the target indices ``0..M-1`` that it selects from (else empty)."""
+    geometry ``cand (CAND_ROWS, K)`` (rows 0-7: see
+    :func:`turbnav.swim.interception.intercept_candidates`; rows 8-9: the ranking of a
+    clump's pursuer), and, where few targets make the brute-force search faster, the
+    distances ``(M,)`` and the target indices ``0..M-1`` that it selects from (else
+    empty)."""
     k2 = max(K, 2)
     n_brute = M if brute_is_faster(M, K) else 0
     return (
         np.empty(k2, dtype=np.int64),
         np.empty(k2),
         selection_counts(),
-        np.empty((8, max(K, 1))),
+        np.empty((CAND_ROWS, max(K, 1))),
         np.empty(n_brute),
         np.arange(n_brute),
     )
 
 
 @njit(cache=True)
-def decide(pos, row, ubar, i, t, k, targets, cells, lists, gp, scratch, out_n, out_aim, out_rec):
+def decide(
+    pos, row, ubar, i, t, k, targets, cells, lists, gp, scratch, out_n, out_aim, out_rec, rank=0
+):
     """Guided control of swimmer ``i`` at time ``t`` (control index ``k``); returns the
     mode code.
 
@@ -133,6 +142,12 @@ def decide(pos, row, ubar, i, t, k, targets, cells, lists, gp, scratch, out_n, o
     :func:`turbnav.swim.stepping.swimmer_interval`; ``out_aim[0] = 0`` for a held heading);
     ``out_rec`` (4,): chosen target, an index into the arrays passed (-1 none), ``|R|`` to
     it, ``R_z/|R|``, ``tau`` (NaN unless intercepting).
+
+    The remedies of docs/readings.md ("Swarm remedies"): ``gp.track_aim`` (the aim of a
+    tracking swimmer) and ``rank``, the swimmer's rank in its clump of pursuers (0: the
+    paper's rule; ``c > 0``, predictive control only: no tracking, and the ``c``-th best
+    candidate by ``J`` among those that beat ``J_stay``, counted from 0 and modulo their
+    number).
     """
     x = pos[0, i]
     y = pos[1, i]
@@ -174,11 +189,40 @@ def decide(pos, row, ubar, i, t, k, targets, cells, lists, gp, scratch, out_n, o
     out_rec[1] = math.nan
     out_rec[2] = math.nan
     out_rec[3] = math.nan
+    clumped = rank > 0 and gp.strategy == PRED
     if m_near >= 0:
         m = m_near
         rx, ry, rz = separation(sx, sy, sz, tw[0, m], tw[1, m], tw[2, m], L, gp.image_dz)
         rn = math.sqrt(rx * rx + ry * ry + rz * rz)
-        if gp.strategy == GREEDY or rn < gp.r_track:
+        tracking = rn < gp.r_track
+        if tracking and gp.track_aim == TRACK_AIM_BASELINE and rz < 0.0 and not clumped:
+            # no downward tracking: a target below is not followed, the baseline is swum
+            headings.heading(gp.baseline_code, gp.baseline_param, A, out_n)
+            return MODE_BASELINE
+        if tracking and gp.track_aim == TRACK_AIM_ABOVE and not clumped:
+            # no downward tracking: aim at the point aim_margin above the target, as an
+            # interception faster than the drift does
+            pz = rz + gp.aim_margin
+            pn = math.sqrt(rx * rx + ry * ry + pz * pz)
+            if pn > 0.0:
+                out_n[0] = rx / pn
+                out_n[1] = ry / pn
+                out_n[2] = pz / pn
+            else:
+                headings.heading_up(out_n)
+            out_rec[0] = m
+            out_rec[1] = rn
+            out_rec[2] = rz / rn if rn > 0.0 else 0.0
+            if gp.reaim != 0:
+                out_aim[0] = 1.0
+                out_aim[1] = x + rx
+                out_aim[2] = y + ry
+                out_aim[3] = z + pz
+                out_aim[4] = tv[0, m]
+                out_aim[5] = tv[1, m]
+                out_aim[6] = tv[2, m]
+            return MODE_TRACK
+        if gp.strategy == GREEDY or (tracking and not clumped):
             # greedy pursuit (Eq. 6) and the tracking mode of predictive control
             if rn > 0.0:
                 out_n[0] = rx / rn
@@ -230,6 +274,10 @@ def decide(pos, row, ubar, i, t, k, targets, cells, lists, gp, scratch, out_n, o
             cand[4, c] = tvb[1, mu] - ub[1]
             cand[5, c] = tvb[2, mu] - ub[2]
         intercept_candidates(cand, cnt, v_s, gp.aim_margin)
+        if clumped:
+            if cand.shape[0] < CAND_ROWS:
+                raise ValueError("decide: scratch too small for a clump (decision_scratch)")
+            cand[8, :cnt] = -math.inf
         for c in range(cnt):
             tau = cand[6, c]
             if not (tau > 0.0 and tau < math.inf):
@@ -253,6 +301,8 @@ def decide(pos, row, ubar, i, t, k, targets, cells, lists, gp, scratch, out_n, o
                 if tau > gp.T_p:
                     continue
                 J = (ub[2] + v_s * nz) * tau + tvb[2, m] * (gp.T_p - tau)
+            if clumped:
+                cand[8, c] = J
             if J > best_j or (
                 J == best_j and best_c >= 0 and precedes(d2[c], m, d2[best_c], idx[best_c])
             ):
@@ -260,6 +310,12 @@ def decide(pos, row, ubar, i, t, k, targets, cells, lists, gp, scratch, out_n, o
                 best_c = c
                 best_tau = tau
                 best_h = h
+        if clumped and best_c >= 0:
+            best_c = _clump_choice(cand, idx, d2, cnt, gp, ub, t, rank)
+            if best_c >= 0:
+                best_j = cand[8, best_c]
+                best_tau = cand[6, best_c]
+                best_h = cand[7, best_c]
         if best_c >= 0:
             horizon = gp.T_p if gp.stay == STAY_HORIZON else gp.T_end - t
             j_stay = ub[2] * min(gp.T_E, horizon) + v_s * horizon
@@ -282,3 +338,31 @@ def decide(pos, row, ubar, i, t, k, targets, cells, lists, gp, scratch, out_n, o
                 return MODE_INTERCEPT
     headings.heading(gp.baseline_code, gp.baseline_param, A, out_n)
     return MODE_BASELINE
+
+
+@njit(cache=True)
+def _clump_choice(cand, idx, d2, cnt, gp, ub, t, rank):
+    """The candidate of a clump's pursuer of rank ``rank > 0``: among the candidates whose
+    ``J`` (``cand[8]``, ``-inf`` where not reachable) beats ``J_stay``, ordered by ``J``
+    (best first; ties: the nearer, then the lower index, as the paper's choice), the one at
+    position ``rank`` modulo their number; -1 for none. ``cand[9]`` is scratch."""
+    horizon = gp.T_p if gp.stay == STAY_HORIZON else gp.T_end - t
+    j_stay = ub[2] * min(gp.T_E, horizon) + gp.v_s * horizon
+    n_ok = 0
+    for c in range(cnt):
+        if cand[8, c] > j_stay:
+            # insertion into the list cand[9, :n_ok] of candidate numbers, best first
+            j = n_ok
+            while j > 0:
+                p = int(cand[9, j - 1])
+                if cand[8, p] > cand[8, c] or (
+                    cand[8, p] == cand[8, c] and precedes(d2[p], idx[p], d2[c], idx[c])
+                ):
+                    break
+                cand[9, j] = cand[9, j - 1]
+                j -= 1
+            cand[9, j] = c
+            n_ok += 1
+    if n_ok == 0:
+        return -1
+    return int(cand[9, rank % n_ok])

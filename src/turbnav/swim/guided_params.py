@@ -9,7 +9,14 @@ import math
 from collections import namedtuple
 from dataclasses import dataclass
 
-from turbnav.swim.modes import J_PRECALC, STAY_REMAINING
+from turbnav.swim.modes import (
+    ELECT_UBAR,
+    ELECTIONS,
+    J_PRECALC,
+    STAY_REMAINING,
+    TRACK_AIM_TARGET,
+    TRACK_AIMS,
+)
 from turbnav.swim.smoothing import smoothing_alpha
 
 __all__ = ["KernelParams", "GuidedParams"]
@@ -41,13 +48,23 @@ KernelParams = namedtuple(
         "baseline_code",
         "baseline_param",
         "reaim",
+        "hyst_margin",
+        "hyst_keep",
+        "track_aim",
+        "elect_kind",
+        "elect_horizon",
+        "declump_r",
     ],
+    defaults=(0.0, 1.0, TRACK_AIM_TARGET, ELECT_UBAR, 0.0, 0.0),
 )
 
 
-def _one_of(cfg: dict, stem: str, units: dict, where: str):
-    """The value of exactly one of ``stem_<unit>`` keys in ``cfg`` converted by ``units``."""
+def _one_of(cfg: dict, stem: str, units: dict, where: str, optional: bool = False):
+    """The value of exactly one of ``stem_<unit>`` keys in ``cfg`` converted by ``units``;
+    with ``optional``, ``None`` when none is given."""
     found = [(u, cfg[f"{stem}_{u}"]) for u in units if f"{stem}_{u}" in cfg]
+    if optional and not found:
+        return None
     if len(found) != 1:
         allowed = ", ".join(f"{stem}_{u}" for u in units)
         raise ValueError(
@@ -67,7 +84,10 @@ class GuidedParams:
 
     Build from paper units with :meth:`from_config`, which accepts each length in ``eta``,
     in units of the integral length ``L`` (``..._L``) or of the box (``..._L_box``), and the
-    smoothing time in ``tau_eta``, ``T_E`` or ``T_L``.
+    smoothing time in ``tau_eta``, ``T_E`` or ``T_L``; and the swarm remedies' keys
+    (docs/readings.md, "Swarm remedies"; each off when absent): ``hysteresis_margin_u_rms``,
+    ``hysteresis_keep_ratio``, ``tracking_aim``, ``election`` with
+    ``election_horizon_<tau_eta|T_E|T_L>``, ``declump_<eta|L|L_box>``.
     """
 
     r_track: float
@@ -77,6 +97,40 @@ class GuidedParams:
     n_candidates: int = 50
     reaim: bool = True
     describe: str = ""
+    #: swarm remedies (docs/readings.md, "Swarm remedies"), each off at its default:
+    #: a target keeps its role while its score is above the election cut less
+    #: ``hysteresis_margin`` (velocity) or within the top ``hysteresis_keep_ratio`` x the
+    #: targets' count (the lower of the two cuts)
+    hysteresis_margin: float = 0.0
+    hysteresis_keep_ratio: float = 1.0
+    #: aim of a tracking swimmer, a key of :data:`turbnav.swim.modes.TRACK_AIMS`
+    tracking_aim: str = "target"
+    #: the election's score, a key of :data:`turbnav.swim.modes.ELECTIONS`, and the
+    #: horizon of its prediction (time; 0 for ``ubar``)
+    election: str = "ubar"
+    election_horizon: float = 0.0
+    #: pursuers within this distance of a pursuer of lower index form its clump (0: off)
+    declump_radius: float = 0.0
+
+    def __post_init__(self):
+        if self.tracking_aim not in TRACK_AIMS:
+            raise ValueError(
+                f"tracking_aim = {self.tracking_aim!r} (allowed: {', '.join(TRACK_AIMS)})"
+            )
+        if self.election not in ELECTIONS:
+            raise ValueError(f"election = {self.election!r} (allowed: {', '.join(ELECTIONS)})")
+        for name in ("hysteresis_margin", "election_horizon", "declump_radius"):
+            v = float(getattr(self, name))
+            if not (math.isfinite(v) and v >= 0):
+                raise ValueError(f"{name} must be finite and >= 0, got {v}")
+        r = float(self.hysteresis_keep_ratio)
+        if not (math.isfinite(r) and r >= 1):
+            raise ValueError(f"hysteresis_keep_ratio must be finite and >= 1, got {r}")
+        if (self.election == "ubar") != (float(self.election_horizon) == 0.0):
+            raise ValueError(
+                "election_horizon: > 0 with election 'gradient' or 'trend', 0 with 'ubar' "
+                f"(got {self.election!r} and {self.election_horizon})"
+            )
 
     @classmethod
     def from_config(
@@ -101,6 +155,7 @@ class GuidedParams:
             f"r_track {v1:g} {u1}, image rule {v2:g} {u2}, aim margin {v3:g} {u3}, "
             f"smoothing {v4:g} {u4}, {k} candidates, heading {heading}"
         )
+        remedies, extra = _remedies(variant, card, lengths, times, where)
         return cls(
             r_track=r_track,
             image_dz=image_dz,
@@ -108,7 +163,8 @@ class GuidedParams:
             smoothing_time=tau_s,
             n_candidates=k,
             reaim=heading == "reaim",
-            describe=desc,
+            describe=desc + extra,
+            **remedies,
         )
 
     def kernel_params(
@@ -145,4 +201,60 @@ class GuidedParams:
             baseline_code=int(baseline_code),
             baseline_param=float(baseline_param),
             reaim=1 if self.reaim else 0,
+            hyst_margin=float(self.hysteresis_margin),
+            hyst_keep=float(self.hysteresis_keep_ratio),
+            track_aim=TRACK_AIMS[self.tracking_aim],
+            elect_kind=ELECTIONS[self.election],
+            elect_horizon=float(self.election_horizon),
+            declump_r=float(self.declump_radius),
         )
+
+
+def _remedies(variant: dict, card: dict, lengths: dict, times: dict, where: str):
+    """The swarm remedies of one ``guided.variants`` entry: ``(GuidedParams keyword
+    arguments, text for describe)``; nothing and ``""`` for a variant without them, so that
+    the paper's variants keep their description."""
+    kw = {}
+    text = []
+    margin = float(variant.get("hysteresis_margin_u_rms", 0.0))
+    ratio = float(variant.get("hysteresis_keep_ratio", 1.0))
+    if not (math.isfinite(margin) and margin >= 0):
+        raise ValueError(f"config key {where}.hysteresis_margin_u_rms: must be >= 0, got {margin}")
+    if not (math.isfinite(ratio) and ratio >= 1):
+        raise ValueError(f"config key {where}.hysteresis_keep_ratio: must be >= 1, got {ratio}")
+    if margin > 0:
+        kw["hysteresis_margin"] = margin * float(card["u_rms"])
+        text.append(f"role kept {margin:g} u_rms below the cut")
+    if ratio > 1:
+        kw["hysteresis_keep_ratio"] = ratio
+        text.append(f"role kept within {ratio:g} x the targets' ranks")
+    aim = variant.get("tracking_aim", "target")
+    if aim not in TRACK_AIMS:
+        raise ValueError(
+            f"config key {where}.tracking_aim: {aim!r} (allowed: {', '.join(TRACK_AIMS)})"
+        )
+    if aim != "target":
+        kw["tracking_aim"] = aim
+        text.append(f"tracking aim {aim}")
+    election = variant.get("election", "ubar")
+    if election not in ELECTIONS:
+        raise ValueError(
+            f"config key {where}.election: {election!r} (allowed: {', '.join(ELECTIONS)})"
+        )
+    horizon = _one_of(variant, "election_horizon", times, where, optional=True)
+    if (election == "ubar") != (horizon is None):
+        raise ValueError(
+            f"config key {where}: election_horizon_<unit> goes with election gradient or "
+            f"trend, and only with them (election {election!r})"
+        )
+    if horizon is not None:
+        if not horizon[0] > 0:
+            raise ValueError(f"config key {where}.election_horizon_{horizon[1]}: must be > 0")
+        kw["election"] = election
+        kw["election_horizon"] = horizon[0]
+        text.append(f"election by {election} over {horizon[2]:g} {horizon[1]}")
+    radius = _one_of(variant, "declump", lengths, where, optional=True)
+    if radius is not None and radius[0] > 0:
+        kw["declump_radius"] = radius[0]
+        text.append(f"de-clumping within {radius[2]:g} {radius[1]}")
+    return kw, "".join(f", {t}" for t in text)

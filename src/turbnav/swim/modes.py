@@ -24,6 +24,14 @@ __all__ = [
     "STAY_READINGS",
     "ROLE_PURSUER",
     "ROLE_TARGET",
+    "TRACK_AIM_TARGET",
+    "TRACK_AIM_ABOVE",
+    "TRACK_AIM_BASELINE",
+    "TRACK_AIMS",
+    "ELECT_UBAR",
+    "ELECT_GRADIENT",
+    "ELECT_TREND",
+    "ELECTIONS",
 ]
 
 #: guided strategy codes: the first two codes that :mod:`turbnav.swim.headings` reserves
@@ -51,3 +59,18 @@ STAY_READINGS = {"horizon": STAY_HORIZON, "remaining": STAY_REMAINING}
 #: roles of the swarm's swimmers, recorded per swimmer and control time
 ROLE_PURSUER = 0
 ROLE_TARGET = 1
+
+#: the swarm remedies of docs/readings.md ("Swarm remedies"). Aim of a tracking swimmer:
+#: the target itself (paper), the point ``aim_margin`` above it, or the baseline heading
+#: while the target is below the swimmer
+TRACK_AIM_TARGET = 0
+TRACK_AIM_ABOVE = 1
+TRACK_AIM_BASELINE = 2
+TRACK_AIMS = {"target": TRACK_AIM_TARGET, "above": TRACK_AIM_ABOVE, "baseline": TRACK_AIM_BASELINE}
+#: score of the swarm's election: the smoothed u_z (paper), or u_z predicted over a horizon
+#: from the sampled gradient along the swimmer's baseline velocity, or from the smoothed
+#: u_z's own trend
+ELECT_UBAR = 0
+ELECT_GRADIENT = 1
+ELECT_TREND = 2
+ELECTIONS = {"ubar": ELECT_UBAR, "gradient": ELECT_GRADIENT, "trend": ELECT_TREND}

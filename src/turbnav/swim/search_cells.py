@@ -36,6 +36,7 @@ __all__ = [
     "home_cell",
     "cell_nearest",
     "cell_search",
+    "count_within",
 ]
 
 
@@ -251,4 +252,42 @@ def cell_search(sx, sy, sz, tw, L, image_dz, cells, K, idx, d2):
                 worst_m = idx[K - 1]
                 reach = math.sqrt(worst) + margin
                 reach2 = reach * reach
+    return cnt
+
+
+@njit(cache=True)
+def count_within(sx, sy, sz, tw, L, cells, r, below):
+    """How many of the points ``tw[:, m]``, ``m < below``, lie within distance ``r`` of
+    ``(sx, sy, sz)`` (any finite coordinates; minimum image, no image rule; ``<= r``),
+    through the cell list ``cells`` of ``tw`` (:func:`fill_target_cells`): the cells whose
+    exact bound lies within ``r`` (plus a round-off margin) are read."""
+    start, items, nb, offsets, loose = (
+        cells.start,
+        cells.items,
+        cells.n_per_axis,
+        cells.offsets,
+        cells.loose_bound2,
+    )
+    cell2 = (L / nb) ** 2
+    reach = r + CELL_MARGIN * L
+    reach2 = reach * reach
+    r2 = r * r
+    inv_L = 1.0 / L
+    ix, iy, iz, fx, fy, fz = home_cell(sx, sy, sz, L, nb)
+    cnt = 0
+    for o in range(offsets.shape[1]):
+        if loose[o] > reach2:
+            break
+        jx = offsets[0, o]
+        jy = offsets[1, o]
+        jz = offsets[2, o]
+        if _cell_gap2(jx, jy, jz, fx, fy, fz, nb) * cell2 > reach2:
+            continue
+        c = _offset_cell(ix, iy, iz, jx, jy, jz, nb)
+        for p in range(start[c], start[c + 1]):
+            m = items[np.uint64(p)]
+            if m >= below:
+                continue
+            if separation2(tw, np.uint64(m), sx, sy, sz, L, inv_L, math.inf) <= r2:
+                cnt += 1
     return cnt

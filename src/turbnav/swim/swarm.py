@@ -18,6 +18,12 @@ chosen target stops being a target simply chooses again (every choice is made af
 every control time). Target velocities ``vbar`` are the smoothed swimmer velocities
 ``u + v_s n`` of every swimmer (updated once per control time with the heading chosen then;
 targets' headings are computed first, so pursuers see their current velocities).
+
+Remedies for the swarm's measured losses (docs/readings.md, "Swarm remedies"), each off by
+default (``KernelParams`` fields): role hysteresis (:func:`elect_kept`), an election by a
+predicted u_z (:func:`election_score`), de-clumping (each pursuer's rank among the
+pursuers of lower index within a radius, :func:`turbnav.swim.search_cells.count_within`,
+passed to ``decide``) and no downward tracking (in ``decide``).
 """
 
 from __future__ import annotations
@@ -33,6 +39,9 @@ from turbnav.swim.drive import drive_windows, prepare_run, record_arrays, record
 from turbnav.swim.driver_support import positive_float
 from turbnav.swim.guided_params import GuidedParams
 from turbnav.swim.modes import (
+    ELECT_GRADIENT,
+    ELECT_TREND,
+    ELECT_UBAR,
     J_SWARM,
     MODE_BASELINE,
     PRED,
@@ -41,14 +50,17 @@ from turbnav.swim.modes import (
     STAY_READINGS,
 )
 from turbnav.swim.search_brute import wrap_coordinate
-from turbnav.swim.search_cells import fill_target_cells, target_cells
+from turbnav.swim.search_cells import count_within, fill_target_cells, target_cells
 from turbnav.swim.search_lists import neighbour_lists
 from turbnav.swim.smoothing import smooth_update
 from turbnav.swim.stepping import SCRATCH_COLS, swimmer_interval
 
 __all__ = [
     "n_targets_of",
+    "n_keep_of",
     "elect",
+    "elect_kept",
+    "election_score",
     "advance_swarm",
     "simulate_swarm",
 ]
@@ -61,6 +73,12 @@ def n_targets_of(p_target: float, n: int) -> int:
     return max(1, min(n, int(math.floor(p_target * n + 0.5))))
 
 
+def n_keep_of(keep_ratio: float, n_target: int, n: int) -> int:
+    """Rank below which a target keeps its role under :func:`elect_kept`:
+    ``round(keep_ratio n_target)`` (half-way rounds up), between ``n_target`` and ``n``."""
+    return max(n_target, min(n, int(math.floor(keep_ratio * n_target + 0.5))))
+
+
 @njit(cache=True)
 def elect(ubar_z, n_target, role):
     """Roles from the smoothed vertical flow velocity: the ``n_target`` highest become
@@ -69,6 +87,66 @@ def elect(ubar_z, n_target, role):
     role[:] = ROLE_PURSUER
     for j in range(n_target):
         role[order[j]] = ROLE_TARGET
+
+
+@njit(cache=True)
+def elect_kept(score, n_target, n_keep, margin, role):
+    """Election with role hysteresis: ``role`` holds the roles of the last control time
+    and is overwritten with the new ones; exactly ``n_target`` targets.
+
+    The election cut ``c`` is the ``n_target``-th highest ``score``; the lower cut is
+    ``min(c - margin, s_keep)``, ``s_keep`` the ``n_keep``-th highest score (``n_keep >=
+    n_target``; ``s_keep = c`` for ``n_keep = n_target``). A target keeps its role while its
+    score is at least the lower cut; the remaining slots go to the highest-scoring swimmers
+    that are not kept, in the order of :func:`elect` (ties: the lower index first). With
+    ``margin = 0`` and ``n_keep = n_target`` the set is that of :func:`elect` except where
+    scores tie at the cut."""
+    n = score.shape[0]
+    order = np.argsort(-score, kind="mergesort")
+    cut = score[order[n_target - 1]]
+    lower = cut - margin
+    if n_keep > n_target:
+        lower = min(lower, score[order[min(n_keep, n) - 1]])
+    kept = 0
+    for i in range(n):
+        if role[i] == ROLE_TARGET and score[i] >= lower and kept < n_target:
+            kept += 1
+        else:
+            role[i] = ROLE_PURSUER
+    j = 0
+    while kept < n_target:
+        i = order[j]
+        j += 1
+        if role[i] != ROLE_TARGET:
+            role[i] = ROLE_TARGET
+            kept += 1
+
+
+@njit(cache=True)
+def election_score(kind, horizon, ubar_z, u, A, n_base, v_s, prev_ubar_z, dt_ctrl, k):
+    """The score a swimmer is elected by (``modes.ELECT_*``), from its smoothed ``ubar_z``,
+    its flow sample ``u (3,)`` and ``A (9,)`` (``A[3 i + j] = du_i/dx_j``), the baseline
+    heading ``n_base (3,)`` it would swim as a target, and its ``ubar_z`` of the previous
+    control time (control index ``k``; ignored at ``k = 0``):
+
+    * ``ELECT_UBAR``: ``ubar_z`` (the paper);
+    * ``ELECT_GRADIENT``: ``ubar_z + horizon (u + v_s n_base) . grad u_z``, the change of
+      u_z along the velocity it would move with, from the sampled gradient (frozen flow);
+    * ``ELECT_TREND``: ``ubar_z + horizon (ubar_z - prev_ubar_z) / dt_ctrl``, the smoothed
+      u_z extrapolated with its own trend (0 at ``k = 0``).
+    """
+    if kind == ELECT_GRADIENT:
+        g = (
+            (u[0] + v_s * n_base[0]) * A[6]
+            + (u[1] + v_s * n_base[1]) * A[7]
+            + (u[2] + v_s * n_base[2]) * A[8]
+        )
+        return ubar_z + horizon * g
+    if kind == ELECT_TREND:
+        if k == 0:
+            return ubar_z
+        return ubar_z + horizon * (ubar_z - prev_ubar_z) / dt_ctrl
+    return ubar_z
 
 
 @njit(parallel=True, cache=True, nogil=True)
@@ -96,11 +174,18 @@ def advance_swarm(
     rec,
     rec_role,
     move,
+    score,
+    pcells,
+    pw,
+    pidx,
 ):
     """Swarm over ``n_ctrl`` control intervals from global control index ``k0``.
 
     Per control time: (1) every swimmer samples u and A and updates ``ubar (3, N)`` (set to
-    u at k = 0); (2) election of ``n_target`` targets (serial, stable); (3) targets take the
+    u at k = 0) and its election score (``score (2, N)``: the score of
+    :func:`election_score` and the last ``ubar_z``; unused for the paper's score); (2)
+    election of ``n_target`` targets (serial, stable; :func:`elect`, or :func:`elect_kept`
+    under role hysteresis); (3) targets take the
     baseline heading and update their smoothed velocity ``vbar (3, N)`` with ``u + v_s n``;
     (4) pursuers :func:`turbnav.swim.decision.decide` against the current targets only
     (compacted and sorted into ``cells``, a :class:`turbnav.swim.search_cells.TargetCells`;
@@ -108,7 +193,12 @@ def advance_swarm(
     that serve one search each, since the target set changes) and update ``vbar``; (5)
     record row ``k - k0`` (``rec`` as in :func:`turbnav.swim.guidance.advance_guided`, plus
     ``rec_role (n, N)`` int8) and, when ``move``, advance one interval. ``gp.j_kind`` must be
-    ``J_SWARM``.
+    ``J_SWARM``. De-clumping (``gp.declump_r > 0``): before the decisions every pursuer
+    counts the pursuers of lower index within ``gp.declump_r`` (its rank in the clump,
+    passed to :func:`turbnav.swim.decision.decide`), through ``pcells``, a
+    :class:`turbnav.swim.search_cells.TargetCells` with room for N, and the scratch ``pw
+    (3, N)`` (the pursuers' wrapped positions) and ``pidx (N,)`` (swimmer -> pursuer
+    index); unused otherwise.
     """
     n = pos.shape[1]
     # the current targets, compacted (pursuers search only these): positions wrapped into
@@ -121,6 +211,9 @@ def advance_swarm(
     rec4_all = np.empty((n, 4))
     mode_all = np.empty(n, dtype=np.int8)
     n_blocks = (n + SWIMMER_BLOCK - 1) // SWIMMER_BLOCK
+    n_keep = max(n_target, min(n, int(math.floor(gp.hyst_keep * n_target + 0.5))))
+    hysteresis = gp.hyst_margin > 0.0 or n_keep > n_target
+    declump = gp.declump_r > 0.0
     for kk in range(n_ctrl):
         k = k0 + kk
         t_k = t_origin + k * dt_ctrl
@@ -128,7 +221,28 @@ def advance_swarm(
         for i in prange(n):
             row = ctrl[i]
             sample_and_smooth(fb, pos, i, t_k, k, row, ubar, gp.alpha)
-        elect(ubar[2], n_target, role)
+            if gp.elect_kind != ELECT_UBAR:
+                nb = row[12:15]
+                if gp.elect_kind == ELECT_GRADIENT:
+                    headings.heading(gp.baseline_code, gp.baseline_param, row[3:12], nb)
+                score[0, i] = election_score(
+                    gp.elect_kind,
+                    gp.elect_horizon,
+                    ubar[2, i],
+                    row[0:3],
+                    row[3:12],
+                    nb,
+                    gp.v_s,
+                    score[1, i],
+                    dt_ctrl,
+                    k,
+                )
+                score[1, i] = ubar[2, i]
+        elected_by = ubar[2] if gp.elect_kind == ELECT_UBAR else score[0]
+        if hysteresis:
+            elect_kept(elected_by, n_target, n_keep, gp.hyst_margin, role)
+        else:
+            elect(elected_by, n_target, role)
         for i in prange(n):
             if role[i] == ROLE_TARGET:
                 row = ctrl[i]
@@ -159,6 +273,15 @@ def advance_swarm(
         tvb = ttvb[:, :m]
         tgt = (tw, tv, tvb, dummy_tz, t_origin, dt_ctrl)
         fill_target_cells(tw, gp.box_size, cells)
+        n_p = 0
+        if declump:
+            for i in range(n):
+                if role[i] == ROLE_PURSUER:
+                    for c in range(3):
+                        pw[c, n_p] = wrap_coordinate(pos[c, i], gp.box_size)
+                    pidx[i] = n_p
+                    n_p += 1
+            fill_target_cells(pw[:, :n_p], gp.box_size, pcells)
         for block in prange(n_blocks):
             scratch = decision_scratch(gp.n_candidates, m)
             for i in range(block * SWIMMER_BLOCK, min(n, (block + 1) * SWIMMER_BLOCK)):
@@ -166,8 +289,35 @@ def advance_swarm(
                     row = ctrl[i]
                     nb = row[12:15]
                     rec4 = rec4_all[i]
+                    rank = 0
+                    if declump:
+                        p = pidx[i]
+                        rank = count_within(
+                            pw[0, p],
+                            pw[1, p],
+                            pw[2, p],
+                            pw[:, :n_p],
+                            gp.box_size,
+                            pcells,
+                            gp.declump_r,
+                            p,
+                        )
                     mode_all[i] = decide(
-                        pos, row, ubar, i, t_k, k, tgt, cells, lists, gp, scratch, nb, aim[i], rec4
+                        pos,
+                        row,
+                        ubar,
+                        i,
+                        t_k,
+                        k,
+                        tgt,
+                        cells,
+                        lists,
+                        gp,
+                        scratch,
+                        nb,
+                        aim[i],
+                        rec4,
+                        rank,
                     )
                     if rec4[0] >= 0:
                         rec4[0] = tmap[int(rec4[0])]
@@ -243,6 +393,19 @@ def simulate_swarm(
     role = np.zeros(n, dtype=np.int8)
     cells = target_cells(n_target, float(flow.box_size), capacity=n)
     lists = neighbour_lists(n, K, reuse=False)
+    score = np.zeros((2, n))
+    if gp.declump_r > 0.0:
+        clump = (
+            target_cells(n - n_target, float(flow.box_size), capacity=n),
+            np.zeros((3, n)),
+            np.zeros(n, dtype=np.int64),
+        )
+    else:
+        clump = (
+            target_cells(1, float(flow.box_size), capacity=1),
+            np.zeros((3, 1)),
+            np.zeros(1, np.int64),
+        )
     rec = record_arrays(rf.n_ctrl + 1, n)
     rec_role = np.empty((rf.n_ctrl + 1, n), dtype=np.int8)
 
@@ -271,6 +434,8 @@ def simulate_swarm(
             tuple(r[k : k + m] for r in rec),
             rec_role[k : k + m],
             move,
+            score,
+            *clump,
         )
 
     drive_windows(flow, rf, step, rec, threads=threads, progress=progress)
