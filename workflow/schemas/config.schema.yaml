@@ -183,7 +183,6 @@ properties:
       v_s: {type: ["array", "null"], items: {$ref: "#/$defs/speed"}, uniqueItems: true, default: null, description: "speeds with units (a subset of local.v_s; null: all of them)"}
       flows: {type: ["array", "null"], items: {type: string}, uniqueItems: true, default: null, description: "flows that run guided navigation (null: all)"}
       strategies: {type: array, uniqueItems: true, items: {enum: [greedy, pred]}}
-      replicates: {type: integer, minimum: 1, default: 1, description: "independent initial-position seeds of every guided run (variant, speed, strategy); replicate 0 is the run of a config without replicates (results/guided/<flow>/<variant>/vs<v_s>/<strategy>.zarr), replicate r >= 1 is <strategy>-r<r>.zarr; the summary gives the mean over replicates with its SE"}
       variants:
         type: object
         minProperties: 1
@@ -237,9 +236,7 @@ properties:
       T_p_T_E: {type: array, minItems: 1, uniqueItems: true, items: {type: number, exclusiveMinimum: 0}, description: "horizons in units of T_E"}
       variant: {type: string, default: paper, description: "the guided variant whose parameters (radii, smoothing, candidates, heading) the pursuers use"}
       j_stay: {enum: [horizon, remaining], default: horizon, description: "J_stay over the horizon T_p, or over the remaining time T - t (Eq. 9 as written)"}
-      n_swimmers: {type: ["integer", "null", "array"], minimum: 2, items: {type: integer, minimum: 2}, minItems: 1, uniqueItems: true, default: null, description: "swarm size (null: swimmers.n_swimmers), or a list of sizes: the first is the size of Fig. 5 and the headline and of the run paths of old, each other size N runs every configuration too, at p<p>-Tp<T>-N<N>.zarr"}
-      replicates: {type: integer, minimum: 1, default: 1, description: "independent initial-position seeds of every swarm configuration (variant, size, v_s, p_target, T_p); replicate 0 is the run of a config without replicates (p<p>-Tp<T>.zarr), replicate r >= 1 is p<p>-Tp<T>-r<r>.zarr; the summary, Fig. 5 and the headline give the mean over replicates with its SE"}
-      compare_variants: {type: array, uniqueItems: true, items: {type: string}, default: [], description: "further guided variants (names in guided.variants) whose pursuers run every swarm configuration too, each at results/swarm/<flow>/<variant>-<j_stay>/; the summary of swarm.variant has a row per variant (column variant); Fig. 5 and the headline draw swarm.variant only"}
+      n_swimmers: {type: ["integer", "null"], minimum: 2, default: null, description: "swarm size (null: swimmers.n_swimmers)"}
       fig5b:
         type: object
         required: [v_s, p_target, T_p_T_E]
@@ -263,42 +260,3 @@ properties:
         items: {type: string}
         default: null
         description: "groups (flows[].group) entering the figure and the fits (null: every group); lets the fit run on the groups that have finished while the others still compute"
-  tuning:
-    type: ["object", "null"]
-    default: null
-    description: "Optuna tuning of the swarm's guided parameters on training flows, checked on held-out flows (config/studies/swarm_tuning.yaml; rule tuning; needs the extra [tune])"
-    required: [name, v_s, train_flows, test_flows, space]
-    additionalProperties: false
-    properties:
-      name: {type: string, pattern: "^[A-Za-z0-9_.-]+$", description: "results/tuning/<name>/"}
-      v_s: {$ref: "#/$defs/speeds", description: "speeds tuned, each its own study (each in local.v_s: the baseline comes from there)"}
-      variant: {type: string, default: paper, description: "the guided variant the trials start from (its values are trial 0 where they lie in the space)"}
-      run:
-        type: object
-        additionalProperties: false
-        default: {}
-        description: "the swarm run of every trial, unless a key is tuned"
-        properties:
-          p_target: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.5}
-          T_p_T_E: {type: number, exclusiveMinimum: 0, default: 1.0}
-          j_stay: {enum: [horizon, remaining], default: horizon}
-      train_flows: {type: array, minItems: 1, uniqueItems: true, items: {type: string}, description: "flows (names in flows:) of the objective"}
-      test_flows: {type: array, minItems: 1, uniqueItems: true, items: {type: string}, description: "held-out flows (names in flows:), never seen by the tuning"}
-      n_trials: {type: integer, minimum: 1, default: 40, description: "finished trials per speed (a resumed study runs the missing ones)"}
-      sampler: {enum: [tpe, cmaes, random], default: tpe}
-      seed: {type: integer, default: 0, description: "sampler seed"}
-      n_swimmers: {type: ["integer", "null"], minimum: 2, default: null, description: "swarm size (null: swimmers.n_swimmers)"}
-      holdout_replicates: {type: integer, minimum: 1, default: 3, description: "initial-position replicates per flow in the held-out check"}
-      space:
-        type: object
-        minProperties: 1
-        description: "tuned keys: a guided-variant key (r_track_eta, aim_margin_eta, smoothing_tau_eta, n_candidates, remedy keys) or a run key (p_target, T_p_T_E, j_stay), each {low, high, log?, int?} or {choices: [...]}"
-        additionalProperties:
-          type: object
-          additionalProperties: false
-          properties:
-            low: {type: number}
-            high: {type: number}
-            log: {type: boolean}
-            int: {type: boolean}
-            choices: {type: array, minItems: 1}
