@@ -371,6 +371,23 @@ SPEED_VALUES = (
 )
 
 
+def swarm_sizes(cfg: dict) -> list[int]:
+    """The swarm sizes of a validated config, the main one first: ``swarm.n_swimmers`` as a
+    list (null: ``[swimmers.n_swimmers]``, an integer: ``[it]``). The main size is drawn in
+    Fig. 5 and the headline and its run paths carry no size; each other size is run too."""
+    n = cfg["swarm"]["n_swimmers"]
+    if n is None:
+        return [int(cfg["swimmers"]["n_swimmers"])]
+    return [int(v) for v in (n if isinstance(n, list) else [n])]
+
+
+def swarm_variants(cfg: dict) -> list[str]:
+    """The guided variants whose swarms run: ``swarm.variant`` first, then those of
+    ``swarm.compare_variants`` (``swarm.variant`` itself once)."""
+    sw = cfg["swarm"]
+    return [sw["variant"]] + [v for v in sw["compare_variants"] if v != sw["variant"]]
+
+
 def _speed_checks(cfg: dict):
     """Parse every speed of the config: ``({keys: [tokens]}, problems, all parsed)``; picks
     such as ``local.distributions_at`` must name speeds of ``local.v_s``."""
@@ -542,6 +559,12 @@ def _guided_checks(cfg: dict, speeds: dict) -> list[str]:
                 f"config key swarm.variant: {sw['variant']!r} is not a "
                 f"guided variant (allowed: {', '.join(g['variants'])})"
             )
+        for i, v in enumerate(sw.get("compare_variants") or []):
+            if v not in g["variants"]:
+                out.append(
+                    f"config key swarm.compare_variants[{i}]: {v!r} is not a guided variant "
+                    f"(allowed: {', '.join(g['variants'])})"
+                )
         f5 = sw.get("fig5b")
         if f5 and sw["v_s"]:
             if speeds[("swarm", "fig5b", "v_s")][0] not in speeds[("swarm", "v_s")]:

@@ -20,7 +20,8 @@ __all__ = ["guided_job"]
 
 
 def guided_job(input, output, params, wildcards, threads, log, in_process=False):
-    """One guided ensemble, greedy or predictive, at one speed (rule ``guided_run``)."""
+    """One guided ensemble, greedy or predictive, at one speed (rule ``guided_run``);
+    ``params.replicate`` (0 when absent) picks the initial-position seed."""
     from turbnav.core.units import Speed
     from turbnav.flows.storeflow import StoreFlow
     from turbnav.io.results import open_dataset
@@ -37,6 +38,7 @@ def guided_job(input, output, params, wildcards, threads, log, in_process=False)
             variant=wildcards.variant,
             variant_params=dict(params.variant),
             n_swimmers=sw["n_swimmers"],
+            replicate=int(getattr(params, "replicate", 0)),
             **swimmer_kwargs(sw),
         )
         check = verified_store(input.store)

@@ -13,7 +13,11 @@ __all__ = ["swarm_job"]
 
 
 def swarm_job(input, output, params, wildcards, threads, log, in_process=False):
-    """One swarm: targets elected every control time, pursuers (rule ``swarm_run``)."""
+    """One swarm: targets elected every control time, pursuers (rule ``swarm_run``).
+
+    ``params``: ``swimmers`` (config block), ``variant_name`` and ``variant`` (its guided
+    parameters), ``j_stay``, ``n_swimmers`` (swarm size; null: ``swimmers.n_swimmers``) and
+    ``replicate`` (the initial-position seed, 0 when absent)."""
     from turbnav.core.units import Speed
     from turbnav.flows.storeflow import StoreFlow
     from turbnav.io.tables import read_table
@@ -31,6 +35,7 @@ def swarm_job(input, output, params, wildcards, threads, log, in_process=False):
             variant_params=dict(params.variant),
             j_stay=params.j_stay,
             n_swimmers=params.n_swimmers or sw["n_swimmers"],
+            replicate=int(getattr(params, "replicate", 0)),
             **swimmer_kwargs(sw),
         )
         ds = run_swarm(

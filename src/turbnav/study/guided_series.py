@@ -1,5 +1,6 @@
 """Time series of guided runs for Figs. 3 and 4: mode fractions and interception statistics
-per control time, mean vertical velocity, and the running mean that smooths them."""
+per control time, mean vertical velocity over each control interval, and the running mean
+that smooths them."""
 
 from __future__ import annotations
 
@@ -49,8 +50,45 @@ def guided_time_series(ds) -> dict:
     }
 
 
+def interval_vz(ds) -> tuple[np.ndarray, np.ndarray]:
+    """Interval-mean vertical velocity of every swimmer (or target) of a run dataset: over
+    each control interval ``[t_k, t_{k+1}]``, ``(z_{k+1} - z_k) / (t_{k+1} - t_k)`` from the
+    stored unwrapped ``z`` (simulation units), the velocity actually swum over the interval
+    (v_z sampled at ``t_k`` differs where headings are re-aimed within it). Returns
+    ``(t_k / tau_eta from the first time, v_z of shape (swimmers, intervals))``."""
+    time = ds["time"].values.astype(np.float64)
+    z = ds["z"].values.astype(np.float64)
+    t = (time[:-1] - time[0]) / ds.attrs["tau_eta"]
+    return t, np.diff(z, axis=-1) / np.diff(time)
+
+
 def mean_vz_series(ds) -> tuple[np.ndarray, np.ndarray]:
-    """``(t / tau_eta, <v_z>(t) / u_rms)`` of a run or a target population."""
-    t = (ds["time"].values - ds["time"].values[0]) / ds.attrs["tau_eta"]
-    vz = ds["v_z"].values.astype(np.float64).mean(axis=0)
-    return t, vz / ds.attrs["u_rms"]
+    """``(t_k / tau_eta, <v_z> / u_rms)`` of a run or a target population: the mean over
+    swimmers of the interval-mean vertical velocity over each control interval, at the
+    interval's start ``t_k`` (:func:`interval_vz`)."""
+    t, vz = interval_vz(ds)
+    return t, vz.mean(axis=0) / ds.attrs["u_rms"]
+
+
+def mean_over_replicates(series: list[dict]) -> dict:
+    """The key-by-key mean of the series dicts of several replicates of one configuration
+    (same time axis; NaN-skipping, NaN where no replicate has a value); ``t_tau_eta`` from
+    the first; ``n_replicates`` added."""
+    if not series:
+        raise ValueError("no series to average")
+    t = np.asarray(series[0]["t_tau_eta"])
+    for s in series[1:]:
+        if np.asarray(s["t_tau_eta"]).shape != t.shape or not np.allclose(s["t_tau_eta"], t):
+            raise ValueError("replicates with different time axes")
+    out = {"t_tau_eta": t}
+    for k in series[0]:
+        if k == "t_tau_eta":
+            continue
+        v = np.stack([np.asarray(s[k], dtype=np.float64) for s in series])
+        ok = np.isfinite(v)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            out[k] = np.where(
+                ok.any(0), np.where(ok, v, 0.0).sum(0) / np.maximum(ok.sum(0), 1), np.nan
+            )
+    out["n_replicates"] = len(series)
+    return out

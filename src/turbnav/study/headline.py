@@ -18,6 +18,24 @@ PAPER_HEADLINES = [
 ]
 
 
+def _ses(row) -> tuple[float, float, int]:
+    """``(SE over replicates, within-run SE, replicates)`` of a summary row; a table without
+    replicate columns (a local optimum row, an old summary): its ``se`` is within-run."""
+    if "se_within_run" in row:
+        return float(row["se_replicates"]), float(row["se_within_run"]), int(row["n_replicates"])
+    return float("nan"), float(row["se"]), 1
+
+
+def _rel(value, terms) -> float:
+    """SE of a product or quotient ``value`` from ``(mean, SE)`` of its factors."""
+    return abs(value) * float(np.hypot.reduce([se / m for m, se in terms]))
+
+
+def _best(rep: float, within: float) -> float:
+    """The SE over replicates where there is one, else the within-run SE."""
+    return rep if np.isfinite(rep) else within
+
+
 def headline_table(
     optimum: pd.DataFrame,
     guided: pd.DataFrame,
@@ -25,37 +43,68 @@ def headline_table(
     card: dict,
     variant: str,
     swarm_label: str | None = None,
+    swarm_n_swimmers: int | None = None,
 ) -> pd.DataFrame:
-    """The paper's headline numbers beside this run's, with standard errors over swimmers
-    (not the flow-to-flow scatter; see docs/results.md). ``guided``: the guided summary;
-    ``swarm``: the swarm summary (T_p = T_E rows of ``swarm_label`` = "variant-j_stay" are
-    used); ``variant``: the guided variant the figures show."""
+    """The paper's headline numbers beside this run's, with standard errors of this one
+    flow (not the flow-to-flow scatter; see docs/results.md). ``guided``: the guided
+    summary; ``swarm``: the swarm summary (T_p = T_E rows of ``swarm_label`` =
+    "variant-j_stay", and of swarm size ``swarm_n_swimmers`` where given, are used);
+    ``variant``: the guided variant the figures show.
+
+    Uncertainty columns: ``se_replicates``, the SE from the spread over replicates of each
+    guided or swarm number that has two replicates or more (the baseline, a local run of
+    independent swimmers, enters with its per-swimmer SE), NaN where none has; ``se_within_run``,
+    every term from the per-swimmer SE of one run (averaged over replicates);
+    ``se`` = ``se_replicates`` where finite, else ``se_within_run``; ``n_replicates``, the
+    replicates of the guided or swarm numbers of the row (1 for local rows)."""
     rows = []
 
-    def add(i, value, se, note=""):
+    def add(i, value, se, note="", se_within=None, n_rep=1):
+        """``se``: the SE over replicates (NaN: none); ``se_within``: the within-run SE."""
         q, paper = PAPER_HEADLINES[i]
-        rows.append({"quantity": q, "paper": paper, "this_run": value, "se": se, "note": note})
+        se_within = se if se_within is None else se_within
+        rows.append(
+            {
+                "quantity": q,
+                "paper": paper,
+                "this_run": value,
+                "se": se if np.isfinite(se) else se_within,
+                "se_replicates": se if n_rep > 1 else float("nan"),
+                "se_within_run": se_within,
+                "n_replicates": int(n_rep),
+                "note": note,
+            }
+        )
 
     base = optimum[optimum["baseline"]].sort_values("v_s")
     b = base.loc[base["mean"].idxmax()]
     add(
         0,
         float(b["mean"]),
-        float(b["se"]),
-        f"at v_s = {b.v_s:g} ({b.strategy}); range over v_s {base['mean'].min():.3f}-"
+        float("nan"),
+        se_within=float(b["se"]),
+        note=f"at v_s = {b.v_s:g} ({b.strategy}); range over v_s {base['mean'].min():.3f}-"
         f"{base['mean'].max():.3f}",
     )
     g = guided[guided["variant"] == variant]
     if len(g):
         gb = g.loc[g["mean"].idxmax()]
-        add(1, float(gb["mean"]), float(gb["se"]), f"{gb.strategy} at v_s = {gb.v_s:g}")
+        rep, within, r = _ses(gb)
+        add(1, float(gb["mean"]), rep, f"{gb.strategy} at v_s = {gb.v_s:g}", within, r)
         p = g[g.strategy == "pred"]
         if len(p):
             pb = p.loc[p["ratio"].idxmax()]
-            rse = abs(pb["ratio"]) * float(
-                np.hypot(pb["se"] / pb["mean"], pb["baseline_se"] / pb["baseline_mean"])
+            rep, within, r = _ses(pb)
+            bl = (pb["baseline_mean"], pb["baseline_se"])
+            ratio = float(pb["ratio"])
+            add(
+                2,
+                ratio,
+                _rel(ratio, [(pb["mean"], rep), bl]),
+                f"at v_s = {pb.v_s:g}",
+                _rel(ratio, [(pb["mean"], within), bl]),
+                r,
             )
-            add(2, float(pb["ratio"]), rse, f"at v_s = {pb.v_s:g}")
         gr = g[g.strategy == "greedy"].sort_values("v_s")
         if len(gr):
             wins = (gr["mean"] >= gr["baseline_mean"]).to_numpy()
@@ -96,24 +145,40 @@ def headline_table(
             else swarm[(swarm["variant"] + "-" + swarm["j_stay"]) == swarm_label]
         )
         # T_p = T_E, and p_target < 1 (p_target = 1 is the baseline by construction)
+        if swarm_n_swimmers is not None and "n_swimmers" in s:
+            s = s[s["n_swimmers"] == int(swarm_n_swimmers)]
         s = s[np.isclose(s["T_p_T_E"], 1.0) & (s["p_target"] < 1.0)]
         for i, v_s in ((4, 4.0), (5, 2.0)):
             sv = s[np.isclose(s["v_s"], v_s)]
             if not len(sv):
                 continue
             sb = sv.loc[sv["mean"].idxmax()]
+            s_rep, s_within, s_r = _ses(sb)
             if i == 4:
                 gv = g[np.isclose(g["v_s"], v_s)] if len(g) else g
                 if len(gv):
                     gm = gv.loc[gv["mean"].idxmax()]
+                    g_rep, g_within, g_r = _ses(gm)
                     frac = float(sb["mean"] / gm["mean"])
-                    fse = abs(frac) * float(np.hypot(sb["se"] / sb["mean"], gm["se"] / gm["mean"]))
+                    rep = (
+                        _rel(
+                            frac,
+                            [
+                                (sb["mean"], _best(s_rep, s_within)),
+                                (gm["mean"], _best(g_rep, g_within)),
+                            ],
+                        )
+                        if max(s_r, g_r) > 1
+                        else float("nan")
+                    )
                     add(
                         4,
                         frac,
-                        fse,
+                        rep,
                         f"swarm {sb['mean']:.3f} at p_target = {sb.p_target:g} vs "
                         f"{gm.strategy} {gm['mean']:.3f}",
+                        _rel(frac, [(sb["mean"], s_within), (gm["mean"], g_within)]),
+                        max(s_r, g_r),
                     )
                     # the same as a share of the guided gain over the baseline: in a flow
                     # whose baseline is already close to guidance the ratio above says little
@@ -125,16 +190,22 @@ def headline_table(
                             "paper": "~0.67 (from the text: 0.75 x 0.4 with a baseline ~0.1)",
                             "this_run": share,
                             "se": float("nan"),
+                            "se_replicates": float("nan"),
+                            "se_within_run": float("nan"),
+                            "n_replicates": max(s_r, g_r),
                             "note": f"baseline {bm:.3f}",
                         }
                     )
             else:
+                bse = float(sb["baseline_se"])
                 add(
                     5,
                     float(sb["diff"]),
-                    float(sb["diff_se"]),
+                    float(np.hypot(s_rep, bse)),
                     f"swarm {sb['mean']:.3f} at p_target = {sb.p_target:g} vs baseline "
                     f"{sb['baseline_mean']:.3f}",
+                    float(np.hypot(s_within, bse)),
+                    s_r,
                 )
     for k, paper, mine in (
         ("Re_lambda", "~433", card.get("Re_lambda")),
@@ -149,6 +220,9 @@ def headline_table(
                 "paper": paper,
                 "this_run": float(mine),
                 "se": float("nan"),
+                "se_replicates": float("nan"),
+                "se_within_run": float("nan"),
+                "n_replicates": 1,
                 "note": "",
             }
         )

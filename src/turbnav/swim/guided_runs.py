@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from turbnav.swim.guided_common import guided_dataset, guided_setup
-from turbnav.swim.runsetup import speed_attrs, speed_text
+from turbnav.swim.runsetup import replicate_key, speed_attrs, speed_text
 
 __all__ = ["GuidedRunSpec", "run_guided"]
 
@@ -21,10 +21,12 @@ class GuidedRunSpec:
     (u_rms) with the guided parameters of one config variant (a dict, see
     :meth:`turbnav.swim.guided_params.GuidedParams.from_config`).
 
-    Initial positions depend on the seed, the speed and ``variant`` only (key
-    ``vs<v_s>/guided``), so greedy and predictive runs of a speed start from the same
-    positions (paired comparison), independent of the baseline runs whose trajectories
-    became the targets (a guided swimmer never starts on a target by construction).
+    Initial positions depend on the seed, the speed and ``replicate`` only (key
+    ``vs<v_s>/guided`` for replicate 0, ``vs<v_s>/guided/r<replicate>`` for the others,
+    :func:`turbnav.swim.runsetup.replicate_key`), so greedy and predictive runs of a speed
+    and replicate start from the same positions (paired comparison), independent of the
+    baseline runs whose trajectories became the targets (a guided swimmer never starts on a
+    target by construction); replicate 0 is the run of a config without replicates.
     """
 
     strategy: str
@@ -38,12 +40,14 @@ class GuidedRunSpec:
     sampling: str = "every_step"
     duration_tau_eta: float | None = None
     speed: str | None = None  # config token, as RunSpec.speed
+    replicate: int = 0  # initial-position seed of the configuration (0: the one of old)
 
     def key(self) -> str:
-        return f"{self.variant}/vs{speed_text(self)}/{self.strategy}"
+        rep = f"-r{int(self.replicate)}" if self.replicate else ""
+        return f"{self.variant}/vs{speed_text(self)}/{self.strategy}{rep}"
 
     def seed_key(self) -> str:
-        return f"vs{speed_text(self)}/guided"
+        return replicate_key(f"vs{speed_text(self)}/guided", self.replicate)
 
 
 def run_guided(
@@ -95,6 +99,7 @@ def run_guided(
             "targets_threshold_chi_z": float(targets_ds.attrs.get("threshold_chi_z", np.nan)),
             "run_key": spec.key(),
             "seed": int(spec.seed),
+            "replicate": int(spec.replicate),
             "seed_entropy": str(seq.entropy),
             "dt_ctrl_tau_eta": float(spec.dt_ctrl_tau_eta),
             "r_track": params.r_track,

@@ -15,7 +15,14 @@ import numpy as np
 
 from turbnav.core.units import Units, fmt_value
 
-__all__ = ["speed_text", "speed_attrs", "run_seed", "initial_positions", "run_window"]
+__all__ = [
+    "speed_text",
+    "speed_attrs",
+    "replicate_key",
+    "run_seed",
+    "initial_positions",
+    "run_window",
+]
 
 
 def speed_text(spec) -> str:
@@ -30,6 +37,16 @@ def speed_attrs(spec, units: Units) -> dict:
         "v_s_u_eta": float(spec.v_s) * units.u_rms / units.u_eta,
         "speed": speed_text(spec),
     }
+
+
+def replicate_key(key: str, replicate: int) -> str:
+    """The seed key of replicate ``replicate`` of a run whose seed key is ``key``: ``key``
+    itself for replicate 0 (so a run without replicates keeps its positions bit for bit),
+    ``<key>/r<replicate>`` for replicate >= 1 (independent initial positions)."""
+    r = int(replicate)
+    if r != replicate or r < 0:
+        raise ValueError(f"replicate must be an integer >= 0, got {replicate!r}")
+    return key if r == 0 else f"{key}/r{r}"
 
 
 def run_seed(base_seed: int, key: str) -> np.random.SeedSequence:

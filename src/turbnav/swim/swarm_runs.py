@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 
 from turbnav.core.units import fmt_value
 from turbnav.swim.guided_common import guided_dataset, guided_setup
-from turbnav.swim.runsetup import speed_attrs, speed_text
+from turbnav.swim.runsetup import replicate_key, speed_attrs, speed_text
 
 __all__ = ["SwarmRunSpec", "run_swarm"]
 
@@ -18,8 +18,11 @@ class SwarmRunSpec:
     """One swarm in paper units: ``N`` swimmers at ``v_s`` (u_rms), a fraction ``p_target``
     of targets, horizon ``T_p`` in units of T_E, the guided parameters of one variant, and
     the reading of J_stay (``horizon`` or ``remaining``, see :mod:`turbnav.swim.swarm`). Initial
-    positions depend on the seed and the speed only (key ``vs<v_s>/swarm``): every swarm of
-    a speed starts from the same positions."""
+    positions depend on the seed, the speed and ``replicate`` only (key ``vs<v_s>/swarm``
+    for replicate 0, ``vs<v_s>/swarm/r<replicate>`` for the others,
+    :func:`turbnav.swim.runsetup.replicate_key`): every swarm of a speed and replicate starts
+    from the same positions, whatever its p_target, T_p or variant (paired comparisons), and
+    replicate 0 is the run of a config without replicates, bit for bit."""
 
     v_s: float
     p_target: float
@@ -34,12 +37,17 @@ class SwarmRunSpec:
     sampling: str = "every_step"
     duration_tau_eta: float | None = None
     speed: str | None = None  # config token, as RunSpec.speed
+    replicate: int = 0  # initial-position seed of the configuration (0: the one of old)
 
     def key(self) -> str:
         return (
             f"{self.variant}-{self.j_stay}/vs{speed_text(self)}/"
             f"p{fmt_value(self.p_target)}-Tp{fmt_value(self.T_p_T_E)}"
+            + (f"-r{int(self.replicate)}" if self.replicate else "")
         )
+
+    def seed_key(self) -> str:
+        return replicate_key(f"vs{speed_text(self)}/swarm", self.replicate)
 
 
 def run_swarm(flow, card: dict, spec: SwarmRunSpec, optimum, threads=None, progress=True):
@@ -49,7 +57,7 @@ def run_swarm(flow, card: dict, spec: SwarmRunSpec, optimum, threads=None, progr
     from turbnav.swim.swarm import simulate_swarm
 
     units, params, (code, param, base_name, base_param), seq, pos0, t0, T = guided_setup(
-        flow, card, spec, optimum, f"vs{speed_text(spec)}/swarm"
+        flow, card, spec, optimum, spec.seed_key()
     )
     res = simulate_swarm(
         flow,
@@ -98,6 +106,7 @@ def run_swarm(flow, card: dict, spec: SwarmRunSpec, optimum, threads=None, progr
             "baseline_param": base_param,
             "run_key": spec.key(),
             "seed": int(spec.seed),
+            "replicate": int(spec.replicate),
             "seed_entropy": str(seq.entropy),
             "dt_ctrl_tau_eta": float(spec.dt_ctrl_tau_eta),
             "heading": "reaim" if params.reaim else "held",

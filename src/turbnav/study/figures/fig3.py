@@ -16,7 +16,8 @@ def figure3(guided, optimum, distributions, vz_series, stem, card=None, missing=
     optimum: :func:`turbnav.study.stats.optimum_table` (baseline rows drawn for reference);
     distributions: ``{v_s: {"greedy": chi, "pred": chi, "baseline": chi}}`` (panel b);
     vz_series: ``{v_s: {"greedy": (t, vz), "pred": ..., "baseline": ..., "targets": ...}}``
-    with t in tau_eta and v_z in u_rms (panels c, d); missing: speeds asked for in the
+    with t in tau_eta and v_z in u_rms (panels c, d): the interval mean over each control
+    interval (:func:`turbnav.study.guided_series.mean_vz_series`), as the axis says; missing: speeds asked for in the
     config but not simulated (named in the panels instead of a silent substitute).
     """
     plt = mpl()
@@ -105,7 +106,9 @@ def figure3(guided, optimum, distributions, vz_series, stem, card=None, missing=
                 )
         ax.axhline(v_s, ls="--", color="k", lw=0.8, label=r"$v_{\rm s}$")
         ax.set_xlabel(r"$t/\tau_\eta$")
-        ax.set_ylabel(r"$\langle v_z\rangle/u_{\rm rms}$")
+        ax.set_ylabel(
+            r"interval-mean $\langle v_z\rangle/u_{\rm rms}$ ($\Delta z/\Delta t_{\rm ctrl}$)"
+        )
         ax.set_title(f"{tag} $v_{{\\rm s}}/u_{{\\rm rms}}={v_s:g}$", loc="left")
         ax.legend(frameon=False, fontsize=7, ncol=2)
     title = "Guided strategies" + (f" (variant {variant})" if variant else "")

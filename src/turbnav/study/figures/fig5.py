@@ -15,8 +15,12 @@ def figure5(swarm, optimum, guided, roles, split, stem, fig5b_label="", variant=
     (precalculated-guidance references: the better of greedy and predictive per speed);
     roles: :func:`turbnav.study.swarm_series.role_vz_series` of the Fig. 5b swarm (or None); split:
     :func:`turbnav.study.swarm_series.baseline_split_series` of the baseline at that speed (or None).
-    (a) <chi_z> +- SE vs p_target per v_s and T_p; (b) <v_z(t)> of targets and pursuers
-    against the baseline's instantaneous top and bottom halves.
+    (a) <chi_z> (mean over replicates) vs p_target per v_s and T_p, with two bars where the
+    table has replicates (``se_replicates`` finite): the SE over replicates (with caps) and
+    the within-run SE over swimmers (``se_within_run``, thick, no caps); with one replicate
+    the within-run SE (``se``) only; the title says which. (b) the interval-mean
+    <v_z(t)> (displacement over each control interval, attributed to the role at its start)
+    of targets and pursuers against the baseline's instantaneous top and bottom halves.
     """
     plt = mpl()
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
@@ -29,10 +33,22 @@ def figure5(swarm, optimum, guided, roles, split, stem, fig5b_label="", variant=
         for tp, g in swarm[swarm.v_s == v_s].groupby("T_p_T_E"):
             g = g.sort_values("p_target")
             mk = markers.get(tp, ("x", "x"))[0 if v_s < 3 else 1]
+            rep = _has_replicates(g)
+            if rep:  # the within-run SE beside the replicate SE: thick bars without caps
+                ax.errorbar(
+                    g.p_target,
+                    g["mean"],
+                    yerr=g["se_within_run"],
+                    color=c,
+                    ls="none",
+                    elinewidth=3,
+                    alpha=0.45,
+                    capsize=0,
+                )
             ax.errorbar(
                 g.p_target,
                 g["mean"],
-                yerr=g["se"],
+                yerr=g["se_replicates"] if rep else g["se"],
                 color=c,
                 marker=mk,
                 capsize=2,
@@ -72,16 +88,35 @@ def figure5(swarm, optimum, guided, roles, split, stem, fig5b_label="", variant=
             label="baseline, bottom 50 % by $u_z$",
         )
     ax.set_xlabel(r"$t/\tau_\eta$")
-    ax.set_ylabel(r"$\langle v_z\rangle/u_{\rm rms}$")
+    ax.set_ylabel(
+        r"interval-mean $\langle v_z\rangle/u_{\rm rms}$ ($\Delta z/\Delta t_{\rm ctrl}$)"
+    )
     ax.set_title(f"(b) {fig5b_label}", loc="left", fontsize=9)
     ax.legend(frameon=False, fontsize=7)
     fig.suptitle(
         "Swarm navigation"
         + (f" (variant {variant})" if variant else "")
-        + "; bars: SE over swimmers of one flow",
-        fontsize=10,
+        + "; "
+        + _bars_text(swarm),
+        fontsize=9,
     )
     fig.tight_layout()
     paths = save_figure(fig, stem)
     plt.close(fig)
     return paths
+
+
+def _has_replicates(g) -> bool:
+    return "se_replicates" in g and bool(np.isfinite(g["se_replicates"]).any())
+
+
+def _bars_text(swarm) -> str:
+    """What the bars of panel (a) are, for the title."""
+    if _has_replicates(swarm):
+        r = sorted({int(v) for v in swarm["n_replicates"]})
+        rs = "/".join(str(v) for v in r)
+        return (
+            f"bars: SE over {rs} replicates (caps), within-run SE over swimmers "
+            "(thick, mean over replicates)"
+        )
+    return "bars: SE over the swimmers of one run (one replicate; coupled swimmers: understated)"
