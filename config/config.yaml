@@ -63,6 +63,8 @@ threads:
 guided:
   v_s: null               # null: every local speed (targets exist only there)
   strategies: [greedy, pred]
+  replicates: 1           # initial-position seeds per run (guided swimmers are independent:
+                          # the SE over swimmers is honest; see config/README.md)
   # Each variant is one set of guided parameters; every one runs at every speed. The
   # paper's values are in Kolmogorov units of a flow with L/eta ~ 490, L_box/eta ~ 2200;
   # in the embedded flow (L/eta ~ 22, L_box/eta ~ 98) 10 eta is ~0.45 L, so "rescaled"
@@ -96,4 +98,8 @@ swarm:
   variant: paper                           # guided parameters of the pursuers
   j_stay: horizon                          # horizon | remaining (docs/readings.md)
   n_swimmers: null                         # null: swimmers.n_swimmers (paper: 1000)
+  replicates: 3                            # initial-position seeds per configuration: the
+                                           # swimmers are coupled, so the SE over swimmers
+                                           # understates; the summary gives the SE over seeds
+  compare_variants: []                     # further guided variants run beside swarm.variant
   fig5b: {v_s: 4 u_rms, p_target: 0.5, T_p_T_E: 1.0}

@@ -41,6 +41,7 @@ threads:
 guided:
   v_s: null
   strategies: [greedy, pred]
+  replicates: 1
   variants:
     paper: {r_track_eta: 10, image_dz_eta: 100, aim_margin_eta: 10, smoothing_tau_eta: 3.5, n_candidates: 50, heading: reaim}
     rescaled: {r_track_L: 0.0205, image_dz_L_box: 0.0446, aim_margin_L: 0.0205, smoothing_T_L: 0.075, n_candidates: 10, heading: held}
@@ -53,4 +54,6 @@ swarm:
   variant: paper
   j_stay: horizon
   n_swimmers: null
+  replicates: 2            # two initial-position seeds: the summary's SE over replicates
+  compare_variants: []
   fig5b: {v_s: 2.0 u_rms, p_target: 0.5, T_p_T_E: 1.0}

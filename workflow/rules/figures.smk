@@ -86,11 +86,8 @@ rule figure3:
         summary=f"{guided_dir(FLOW)}/summary.csv",
         optimum=f"{local_dir(FLOW)}/optimum.csv",
         card=FLOW_CARD,
-        guided=[
-            f"{guided_dir(FLOW)}/{GFIG_VARIANT}/vs{vs}/{s}.zarr"
-            for vs in FIG3_SPEEDS
-            for s in GUIDED_STRATEGIES
-        ],
+        # every replicate: (b) pools their swimmers, (c, d) average their series
+        guided=guided_runs(FLOW, [GFIG_VARIANT], FIG3_SPEEDS, GUIDED_STRATEGIES),
         local=[r for vs in FIG3_SPEEDS for r in local_runs_at(FLOW, vs)],
         targets=[f"{target_dir(FLOW)}/vs{vs}.zarr" for vs in FIG3_VZ],
     output:
@@ -119,11 +116,8 @@ rule figure3:
 rule figure4:
     input:
         card=FLOW_CARD,
-        guided=[
-            f"{guided_dir(FLOW)}/{GFIG_VARIANT}/vs{vs}/{s}.zarr"
-            for vs in FIG4_AT
-            for s in GUIDED_NAMES
-        ],
+        # every replicate: the series are averaged over them
+        guided=guided_runs(FLOW, [GFIG_VARIANT], FIG4_AT, GUIDED_NAMES),
     output:
         pdf="results/figures/fig4.pdf",
         png=report(
@@ -145,13 +139,14 @@ rule figure4:
         "../scripts/figure4.py"
 
 
-# Fig. 5: swarm navigation.
+# Fig. 5: swarm navigation, of swarm.variant at the main swarm size; (a) the mean over
+# replicates, (b) the series of every replicate of the Fig. 5b configuration averaged.
 FIG5B = SWARM.get("fig5b") or {}
 FIG5B_VS = speed_token(FIG5B["v_s"], "swarm.fig5b.v_s") if FIG5B else None
-FIG5B_RUN = (
-    swarm_run_path(FLOW, FIG5B_VS, fmt_value(FIG5B["p_target"]), fmt_value(FIG5B["T_p_T_E"]))
+FIG5B_RUNS = (
+    swarm_replicates(FLOW, FIG5B_VS, fmt_value(FIG5B["p_target"]), fmt_value(FIG5B["T_p_T_E"]))
     if FIG5B
-    else None
+    else []
 )
 if FLOW in SWARM_FLOWS and not ENSEMBLE:
     FIGURES += [f"results/figures/fig5.{ext}" for ext in ("pdf", "png")]
@@ -162,7 +157,7 @@ rule figure5:
         summary=f"{swarm_dir(FLOW)}/summary.csv",
         guided=f"{guided_dir(FLOW)}/summary.csv",
         optimum=f"{local_dir(FLOW)}/optimum.csv",
-        fig5b=[FIG5B_RUN] if FIG5B_RUN else [],
+        fig5b=FIG5B_RUNS,
         local=local_runs_at(FLOW, FIG5B_VS) if FIG5B else [],
     output:
         pdf="results/figures/fig5.pdf",
@@ -178,6 +173,7 @@ rule figure5:
         CONDA_ENV
     params:
         variant=SWARM["variant"],
+        n_swimmers=SWARM_SIZES[0],
         fig5b=FIG5B,
         fig5b_speed=FIG5B_VS,
         version=VERSION,

@@ -2,6 +2,9 @@
 # the target population of that speed, and the guided summary table. A variant is a named
 # set of guided parameters (config guided.variants); adding a speed, strategy or variant
 # runs only the new jobs and the summary. guided.flows picks the flows that run it.
+# guided.replicates: each run from that many initial-position seeds; replicate 0 is at
+# results/guided/<flow>/<variant>/vs<v_s>/<strategy>.zarr (the path of old), replicate
+# r >= 1 at <strategy>-r<r>.zarr.
 
 from turbnav.pipeline.guided_job import guided_job
 from turbnav.swim.modes import GUIDED_NAMES
@@ -15,6 +18,30 @@ GUIDED_VARIANTS = list(GUIDED["variants"])
 GUIDED_FLOWS = [n for n in FLOWS if n in (GUIDED["flows"] or FLOWS)]
 if not (GUIDED_STRATEGIES and GUIDED_VARIANTS):
     GUIDED_FLOWS = []
+GUIDED_REPLICATES = int(GUIDED["replicates"])
+
+
+def replicate_part(r):
+    """The replicate part of a guided or swarm run's file name: none for replicate 0."""
+    return f"-r{int(r)}" if int(r) else ""
+
+
+def replicate_of(part):
+    """The replicate of a file-name part of :func:`replicate_part` ("" or "-r<r>")."""
+    return int(part[2:]) if part else 0
+
+
+# (supersedes the definition of the same name in common.smk, which knows no replicates)
+def guided_runs(flow, variants=None, speeds=None, strategies=None):
+    """Every replicate of the guided runs of a flow (of ``variants``, ``speeds`` and
+    ``strategies``, default all configured)."""
+    return [
+        f"{guided_dir(flow)}/{var}/vs{vs}/{s}{replicate_part(r)}.zarr"
+        for var in (GUIDED_VARIANTS if variants is None else variants)
+        for vs in (GUIDED_V_S if speeds is None else speeds)
+        for s in (GUIDED_STRATEGIES if strategies is None else strategies)
+        for r in range(GUIDED_REPLICATES)
+    ]
 
 
 # the job runs in process or as a script (run_job, workflow/rules/common.smk)
@@ -25,18 +52,20 @@ rule guided_run:
         targets="results/targets/{flow}/vs{vs}.zarr",
         optimum="results/local/{flow}/vs{vs}/optimum.csv",
     output:
-        directory("results/guided/{flow}/{variant}/vs{vs}/{strategy}.zarr"),
+        directory("results/guided/{flow}/{variant}/vs{vs}/{strategy}{rep}.zarr"),
     log:
-        f"{LOGS}/guided/{{flow}}/{{variant}}/vs{{vs}}/{{strategy}}.log",
+        f"{LOGS}/guided/{{flow}}/{{variant}}/vs{{vs}}/{{strategy}}{{rep}}.log",
     wildcard_constraints:
         strategy="|".join(GUIDED_NAMES),
         variant=r"[A-Za-z0-9_-]+",
+        rep=r"(-r[1-9][0-9]*)?",
     conda:
         CONDA_ENV
     threads: THREADS_SWIM
     params:
         swimmers=config["swimmers"],
         variant=lambda wc: GUIDED["variants"][wc.variant],
+        replicate=lambda wc: replicate_of(wc.rep),
         version=VERSION,
         code=code("guided_run.py"),
     run:
@@ -48,12 +77,13 @@ rule guided_summary:
         runs=lambda wc: guided_runs(wc.flow),
         optimum="results/local/{flow}/optimum.csv",
     output:
-        report(
+        summary=report(
             "results/guided/{flow}/summary.csv",
             caption="../report/guided_summary.rst",
             category="Tables",
             subcategory="{flow}",
         ),
+        runs="results/guided/{flow}/runs.csv",
     log:
         f"{LOGS}/guided/{{flow}}/summary.log",
     conda:

@@ -1,6 +1,8 @@
 # The headline table of each guided flow: the paper's headline numbers beside this run's
 # (best local, best guided and best swarm against the baseline, with the flow card), CSV and
-# Markdown under results/headline/<flow>/.
+# Markdown under results/headline/<flow>/. Guided and swarm numbers are means over their
+# replicates, with the SE over replicates and the within-run SE beside it; the swarm rows are
+# of swarm.variant at the main swarm size.
 
 
 rule headline:
@@ -24,6 +26,7 @@ rule headline:
     params:
         variant=GFIG_VARIANT,
         swarm_label=SWARM_LABEL,
+        swarm_n_swimmers=SWARM_SIZES[0],
         version=VERSION,
         code=code("headline.py"),
     script:

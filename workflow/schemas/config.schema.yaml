@@ -183,6 +183,7 @@ properties:
       v_s: {type: ["array", "null"], items: {$ref: "#/$defs/speed"}, uniqueItems: true, default: null, description: "speeds with units (a subset of local.v_s; null: all of them)"}
       flows: {type: ["array", "null"], items: {type: string}, uniqueItems: true, default: null, description: "flows that run guided navigation (null: all)"}
       strategies: {type: array, uniqueItems: true, items: {enum: [greedy, pred]}}
+      replicates: {type: integer, minimum: 1, default: 1, description: "independent initial-position seeds of every guided run (variant, speed, strategy); replicate 0 is the run of a config without replicates (results/guided/<flow>/<variant>/vs<v_s>/<strategy>.zarr), replicate r >= 1 is <strategy>-r<r>.zarr; the summary gives the mean over replicates with its SE"}
       variants:
         type: object
         minProperties: 1
@@ -236,7 +237,9 @@ properties:
       T_p_T_E: {type: array, minItems: 1, uniqueItems: true, items: {type: number, exclusiveMinimum: 0}, description: "horizons in units of T_E"}
       variant: {type: string, default: paper, description: "the guided variant whose parameters (radii, smoothing, candidates, heading) the pursuers use"}
       j_stay: {enum: [horizon, remaining], default: horizon, description: "J_stay over the horizon T_p, or over the remaining time T - t (Eq. 9 as written)"}
-      n_swimmers: {type: ["integer", "null"], minimum: 2, default: null, description: "swarm size (null: swimmers.n_swimmers)"}
+      n_swimmers: {type: ["integer", "null", "array"], minimum: 2, items: {type: integer, minimum: 2}, minItems: 1, uniqueItems: true, default: null, description: "swarm size (null: swimmers.n_swimmers), or a list of sizes: the first is the size of Fig. 5 and the headline and of the run paths of old, each other size N runs every configuration too, at p<p>-Tp<T>-N<N>.zarr"}
+      replicates: {type: integer, minimum: 1, default: 1, description: "independent initial-position seeds of every swarm configuration (variant, size, v_s, p_target, T_p); replicate 0 is the run of a config without replicates (p<p>-Tp<T>.zarr), replicate r >= 1 is p<p>-Tp<T>-r<r>.zarr; the summary, Fig. 5 and the headline give the mean over replicates with its SE"}
+      compare_variants: {type: array, uniqueItems: true, items: {type: string}, default: [], description: "further guided variants (names in guided.variants) whose pursuers run every swarm configuration too, each at results/swarm/<flow>/<variant>-<j_stay>/; the summary of swarm.variant has a row per variant (column variant); Fig. 5 and the headline draw swarm.variant only"}
       fig5b:
         type: object
         required: [v_s, p_target, T_p_T_E]

@@ -11,6 +11,8 @@ with tee_output(snakemake.log[0]):
     clean_stale_outputs(snakemake.output)
     from turbnav.io.tables import read_table
 
+    import numpy as np
+
     from turbnav.study.guided_series import mean_vz_series
     from turbnav.core.units import Speed, fmt_value
     from turbnav.study.figures.fig3 import figure3
@@ -21,7 +23,11 @@ with tee_output(snakemake.log[0]):
     optimum = read_table(snakemake.input.optimum)
     with open(snakemake.input.card) as fh:
         card = json.load(fh)
-    guided = {(Path(p).parent.name[2:], Path(p).stem): p for p in snakemake.input.guided}
+    # (speed token, strategy) -> every replicate's run (<strategy>.zarr, <strategy>-r<r>.zarr)
+    guided = {}
+    for p in snakemake.input.guided:
+        key = (Path(p).parent.name[2:], Path(p).stem.split("-r")[0])
+        guided.setdefault(key, []).append(p)
     local = {Path(p).parent.name[2:] + "/" + Path(p).stem: p for p in snakemake.input.local}
     targets = dict(zip(snakemake.params.vz_at, snakemake.input.targets))
 
@@ -32,15 +38,22 @@ with tee_output(snakemake.log[0]):
         b = optimum[(optimum.baseline) & (optimum.speed == vs)].iloc[0]
         return open_dataset(local[f"{vs}/{b.strategy}-{fmt_value(b.param_opt)}"])
 
+    def replicates_vz(paths):  # interval-mean <v_z>(t), averaged over replicates
+        series = [mean_vz_series(open_dataset(p)) for p in paths]
+        return series[0][0], np.mean([v for _, v in series], axis=0)
+
     strategies = sorted({s for _, s in guided})
     distributions = {}
-    for vs in snakemake.params.p_chi_at:
-        d = {s: open_dataset(guided[(vs, s)])["chi_z"].values for s in strategies}
+    for vs in snakemake.params.p_chi_at:  # the swimmers of every replicate pooled
+        d = {
+            s: np.concatenate([open_dataset(p)["chi_z"].values for p in guided[(vs, s)]])
+            for s in strategies
+        }
         d["baseline"] = baseline_run(vs)["chi_z"].values
         distributions[v_of(vs)] = d
     vz = {}
     for vs in snakemake.params.vz_at:
-        d = {s: mean_vz_series(open_dataset(guided[(vs, s)])) for s in strategies}
+        d = {s: replicates_vz(guided[(vs, s)]) for s in strategies}
         d["baseline"] = mean_vz_series(baseline_run(vs))
         d["targets"] = mean_vz_series(open_dataset(targets[vs]))
         vz[v_of(vs)] = d

@@ -1,16 +1,17 @@
-"""Snakemake script: the guided summary table (chi_z per variant, speed and strategy)."""
+"""Snakemake script: the guided summary table (chi_z per variant, speed and strategy, with
+statistics over replicates) and the run table (one row per run)."""
 
 from turbnav.core.progress import tee_output
 
 with tee_output(snakemake.log[0]):
-    from turbnav.io.tables import read_table
-
-    from turbnav.study.summaries import guided_summary
     from turbnav.io.results import open_dataset
-    from turbnav.io.tables import write_csv_atomic
+    from turbnav.io.tables import read_table, write_csv_atomic
+    from turbnav.study.summaries import guided_run_table, guided_summary
 
-    table = guided_summary(
-        (open_dataset(p) for p in snakemake.input.runs), read_table(snakemake.input.optimum)
-    )
+    optimum = read_table(snakemake.input.optimum)
+    runs = guided_run_table((open_dataset(p) for p in snakemake.input.runs), optimum)
+    table = guided_summary((), optimum, runs=runs)
     write_csv_atomic(table, snakemake.output[0])
+    if getattr(snakemake.output, "runs", None):
+        write_csv_atomic(runs, snakemake.output.runs)
     print(table.to_string(), flush=True)

@@ -22,14 +22,18 @@ with tee_output(snakemake.log[0]):
         card,
         snakemake.params.variant,
         snakemake.params.swarm_label,
+        getattr(snakemake.params, "swarm_n_swimmers", None),
     )
     write_csv_atomic(table, snakemake.output.csv)
     md = Path(snakemake.output.md)
     tmp = md.with_name(md.name + ".tmp")
     tmp.write_text(
-        "# Headline numbers: paper vs this run\n\nSE: standard error over swimmers "
-        "of this one flow (the flow-to-flow scatter is larger; docs/results.md).\n\n"
-        + table_markdown(table)
+        "# Headline numbers: paper vs this run\n\nStandard errors of this one flow (the "
+        "flow-to-flow scatter is larger; docs/results.md). se_replicates: from the spread "
+        "over independent initial-position seeds (n_replicates of them; NaN with one); "
+        "se_within_run: over the swimmers of one run, averaged over replicates (for a "
+        "swarm, whose swimmers are coupled, it understates the uncertainty); se: the first "
+        "where there are replicates, else the second.\n\n" + table_markdown(table)
     )
     tmp.replace(md)
     print(table.to_string(), flush=True)
