@@ -263,3 +263,42 @@ properties:
         items: {type: string}
         default: null
         description: "groups (flows[].group) entering the figure and the fits (null: every group); lets the fit run on the groups that have finished while the others still compute"
+  tuning:
+    type: ["object", "null"]
+    default: null
+    description: "Optuna tuning of the swarm's guided parameters on training flows, checked on held-out flows (config/studies/swarm_tuning.yaml; rule tuning; needs the extra [tune])"
+    required: [name, v_s, train_flows, test_flows, space]
+    additionalProperties: false
+    properties:
+      name: {type: string, pattern: "^[A-Za-z0-9_.-]+$", description: "results/tuning/<name>/"}
+      v_s: {$ref: "#/$defs/speeds", description: "speeds tuned, each its own study (each in local.v_s: the baseline comes from there)"}
+      variant: {type: string, default: paper, description: "the guided variant the trials start from (its values are trial 0 where they lie in the space)"}
+      run:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: "the swarm run of every trial, unless a key is tuned"
+        properties:
+          p_target: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.5}
+          T_p_T_E: {type: number, exclusiveMinimum: 0, default: 1.0}
+          j_stay: {enum: [horizon, remaining], default: horizon}
+      train_flows: {type: array, minItems: 1, uniqueItems: true, items: {type: string}, description: "flows (names in flows:) of the objective"}
+      test_flows: {type: array, minItems: 1, uniqueItems: true, items: {type: string}, description: "held-out flows (names in flows:), never seen by the tuning"}
+      n_trials: {type: integer, minimum: 1, default: 40, description: "finished trials per speed (a resumed study runs the missing ones)"}
+      sampler: {enum: [tpe, cmaes, random], default: tpe}
+      seed: {type: integer, default: 0, description: "sampler seed"}
+      n_swimmers: {type: ["integer", "null"], minimum: 2, default: null, description: "swarm size (null: swimmers.n_swimmers)"}
+      holdout_replicates: {type: integer, minimum: 1, default: 3, description: "initial-position replicates per flow in the held-out check"}
+      space:
+        type: object
+        minProperties: 1
+        description: "tuned keys: a guided-variant key (r_track_eta, aim_margin_eta, smoothing_tau_eta, n_candidates, remedy keys) or a run key (p_target, T_p_T_E, j_stay), each {low, high, log?, int?} or {choices: [...]}"
+        additionalProperties:
+          type: object
+          additionalProperties: false
+          properties:
+            low: {type: number}
+            high: {type: number}
+            log: {type: boolean}
+            int: {type: boolean}
+            choices: {type: array, minItems: 1}
