@@ -100,6 +100,8 @@ swarm:
   n_swimmers: null                         # null: swimmers.n_swimmers (paper: 1000)
   replicates: 3                            # initial-position seeds per configuration: the
                                            # swimmers are coupled, so the SE over swimmers
-                                           # understates; the summary gives the SE over seeds
+                                           # understates; the summary gives the SE over seeds.
+                                           # Each replicate adds the 24 swarm runs (~1 min on
+                                           # 2 cores, ~0.8 GB)
   compare_variants: []                     # further guided variants run beside swarm.variant
   fig5b: {v_s: 4 u_rms, p_target: 0.5, T_p_T_E: 1.0}
