@@ -4,7 +4,8 @@ against a plain-Python computation, and the paper's rule bit for bit with every 
 Remedies: role hysteresis (:func:`turbnav.swim.swarm.elect_kept`), no downward tracking
 (``tracking_aim`` in :func:`turbnav.swim.decision.decide`), election by a predicted u_z
 (:func:`turbnav.swim.swarm.election_score`), de-clumping (the clump rank of
-:func:`turbnav.swim.search_cells.count_within` and its choice in ``decide``).
+:func:`turbnav.swim.search_cells.count_within` and its choice in ``decide``), the
+interception margin (``j_margin`` in ``decide``).
 """
 
 import json
@@ -97,6 +98,7 @@ def test_config_keys_of_the_remedies():
         tracking_aim="target",
         election="ubar",
         declump_eta=0,
+        intercept_margin_u_rms=0,
     )
     assert GuidedParams.from_config(off, CARD) == paper
     gp = paper.kernel_params(PRED, 1.0, L, 0.01, 1.5, 3.0, S.SURF, 0.3)
@@ -106,7 +108,7 @@ def test_config_keys_of_the_remedies():
         TRACK_AIM_TARGET,
         ELECT_UBAR,
     )
-    assert (gp.elect_horizon, gp.declump_r) == (0.0, 0.0)
+    assert (gp.elect_horizon, gp.declump_r, gp.j_margin) == (0.0, 0.0, 0.0)
     # KernelParams built without the new fields (as older callers do) has them off
     legacy = KernelParams(*gp[:16])
     assert legacy == gp
@@ -118,6 +120,7 @@ def test_config_keys_of_the_remedies():
         election="gradient",
         election_horizon_T_E=0.4,
         declump_eta=0.5,
+        intercept_margin_u_rms=0.1,
     )
     p = GuidedParams.from_config(on, CARD)
     assert p.hysteresis_margin == pytest.approx(0.25 * 0.8)
@@ -125,12 +128,14 @@ def test_config_keys_of_the_remedies():
     assert p.tracking_aim == "above"
     assert (p.election, p.election_horizon) == ("gradient", pytest.approx(0.4 * 1.5))
     assert p.declump_radius == pytest.approx(0.5 * 0.02)
+    assert p.intercept_margin == pytest.approx(0.1 * 0.8)
     assert p.describe.startswith(paper.describe + ", ")
     gp = p.kernel_params(PRED, 1.0, L, 0.01, 1.5, 3.0, S.SURF, 0.3)
-    assert (gp.track_aim, gp.elect_kind, gp.declump_r) == (
+    assert (gp.track_aim, gp.elect_kind, gp.declump_r, gp.j_margin) == (
         TRACK_AIM_ABOVE,
         ELECT_GRADIENT,
         pytest.approx(0.01),
+        pytest.approx(0.08),
     )
     trend = GuidedParams.from_config(
         dict(PAPER, election="trend", election_horizon_tau_eta=2), CARD
@@ -143,6 +148,7 @@ def test_config_keys_of_the_remedies():
         (dict(tracking_aim="below"), "tracking_aim"),
         (dict(hysteresis_keep_ratio=0.5), "hysteresis_keep_ratio"),
         (dict(hysteresis_margin_u_rms=-1), "hysteresis_margin"),
+        (dict(intercept_margin_u_rms=-0.1), "intercept_margin"),
     ):
         with pytest.raises(ValueError, match=match):
             GuidedParams.from_config(dict(PAPER, **bad), CARD)
@@ -531,6 +537,13 @@ def test_decide_clump_rank_takes_the_ranked_candidate():
     ok_near = [m for m in np.argsort([j for j, _ in js_near])[::-1] if js_near[m][0] > j_stay]
     mode, _, _, rec = _decide(gp, x, ub, near, tvb, tvb, rank=1)
     assert mode == MODE_INTERCEPT and rec[0] == ok_near[1 % len(ok_near)]
+    # the interception margin m: J must beat J_stay + m T_p. m = 0.9 leaves target 2
+    # (9.0 > 6.15 + 2.7), m = 1.0 none; with m = 0.6 (threshold 7.95) rank 1 takes target
+    # 1 (8.1) and rank 2 comes round to target 2
+    assert _decide(gp._replace(j_margin=0.9), x, ub, tw, tvb, tvb)[3][0] == 2
+    assert _decide(gp._replace(j_margin=1.0), x, ub, tw, tvb, tvb)[0] == MODE_BASELINE
+    for rank, want in ((0, 2), (1, 1), (2, 2), (3, 1)):
+        assert _decide(gp._replace(j_margin=0.6), x, ub, tw, tvb, tvb, rank=rank)[3][0] == want
     # no candidate beats J_stay: baseline whatever the rank
     slow = tvb.copy()
     slow[2] = 1.0

@@ -216,6 +216,7 @@ properties:
             declump_eta: {type: number, minimum: 0, description: "swarm remedy: pursuers within this distance of a pursuer of lower index form a clump; the c-th of a clump takes its c-th best candidate (0 or absent: off)"}
             declump_L: {type: number, minimum: 0}
             declump_L_box: {type: number, minimum: 0}
+            intercept_margin_u_rms: {type: number, minimum: 0, description: "swarm remedy: intercept only when J beats J_stay by this velocity (u_rms) times the horizon of J_stay (absent or 0: off)"}
       figures:
         type: object
         additionalProperties: false

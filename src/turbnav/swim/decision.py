@@ -147,7 +147,8 @@ def decide(
     tracking swimmer) and ``rank``, the swimmer's rank in its clump of pursuers (0: the
     paper's rule; ``c > 0``, predictive control only: no tracking, and the ``c``-th best
     candidate by ``J`` among those that beat ``J_stay``, counted from 0 and modulo their
-    number).
+    number); ``gp.j_margin``: an interception must beat ``J_stay`` by ``j_margin H`` (``H``
+    the horizon of ``J_stay``).
     """
     x = pos[0, i]
     y = pos[1, i]
@@ -317,9 +318,7 @@ def decide(
                 best_tau = cand[6, best_c]
                 best_h = cand[7, best_c]
         if best_c >= 0:
-            horizon = gp.T_p if gp.stay == STAY_HORIZON else gp.T_end - t
-            j_stay = ub[2] * min(gp.T_E, horizon) + v_s * horizon
-            if best_j > j_stay:
+            if best_j > _j_needed(gp, ub, t):
                 m = idx[best_c]
                 rx, ry, rz = separation(sx, sy, sz, tw[0, m], tw[1, m], tw[2, m], L, gp.image_dz)
                 tau = best_tau
@@ -343,11 +342,11 @@ def decide(
 @njit(cache=True)
 def _clump_choice(cand, idx, d2, cnt, gp, ub, t, rank):
     """The candidate of a clump's pursuer of rank ``rank > 0``: among the candidates whose
-    ``J`` (``cand[8]``, ``-inf`` where not reachable) beats ``J_stay``, ordered by ``J``
+    ``J`` (``cand[8]``, ``-inf`` where not reachable) beats ``J_stay`` (with the
+    interception margin, :func:`_j_needed`), ordered by ``J``
     (best first; ties: the nearer, then the lower index, as the paper's choice), the one at
     position ``rank`` modulo their number; -1 for none. ``cand[9]`` is scratch."""
-    horizon = gp.T_p if gp.stay == STAY_HORIZON else gp.T_end - t
-    j_stay = ub[2] * min(gp.T_E, horizon) + gp.v_s * horizon
+    j_stay = _j_needed(gp, ub, t)
     n_ok = 0
     for c in range(cnt):
         if cand[8, c] > j_stay:
@@ -366,3 +365,15 @@ def _clump_choice(cand, idx, d2, cnt, gp, ub, t, rank):
     if n_ok == 0:
         return -1
     return int(cand[9, rank % n_ok])
+
+
+@njit(cache=True, inline="always")
+def _j_needed(gp, ub, t):
+    """What an interception's ``J`` must exceed: ``J_stay = ubar_z min(T_E, H) + v_s H``
+    over the horizon ``H`` of ``gp.stay`` (``T_p`` or ``T - t``), plus ``gp.j_margin H``
+    (the remedy "interception margin", 0 in the paper)."""
+    horizon = gp.T_p if gp.stay == STAY_HORIZON else gp.T_end - t
+    j_stay = ub[2] * min(gp.T_E, horizon) + gp.v_s * horizon
+    if gp.j_margin != 0.0:
+        j_stay += gp.j_margin * horizon
+    return j_stay

@@ -54,8 +54,9 @@ KernelParams = namedtuple(
         "elect_kind",
         "elect_horizon",
         "declump_r",
+        "j_margin",
     ],
-    defaults=(0.0, 1.0, TRACK_AIM_TARGET, ELECT_UBAR, 0.0, 0.0),
+    defaults=(0.0, 1.0, TRACK_AIM_TARGET, ELECT_UBAR, 0.0, 0.0, 0.0),
 )
 
 
@@ -87,7 +88,8 @@ class GuidedParams:
     smoothing time in ``tau_eta``, ``T_E`` or ``T_L``; and the swarm remedies' keys
     (docs/readings.md, "Swarm remedies"; each off when absent): ``hysteresis_margin_u_rms``,
     ``hysteresis_keep_ratio``, ``tracking_aim``, ``election`` with
-    ``election_horizon_<tau_eta|T_E|T_L>``, ``declump_<eta|L|L_box>``.
+    ``election_horizon_<tau_eta|T_E|T_L>``, ``declump_<eta|L|L_box>``,
+    ``intercept_margin_u_rms``.
     """
 
     r_track: float
@@ -111,6 +113,8 @@ class GuidedParams:
     election_horizon: float = 0.0
     #: pursuers within this distance of a pursuer of lower index form its clump (0: off)
     declump_radius: float = 0.0
+    #: an interception must beat J_stay by this velocity times J_stay's horizon (0: off)
+    intercept_margin: float = 0.0
 
     def __post_init__(self):
         if self.tracking_aim not in TRACK_AIMS:
@@ -119,7 +123,7 @@ class GuidedParams:
             )
         if self.election not in ELECTIONS:
             raise ValueError(f"election = {self.election!r} (allowed: {', '.join(ELECTIONS)})")
-        for name in ("hysteresis_margin", "election_horizon", "declump_radius"):
+        for name in ("hysteresis_margin", "election_horizon", "declump_radius", "intercept_margin"):
             v = float(getattr(self, name))
             if not (math.isfinite(v) and v >= 0):
                 raise ValueError(f"{name} must be finite and >= 0, got {v}")
@@ -207,6 +211,7 @@ class GuidedParams:
             elect_kind=ELECTIONS[self.election],
             elect_horizon=float(self.election_horizon),
             declump_r=float(self.declump_radius),
+            j_margin=float(self.intercept_margin),
         )
 
 
@@ -253,6 +258,12 @@ def _remedies(variant: dict, card: dict, lengths: dict, times: dict, where: str)
         kw["election"] = election
         kw["election_horizon"] = horizon[0]
         text.append(f"election by {election} over {horizon[2]:g} {horizon[1]}")
+    gain = float(variant.get("intercept_margin_u_rms", 0.0))
+    if not (math.isfinite(gain) and gain >= 0):
+        raise ValueError(f"config key {where}.intercept_margin_u_rms: must be >= 0, got {gain}")
+    if gain > 0:
+        kw["intercept_margin"] = gain * float(card["u_rms"])
+        text.append(f"interception margin {gain:g} u_rms")
     radius = _one_of(variant, "declump", lengths, where, optional=True)
     if radius is not None and radius[0] > 0:
         kw["declump_radius"] = radius[0]
