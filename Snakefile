@@ -49,6 +49,7 @@ if config["flow"]["source"] == "jhtdb":
 
 
 include: "workflow/rules/swarm.smk"
+include: "workflow/rules/studies.smk"
 include: "workflow/rules/figures.smk"
 include: "workflow/rules/headline.smk"
 include: "workflow/rules/ensemble.smk"
@@ -67,3 +68,4 @@ rule all:
         [f"{headline_dir(n)}/headline.csv" for n in GUIDED_FLOWS],
         ENSEMBLE_OUTPUTS,
         TUNING_OUTPUTS,
+        STUDY_OUTPUTS,

@@ -303,3 +303,15 @@ properties:
             log: {type: boolean}
             int: {type: boolean}
             choices: {type: array, minItems: 1}
+  swarm_size_study:
+    type: ["object", "null"]
+    default: null
+    description: "swarms of several sizes in the same box, paired with the baseline of their size (config/studies/swarm_sizes.yaml; table results/studies/swarm_sizes/<flow>/table.csv, figure results/figures/swarm_sizes.*)"
+    required: [v_s, p_target, n_swimmers]
+    additionalProperties: false
+    properties:
+      v_s: {$ref: "#/$defs/speeds", description: "speeds (each in local.v_s)"}
+      p_target: {type: array, minItems: 1, uniqueItems: true, items: {type: number, exclusiveMinimum: 0, maximum: 1}, description: "fractions of targets (1.0, the baseline from the same positions, is always run)"}
+      T_p_T_E: {type: number, exclusiveMinimum: 0, default: 1.0, description: "horizon in T_E"}
+      n_swimmers: {type: array, minItems: 1, uniqueItems: true, items: {type: integer, minimum: 2}, description: "swarm sizes"}
+      replicates: {type: integer, minimum: 1, default: 3, description: "initial-position replicates per configuration"}
