@@ -15,6 +15,7 @@ import xarray as xr
 import yaml
 
 from turbnav.core.errors import ConfigError
+from turbnav.core.units import fmt_value
 from turbnav.flows.analytic import random_modes, sample_on_grid
 from turbnav.flows.fields import GridFlow
 from turbnav.pipeline.config import load_schema, swarm_sizes, swarm_variants, validate_config
@@ -402,7 +403,35 @@ def test_swarm_sizes_and_variants():
     assert bare["swarm"]["compare_variants"] == []
 
 
-# ---- the DAG: every replicate, size and variant is a job, and every one is gathered ------------
+# ---- run paths and the DAG: every replicate, size and variant is a job, every one gathered --
+
+
+def test_one_replicate_has_the_run_paths_of_old():
+    from turbnav.pipeline.runpaths import RunPaths, replicate_of, replicate_part
+
+    cfg = validate_config(default(), SCHEMA)
+    cfg["swarm"]["replicates"] = cfg["guided"]["replicates"] = 1
+    runs = RunPaths(cfg)
+    old = [  # the paths the rules wrote before replicates existed (common.smk of 8a08aba)
+        f"results/swarm/dns64/paper-horizon/vs{vs}/p{fmt_value(p)}-Tp{fmt_value(t)}.zarr"
+        for vs in ("2", "4")
+        for p in cfg["swarm"]["p_target"]
+        for t in cfg["swarm"]["T_p_T_E"]
+    ]
+    assert runs.swarm_runs("dns64") == old
+    assert runs.guided_runs("dns64", ["paper"], ["2"]) == [
+        "results/guided/dns64/paper/vs2/greedy.zarr",
+        "results/guided/dns64/paper/vs2/pred.zarr",
+    ]
+    cfg["swarm"].update(replicates=2, n_swimmers=[1000, 300])
+    runs = RunPaths(cfg)
+    assert runs.swarm_replicates("f", "4", "0.5", "1", n=300) == [
+        "results/swarm/f/paper-horizon/vs4/p0.5-Tp1-N300.zarr",
+        "results/swarm/f/paper-horizon/vs4/p0.5-Tp1-N300-r1.zarr",
+    ]
+    assert len(runs.swarm_runs("f")) == 2 * len(old) * 2
+    assert runs.size_of("") == 1000 and runs.size_of("-N300") == 300
+    assert [replicate_of(replicate_part(r)) for r in range(3)] == [0, 1, 2]
 
 
 def test_the_workflow_runs_and_gathers_every_replicate(tmp_path, snakemake_runner):

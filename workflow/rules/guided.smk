@@ -7,41 +7,22 @@
 # r >= 1 at <strategy>-r<r>.zarr.
 
 from turbnav.pipeline.guided_job import guided_job
+from turbnav.pipeline.runpaths import REPLICATE_PATTERN, RunPaths, replicate_of
 from turbnav.swim.modes import GUIDED_NAMES
 
 # (config/config.yaml, which every config is merged over, has a guided: block;
 # guided.strategies: [] runs none)
 GUIDED = config["guided"]
-GUIDED_V_S = speed_tokens(GUIDED["v_s"] or LOCAL["v_s"], "guided.v_s")
-GUIDED_STRATEGIES = GUIDED["strategies"]
-GUIDED_VARIANTS = list(GUIDED["variants"])
+# every guided and swarm run path (turbnav.pipeline.runpaths); guided_runs supersedes the
+# function of that name in common.smk, which knows no replicates
+RUNS = RunPaths(config)
+GUIDED_V_S = RUNS.guided_speeds
+GUIDED_STRATEGIES = RUNS.guided_strategies
+GUIDED_VARIANTS = RUNS.guided_variants
 GUIDED_FLOWS = [n for n in FLOWS if n in (GUIDED["flows"] or FLOWS)]
 if not (GUIDED_STRATEGIES and GUIDED_VARIANTS):
     GUIDED_FLOWS = []
-GUIDED_REPLICATES = int(GUIDED["replicates"])
-
-
-def replicate_part(r):
-    """The replicate part of a guided or swarm run's file name: none for replicate 0."""
-    return f"-r{int(r)}" if int(r) else ""
-
-
-def replicate_of(part):
-    """The replicate of a file-name part of :func:`replicate_part` ("" or "-r<r>")."""
-    return int(part[2:]) if part else 0
-
-
-# (supersedes the definition of the same name in common.smk, which knows no replicates)
-def guided_runs(flow, variants=None, speeds=None, strategies=None):
-    """Every replicate of the guided runs of a flow (of ``variants``, ``speeds`` and
-    ``strategies``, default all configured)."""
-    return [
-        f"{guided_dir(flow)}/{var}/vs{vs}/{s}{replicate_part(r)}.zarr"
-        for var in (GUIDED_VARIANTS if variants is None else variants)
-        for vs in (GUIDED_V_S if speeds is None else speeds)
-        for s in (GUIDED_STRATEGIES if strategies is None else strategies)
-        for r in range(GUIDED_REPLICATES)
-    ]
+guided_runs = RUNS.guided_runs
 
 
 # the job runs in process or as a script (run_job, workflow/rules/common.smk)
@@ -58,7 +39,7 @@ rule guided_run:
     wildcard_constraints:
         strategy="|".join(GUIDED_NAMES),
         variant=r"[A-Za-z0-9_-]+",
-        rep=r"(-r[1-9][0-9]*)?",
+        rep=REPLICATE_PATTERN,
     conda:
         CONDA_ENV
     threads: THREADS_SWIM
