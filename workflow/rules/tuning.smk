@@ -16,16 +16,11 @@ if TUNING:
     TUNING_N = TUNING["n_swimmers"] or config["swimmers"]["n_swimmers"]
     TUNING_SPEED = dict(zip(TUNING_V_S, TUNING["v_s"]))
 
-    def tuning_inputs(names):
-        return {
-            "stores": [flow_store(n) for n in names],
-            "cards": [card_of(n) for n in names],
-            "optima": lambda wc: [f"{local_dir(n)}/vs{wc.vs}/optimum.csv" for n in names],
-        }
-
     rule tune_swarm:
         input:
-            **tuning_inputs(TUNING_TRAIN),
+            stores=[flow_store(n) for n in TUNING_TRAIN],
+            cards=[card_of(n) for n in TUNING_TRAIN],
+            optima=lambda wc: [f"{local_dir(n)}/vs{wc.vs}/optimum.csv" for n in TUNING_TRAIN],
         output:
             trials=f"{TUNING_DIR}/vs{{vs}}/trials.csv",
             importance=f"{TUNING_DIR}/vs{{vs}}/importance.csv",
@@ -47,7 +42,9 @@ if TUNING:
 
     rule tune_holdout:
         input:
-            **tuning_inputs(TUNING_ALL),
+            stores=[flow_store(n) for n in TUNING_ALL],
+            cards=[card_of(n) for n in TUNING_ALL],
+            optima=lambda wc: [f"{local_dir(n)}/vs{wc.vs}/optimum.csv" for n in TUNING_ALL],
             best=f"{TUNING_DIR}/vs{{vs}}/best.json",
         output:
             rows=f"{TUNING_DIR}/vs{{vs}}/holdout_runs.csv",
