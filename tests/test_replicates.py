@@ -370,7 +370,7 @@ def test_headline_gives_both_standard_errors():
         (
             lambda c: c["swarm"].update(compare_variants=["paper", "nope"]),
             r"swarm.compare_variants\[1\]",
-            "'nope' is not a guided variant",
+            "'nope' is not a guided or swarm variant",
         ),
         (lambda c: c["swarm"].update(compare_variants="paper"), "swarm.compare_variants", "array"),
     ],

@@ -100,3 +100,52 @@ def test_size_table_averages_onsets_over_replicates():
     tab = size_table(runs, onsets, "paper").set_index(["variant", "p_target", "T_p_T_E"])
     sel = runs[(runs.variant == "hyst") & (runs.p_target == 0.5)].index
     assert math.isclose(tab.loc[("hyst", 0.5, 1.0), "T_int_tau_eta"], float(np.mean(sel)))
+
+
+def _config(**swarm):
+    from pathlib import Path
+
+    import yaml
+
+    root = Path(__file__).resolve().parents[1]
+    with open(root / "config/config.yaml") as fh:
+        cfg = yaml.safe_load(fh)
+    cfg["swarm"].update(swarm)
+    return cfg
+
+
+def test_swarm_only_variants_resolve_over_their_base_and_are_checked():
+    from pathlib import Path
+
+    import pytest
+
+    from turbnav.core.errors import ConfigError
+    from turbnav.pipeline.config import load_schema, swarm_variant_params, validate_config
+
+    schema = load_schema(
+        Path(__file__).resolve().parents[1] / "workflow/schemas/config.schema.yaml"
+    )
+    cfg = _config(
+        variants={
+            "hyst": {"hysteresis_keep_ratio": 1.5},
+            "resc": {"base": "rescaled", "n_candidates": 7},
+        },
+        compare_variants=["hyst", "resc"],
+    )
+    validate_config(cfg, schema)
+    params = swarm_variant_params(cfg)
+    assert params["hyst"] == {**cfg["guided"]["variants"]["paper"], "hysteresis_keep_ratio": 1.5}
+    assert params["resc"] == {**cfg["guided"]["variants"]["rescaled"], "n_candidates": 7}
+    assert params["paper"] == cfg["guided"]["variants"]["paper"]
+    bad = [
+        ({"paper": {"n_candidates": 3}}, r"swarm.variants.paper: 'paper' is a guided variant"),
+        ({"x": {"base": "nope"}}, r"swarm.variants.x.base: 'nope' is not a guided variant"),
+        ({"x": {"n_candidates": 0}}, r"swarm.variants.x: 0 is less than the minimum of 1"),
+        ({"x": {"r_track_L": 0.1}}, r"swarm.variants.x: give exactly one of r_track_eta"),
+        ({"x": {"no_such_key": 1}}, r"swarm.variants.x: Additional properties"),
+    ]
+    for variants, msg in bad:
+        with pytest.raises(ConfigError, match=msg):
+            validate_config(_config(variants=variants), schema)
+    with pytest.raises(ConfigError, match=r"compare_variants\[0\]: 'y' is not a guided or swarm"):
+        validate_config(_config(compare_variants=["y"]), schema)

@@ -169,32 +169,17 @@ def speeds_present(texts, key, simulated):
 
 
 # ---- guided, swarm, ensemble groups --------------------------------------------------------
-# (the globals they read are set in guided.smk, swarm.smk and ensemble.smk)
+# (the globals they read are set in guided.smk, swarm.smk and ensemble.smk; the run paths of
+# every replicate, size and variant are turbnav.pipeline.runpaths.RunPaths, bound in
+# guided.smk and swarm.smk)
 
 
 def guided_dir(flow):
     return f"results/guided/{flow}"
 
 
-def guided_runs(flow):
-    return [
-        f"{guided_dir(flow)}/{var}/vs{vs}/{s}.zarr"
-        for var in GUIDED_VARIANTS
-        for vs in GUIDED_V_S
-        for s in GUIDED_STRATEGIES
-    ]
-
-
 def swarm_dir(flow):
     return f"results/swarm/{flow}/{SWARM_LABEL}"
-
-
-def swarm_run_path(flow, vs, p, tp):
-    return f"{swarm_dir(flow)}/vs{vs}/p{p}-Tp{tp}.zarr"
-
-
-def swarm_runs(flow):
-    return [swarm_run_path(flow, vs, p, tp) for vs in SWARM_V_S for p in SWARM_P for tp in SWARM_TP]
 
 
 def headline_dir(flow):

@@ -4,6 +4,7 @@
 # Run paths: results/swarm/<flow>/<variant>-<j_stay>/vs<v_s>/p<p>-Tp<T>[-N<N>][-r<r>].zarr;
 # the main size (the first of swarm.n_swimmers) has no -N part and replicate 0 no -r part,
 # so a config without replicates, sizes or compared variants has the paths of old.
+from turbnav.pipeline.config import swarm_variant_params
 from turbnav.pipeline.runpaths import SIZE_PATTERN
 from turbnav.pipeline.swarm_job import swarm_job
 
@@ -16,6 +17,8 @@ SWARM_V_S = RUNS.swarm_speeds
 SWARM_P = RUNS.swarm_p
 SWARM_TP = RUNS.swarm_tp
 SWARM_VARIANTS = RUNS.swarm_variants
+# guided.variants and the swarm-only swarm.variants, each resolved over its base
+SWARM_VARIANT_PARAMS = swarm_variant_params(config)
 SWARM_SIZES = RUNS.swarm_sizes
 SWARM_FLOWS = [n for n in FLOWS if n in (SWARM["flows"] or FLOWS)]
 if not (SWARM_V_S and GUIDED_VARIANTS):
@@ -51,7 +54,7 @@ rule swarm_run:
     params:
         swimmers=config["swimmers"],
         variant_name=lambda wc: wc.variant,
-        variant=lambda wc: GUIDED["variants"][wc.variant],
+        variant=lambda wc: SWARM_VARIANT_PARAMS[wc.variant],
         j_stay=SWARM_J,
         n_swimmers=lambda wc: RUNS.size_of(wc.size),
         replicate=lambda wc: replicate_of(wc.rep),

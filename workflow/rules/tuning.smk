@@ -8,11 +8,11 @@ TUNING = config.get("tuning")
 TUNING_OUTPUTS = []
 if TUNING:
     TUNING_V_S = speed_tokens(TUNING["v_s"], "tuning.v_s")
-    check_tuning(TUNING, list(FLOWS), list(GUIDED["variants"]), TUNING_V_S, V_S)
+    check_tuning(TUNING, list(FLOWS), list(SWARM_VARIANT_PARAMS), TUNING_V_S, V_S)
     TUNING_DIR = f"results/tuning/{TUNING['name']}"
     TUNING_TRAIN = list(TUNING["train_flows"])
     TUNING_ALL = TUNING_TRAIN + list(TUNING["test_flows"])
-    TUNING_VARIANT = GUIDED["variants"][TUNING["variant"]]
+    TUNING_VARIANT = SWARM_VARIANT_PARAMS[TUNING["variant"]]
     TUNING_N = TUNING["n_swimmers"] or config["swimmers"]["n_swimmers"]
     TUNING_SPEED = dict(zip(TUNING_V_S, TUNING["v_s"]))
 

@@ -217,6 +217,7 @@ properties:
             declump_L: {type: number, minimum: 0}
             declump_L_box: {type: number, minimum: 0}
             intercept_margin_u_rms: {type: number, minimum: 0, description: "swarm remedy: intercept only when J beats J_stay by this velocity (u_rms) times the horizon of J_stay (absent or 0: off)"}
+            track_if_better: {type: boolean, description: "swarm remedy: track a target within r_track only if its predicted displacement over the horizon of J_stay (vbar_z T_p) beats J_stay, else rank the candidates as beyond r_track (absent or false: off)"}
       figures:
         type: object
         additionalProperties: false
@@ -240,7 +241,13 @@ properties:
       j_stay: {enum: [horizon, remaining], default: horizon, description: "J_stay over the horizon T_p, or over the remaining time T - t (Eq. 9 as written)"}
       n_swimmers: {type: ["integer", "null", "array"], minimum: 2, items: {type: integer, minimum: 2}, minItems: 1, uniqueItems: true, default: null, description: "swarm size (null: swimmers.n_swimmers), or a list of sizes: the first is the size of Fig. 5 and the headline and of the run paths of old, each other size N runs every configuration too, at p<p>-Tp<T>-N<N>.zarr"}
       replicates: {type: integer, minimum: 1, default: 1, description: "independent initial-position seeds of every swarm configuration (variant, size, v_s, p_target, T_p); replicate 0 is the run of a config without replicates (p<p>-Tp<T>.zarr), replicate r >= 1 is p<p>-Tp<T>-r<r>.zarr; the summary, Fig. 5 and the headline give the mean over replicates with its SE"}
-      compare_variants: {type: array, uniqueItems: true, items: {type: string}, default: [], description: "further guided variants (names in guided.variants) whose pursuers run every swarm configuration too, each at results/swarm/<flow>/<variant>-<j_stay>/; the summary of swarm.variant has a row per variant (column variant); Fig. 5 and the headline draw swarm.variant only"}
+      variants:
+        type: object
+        default: {}
+        propertyNames: {pattern: "^[A-Za-z0-9_-]+$"}
+        additionalProperties: {type: object, properties: {base: {type: string}}}
+        description: "swarm-only variants (no guided run): name -> guided-variant keys over those of base (a guided variant; default swarm.variant), e.g. {hyst: {hysteresis_keep_ratio: 1.5}}; merged, each must be a valid guided variant; name them in compare_variants"
+      compare_variants: {type: array, uniqueItems: true, items: {type: string}, default: [], description: "further variants (names in guided.variants or swarm.variants) whose pursuers run every swarm configuration too, each at results/swarm/<flow>/<variant>-<j_stay>/; the summary of swarm.variant has a row per variant (column variant); Fig. 5 and the headline draw swarm.variant only"}
       fig5b:
         type: object
         required: [v_s, p_target, T_p_T_E]

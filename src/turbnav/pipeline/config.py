@@ -336,7 +336,7 @@ def _cross_checks(cfg: dict, schema: dict | None = None) -> list[str]:
     out.extend(problems)
     if not parsed:
         return out
-    out.extend(_guided_checks(cfg, speeds))
+    out.extend(_guided_checks(cfg, speeds, schema))
     for keys in file_named_lists():
         values = (cfg.get(keys[0]) or {}).get(keys[1]) or []
         seen = {}
@@ -538,32 +538,84 @@ GUIDED_UNIT_KEYS = {
 }
 
 
-def _guided_checks(cfg: dict, speeds: dict) -> list[str]:
+def swarm_variant_params(cfg: dict) -> dict[str, dict]:
+    """The guided parameters of every variant a swarm may use (paper units): each of
+    ``guided.variants``, and each swarm-only variant of ``swarm.variants``, whose keys
+    override those of its ``base`` (a guided variant; default ``swarm.variant``), so that
+    a remedy is one key over the paper's values and runs no guided job."""
+    g = cfg["guided"]["variants"]
+    sw = cfg.get("swarm") or {}
+    out = dict(g)
+    for name, over in (sw.get("variants") or {}).items():
+        base = over.get("base", sw.get("variant"))
+        out[name] = {**g.get(base, {}), **{k: v for k, v in over.items() if k != "base"}}
+    return out
+
+
+def _variant_unit_problems(key: str, var: dict) -> list[str]:
+    out = []
+    for stem, units in GUIDED_UNIT_KEYS.items():
+        given = [f"{stem}_{u}" for u in units if f"{stem}_{u}" in var]
+        if len(given) != 1:
+            out.append(
+                f"config key {key}: give exactly one of "
+                + ", ".join(f"{stem}_{u}" for u in units)
+                + f" (got {given or 'none'})"
+            )
+    return out
+
+
+def _swarm_variant_checks(cfg: dict, schema: dict | None) -> list[str]:
+    """swarm.variants: new names, an existing base, and (merged over the base) a valid
+    guided variant; every problem names its key."""
+    import jsonschema
+
+    g = cfg["guided"]["variants"]
+    sw = cfg.get("swarm") or {}
+    out = []
+    item = None
+    if schema is not None:
+        item = schema["properties"]["guided"]["properties"]["variants"]["additionalProperties"]
+    merged = swarm_variant_params(cfg)
+    for name, over in (sw.get("variants") or {}).items():
+        key = f"swarm.variants.{name}"
+        if name in g:
+            out.append(f"config key {key}: {name!r} is a guided variant already; rename it")
+            continue
+        base = over.get("base", sw.get("variant"))
+        if base not in g:
+            out.append(
+                f"config key {key}.base: {base!r} is not a guided variant (allowed: {', '.join(g)})"
+            )
+            continue
+        if item is not None:
+            for err in jsonschema.Draft202012Validator(item).iter_errors(merged[name]):
+                out.append(f"config key {key}: {err.message}")
+        out.extend(_variant_unit_problems(key, merged[name]))
+    return out
+
+
+def _guided_checks(cfg: dict, speeds: dict, schema: dict | None = None) -> list[str]:
     out = []
     g = cfg.get("guided")
     if not g:
         return out
     for name, var in g["variants"].items():
-        for stem, units in GUIDED_UNIT_KEYS.items():
-            given = [f"{stem}_{u}" for u in units if f"{stem}_{u}" in var]
-            if len(given) != 1:
-                out.append(
-                    f"config key guided.variants.{name}: give exactly one of "
-                    + ", ".join(f"{stem}_{u}" for u in units)
-                    + f" (got {given or 'none'})"
-                )
+        out.extend(_variant_unit_problems(f"guided.variants.{name}", var))
     sw = cfg.get("swarm")
     if sw:
+        out.extend(_swarm_variant_checks(cfg, schema))
+        usable = list(swarm_variant_params(cfg))
         if sw["variant"] not in g["variants"]:
             out.append(
                 f"config key swarm.variant: {sw['variant']!r} is not a "
                 f"guided variant (allowed: {', '.join(g['variants'])})"
             )
         for i, v in enumerate(sw.get("compare_variants") or []):
-            if v not in g["variants"]:
+            if v not in usable:
                 out.append(
-                    f"config key swarm.compare_variants[{i}]: {v!r} is not a guided variant "
-                    f"(allowed: {', '.join(g['variants'])})"
+                    f"config key swarm.compare_variants[{i}]: {v!r} is not a guided or swarm "
+                    f"variant (allowed: {', '.join(usable)})"
                 )
         f5 = sw.get("fig5b")
         if f5 and sw["v_s"]:
