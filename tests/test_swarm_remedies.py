@@ -5,7 +5,8 @@ Remedies: role hysteresis (:func:`turbnav.swim.swarm.elect_kept`), no downward t
 (``tracking_aim`` in :func:`turbnav.swim.decision.decide`), election by a predicted u_z
 (:func:`turbnav.swim.swarm.election_score`), de-clumping (the clump rank of
 :func:`turbnav.swim.search_cells.count_within` and its choice in ``decide``), the
-interception margin (``j_margin`` in ``decide``).
+interception margin (``j_margin`` in ``decide``), tracking only targets that pay
+(``track_better`` in ``decide``).
 """
 
 import json
@@ -99,6 +100,7 @@ def test_config_keys_of_the_remedies():
         election="ubar",
         declump_eta=0,
         intercept_margin_u_rms=0,
+        track_if_better=False,
     )
     assert GuidedParams.from_config(off, CARD) == paper
     gp = paper.kernel_params(PRED, 1.0, L, 0.01, 1.5, 3.0, S.SURF, 0.3)
@@ -108,7 +110,7 @@ def test_config_keys_of_the_remedies():
         TRACK_AIM_TARGET,
         ELECT_UBAR,
     )
-    assert (gp.elect_horizon, gp.declump_r, gp.j_margin) == (0.0, 0.0, 0.0)
+    assert (gp.elect_horizon, gp.declump_r, gp.j_margin, gp.track_better) == (0.0, 0.0, 0.0, 0)
     # KernelParams built without the new fields (as older callers do) has them off
     legacy = KernelParams(*gp[:16])
     assert legacy == gp
@@ -121,6 +123,7 @@ def test_config_keys_of_the_remedies():
         election_horizon_T_E=0.4,
         declump_eta=0.5,
         intercept_margin_u_rms=0.1,
+        track_if_better=True,
     )
     p = GuidedParams.from_config(on, CARD)
     assert p.hysteresis_margin == pytest.approx(0.25 * 0.8)
@@ -129,6 +132,7 @@ def test_config_keys_of_the_remedies():
     assert (p.election, p.election_horizon) == ("gradient", pytest.approx(0.4 * 1.5))
     assert p.declump_radius == pytest.approx(0.5 * 0.02)
     assert p.intercept_margin == pytest.approx(0.1 * 0.8)
+    assert p.track_if_better and p.kernel_params(PRED, 1.0, L, 0.01, 1, 3, 4, 0.3).track_better == 1
     assert p.describe.startswith(paper.describe + ", ")
     gp = p.kernel_params(PRED, 1.0, L, 0.01, 1.5, 3.0, S.SURF, 0.3)
     assert (gp.track_aim, gp.elect_kind, gp.declump_r, gp.j_margin) == (
@@ -149,6 +153,7 @@ def test_config_keys_of_the_remedies():
         (dict(hysteresis_keep_ratio=0.5), "hysteresis_keep_ratio"),
         (dict(hysteresis_margin_u_rms=-1), "hysteresis_margin"),
         (dict(intercept_margin_u_rms=-0.1), "intercept_margin"),
+        (dict(track_if_better="yes"), "track_if_better"),
     ):
         with pytest.raises(ValueError, match=match):
             GuidedParams.from_config(dict(PAPER, **bad), CARD)
@@ -425,6 +430,34 @@ def test_tracking_aim_hand_worked():
     assert aim[0] == 0.0
     mode, n, _, rec = _decide(_gp(track_aim=TRACK_AIM_BASELINE), x, [0, 0, 0], above, tv, zero)
     assert mode == MODE_TRACK and n == pytest.approx([0.6, 0, 0.8]) and rec[0] == 0
+
+
+def test_track_if_better_hand_worked():
+    """A target 0.05 away (within r_track 0.2), ubar_z = 0.5 at the swimmer, v_s = 2, T_p =
+    3, T_E = 0.1: J_stay = 0.5 * 0.1 + 2 * 3 = 6.05. A target rising at vbar_z = 2.5 (J =
+    7.5) is tracked; one at 1.9 (5.7) is not: the candidates are ranked instead (here J =
+    R_z + vbar_z T_p, since ubar_z + w_z = vbar_z), and a far target at 2.4 (J = 7.2 from R
+    = (1.5, 0, 0)) is intercepted, or with none that pays, the baseline. The paper's rule
+    tracks the near one whatever it pays."""
+    x = (50.0, 50.0, 50.0)
+    ub = [0.0, 0.0, 0.5]
+    gp = _gp(v_s=2.0, T_p=3.0, T_E=0.1, aim_margin=0.0, track_better=1)
+    near = np.array([[50.03], [50.0], [49.96]])
+    for vz, want in ((2.5, MODE_TRACK), (1.9, MODE_BASELINE)):
+        tvb = np.array([[0.0], [0.0], [vz]])
+        assert _decide(gp, x, ub, near, tvb, tvb)[0] == want, vz
+        assert _decide(gp._replace(track_better=0), x, ub, near, tvb, tvb)[0] == MODE_TRACK
+    # 1.9 with a paying far target: intercepted, its tau that of Eq. 8 with h = 0
+    tw = np.array([[50.03, 51.5], [50.0, 50.0], [49.96, 50.0]])
+    tvb = np.array([[0.0, 0.0], [0.0, 0.0], [1.9, 2.4]])
+    mode, _, _, rec = _decide(gp, x, ub, tw, tvb, tvb)
+    J, tau = _interception_j(tw[:, 1] - np.array(x), tvb[:, 1] - ub, 2.0, 0.5, 2.4, 3.0)
+    assert J == pytest.approx(7.2) and mode == MODE_INTERCEPT and rec[0] == 1
+    assert rec[3] == pytest.approx(tau, rel=1e-12)
+    # with the interception margin, tracking must beat the same raised threshold:
+    # 2.5 * 3 = 7.5 < 6.05 + 0.5 * 3 (and as a candidate, J = -0.04 + 7.5 does not either)
+    tvb = np.array([[0.0], [0.0], [2.5]])
+    assert _decide(gp._replace(j_margin=0.5), x, ub, near, tvb, tvb)[0] == MODE_BASELINE
 
 
 def _min_image(d):

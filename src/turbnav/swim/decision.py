@@ -148,7 +148,10 @@ def decide(
     paper's rule; ``c > 0``, predictive control only: no tracking, and the ``c``-th best
     candidate by ``J`` among those that beat ``J_stay``, counted from 0 and modulo their
     number); ``gp.j_margin``: an interception must beat ``J_stay`` by ``j_margin H`` (``H``
-    the horizon of ``J_stay``).
+    the horizon of ``J_stay``); ``gp.track_better`` (predictive control): a target within
+    ``r_track`` is tracked only if its predicted displacement over ``H`` (``vbar_z H``, or
+    ``z(T) - z(t)`` of a precalculated path) beats that threshold, else the candidates are
+    ranked as beyond ``r_track``.
     """
     x = pos[0, i]
     y = pos[1, i]
@@ -196,6 +199,16 @@ def decide(
         rx, ry, rz = separation(sx, sy, sz, tw[0, m], tw[1, m], tw[2, m], L, gp.image_dz)
         rn = math.sqrt(rx * rx + ry * ry + rz * rz)
         tracking = rn < gp.r_track
+        if tracking and gp.track_better != 0 and gp.strategy == PRED and not clumped:
+            # track only a target worth following: its predicted displacement over the
+            # horizon of J_stay must beat J_stay (else rank the candidates, as beyond
+            # r_track)
+            if gp.j_kind == J_PRECALC:
+                j_track = tz[m, tz.shape[1] - 1] - _target_z_at(tz, m, t, t_origin, dt_ctrl)
+            else:
+                j_track = tvb[2, m] * (gp.T_p if gp.stay == STAY_HORIZON else gp.T_end - t)
+            if not (j_track > _j_needed(gp, ub, t)):
+                tracking = False
         if tracking and gp.track_aim == TRACK_AIM_BASELINE and rz < 0.0 and not clumped:
             # no downward tracking: a target below is not followed, the baseline is swum
             headings.heading(gp.baseline_code, gp.baseline_param, A, out_n)

@@ -55,8 +55,9 @@ KernelParams = namedtuple(
         "elect_horizon",
         "declump_r",
         "j_margin",
+        "track_better",
     ],
-    defaults=(0.0, 1.0, TRACK_AIM_TARGET, ELECT_UBAR, 0.0, 0.0, 0.0),
+    defaults=(0.0, 1.0, TRACK_AIM_TARGET, ELECT_UBAR, 0.0, 0.0, 0.0, 0),
 )
 
 
@@ -89,7 +90,7 @@ class GuidedParams:
     (docs/readings.md, "Swarm remedies"; each off when absent): ``hysteresis_margin_u_rms``,
     ``hysteresis_keep_ratio``, ``tracking_aim``, ``election`` with
     ``election_horizon_<tau_eta|T_E|T_L>``, ``declump_<eta|L|L_box>``,
-    ``intercept_margin_u_rms``.
+    ``intercept_margin_u_rms``, ``track_if_better``.
     """
 
     r_track: float
@@ -115,6 +116,8 @@ class GuidedParams:
     declump_radius: float = 0.0
     #: an interception must beat J_stay by this velocity times J_stay's horizon (0: off)
     intercept_margin: float = 0.0
+    #: track a target within r_track only if its predicted displacement beats J_stay
+    track_if_better: bool = False
 
     def __post_init__(self):
         if self.tracking_aim not in TRACK_AIMS:
@@ -212,6 +215,7 @@ class GuidedParams:
             elect_horizon=float(self.election_horizon),
             declump_r=float(self.declump_radius),
             j_margin=float(self.intercept_margin),
+            track_better=1 if self.track_if_better else 0,
         )
 
 
@@ -264,6 +268,12 @@ def _remedies(variant: dict, card: dict, lengths: dict, times: dict, where: str)
     if gain > 0:
         kw["intercept_margin"] = gain * float(card["u_rms"])
         text.append(f"interception margin {gain:g} u_rms")
+    better = variant.get("track_if_better", False)
+    if not isinstance(better, bool):
+        raise ValueError(f"config key {where}.track_if_better: true or false, got {better!r}")
+    if better:
+        kw["track_if_better"] = True
+        text.append("tracking only targets that beat J_stay")
     radius = _one_of(variant, "declump", lengths, where, optional=True)
     if radius is not None and radius[0] > 0:
         kw["declump_radius"] = radius[0]
