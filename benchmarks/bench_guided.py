@@ -4,7 +4,9 @@ Prints per-swimmer-step costs (ns) measured in the same process on the same 64^3
 flow, as ratios to a local (surfing) step (run alternately with each, so that a drift of the
 machine's speed cancels), for greedy and predictive control at
 N_target = 1e3 and 1e4 (predictive also without its neighbour lists, every search in the
-cell list), and for the swarm at N = 1e3 and 1e4; and the cost of finding the
+cell list), and for the swarm at the swarm sizes of ``--sizes`` (default 1e3, 1e4, 3e4;
+the local step is measured at each size, so every ratio is against a local step of the
+same N in the same run); and the cost of finding the
 nearest and the 50 nearest of M targets per swimmer: the cell-list search
 (``search_cells.cell_search``, its fill per control time shown apart), the brute-force numba
 search (same result exactly, image rule included; ``search_cells.cell_nearest`` hands it the
@@ -15,13 +17,20 @@ distances, ``search_brute.select_smallest`` against Wirth's selection (its prede
 the Eq. 8 solves of 50 candidates in ``interception.intercept_candidates`` (one vector
 loop), with the count of packed square roots in its assembly (0: LLVM did not vectorise it).
 
-    python benchmarks/bench_guided.py [--quick]
+    python benchmarks/bench_guided.py [--quick] [--sizes 1000,10000,30000] [--swarm-only]
+        [--clock wall|cpu]
+
+``--clock cpu`` times the local and swarm steps in CPU seconds of the process
+(``time.process_time``, summed over its threads), which leaves out the time other jobs hold
+the cores of a shared machine; with one thread it is the step's cost, with more the total
+work (a serial part shows as no saving, not as a longer wait).
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import time
 
 import numpy as np
 from _timing import best_of, paired_best
@@ -63,7 +72,24 @@ def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument(
+        "--sizes",
+        default=None,
+        help="comma-separated swarm sizes N (default 1000,10000,30000; --quick: 1000)",
+    )
+    ap.add_argument(
+        "--swarm-only",
+        action="store_true",
+        help="only the local and swarm steps (no guided runs, searches, selections)",
+    )
+    ap.add_argument("--clock", choices=("wall", "cpu"), default="wall")
     a = ap.parse_args(argv)
+    clock = time.process_time if a.clock == "cpu" else time.perf_counter
+    sizes = (
+        [int(float(v)) for v in a.sizes.split(",")]
+        if a.sizes
+        else ([1000] if a.quick else [1000, 10000, 30000])
+    )
     set_threads(a.threads)
     flow = _flow()
     dt, n_ctrl, sub = 0.005, (10 if a.quick else 40), 10
@@ -79,9 +105,9 @@ def main(argv=None):
     kw = dict(T_E=2.3, baseline_code=S.SURF, baseline_param=0.7, substeps=sub, t_start=0.0)
     print(
         f"per swimmer-step cost, {a.threads} thread(s), 64^3 grid flow, {n_ctrl} control "
-        f"intervals x {sub} substeps"
+        f"intervals x {sub} substeps, {a.clock} clock"
     )
-    for N in (1000,) if a.quick else (1000, 10000):
+    for N in sizes:
         pos0 = np.random.default_rng(0).uniform(0, L, (3, N))
         steps = N * n_ctrl * sub
         simulate(
@@ -109,9 +135,9 @@ def main(argv=None):
                 t_start=0.0,
             )
 
-        t_loc = best_of(local, rep) / steps
+        t_loc = best_of(local, rep, clock=clock) / steps
         print(f"N = {N}: local (surf) step {t_loc * 1e9:.0f} ns")
-        if N == 1000:
+        if N == 1000 and not a.swarm_only:
             for M in (1000, 10000):
                 tg = _targets(M, times)
                 for name, p in params.items():
@@ -156,9 +182,17 @@ def main(argv=None):
             p = params["r_track 0.64"]
             W.simulate_swarm(flow, pos0[:, :20], 1.0, 2 * dt, dt, p, p_t, 1.0, **kw)
             t, t_ref = paired_best(
-                lambda: W.simulate_swarm(flow, pos0, 1.0, T, dt, p, p_t, 1.0, **kw), local, rep
+                lambda: W.simulate_swarm(flow, pos0, 1.0, T, dt, p, p_t, 1.0, **kw),
+                local,
+                rep,
+                clock=clock,
             )
-            print(f"  swarm p_target = {p_t}: {t / steps * 1e9:6.0f} ns = {t / t_ref:.2f} x local")
+            print(
+                f"  swarm N = {N:5d}, p_target = {p_t}: {t / steps * 1e9:6.0f} ns "
+                f"= {t / t_ref:.2f} x local"
+            )
+    if a.swarm_only:
+        return
 
     # the search alone: nearest and 50 nearest of M targets for N swimmers, per swimmer
     from scipy.spatial import cKDTree

@@ -140,3 +140,48 @@ def test_swarm_deterministic_across_threads():
     ]
     for key in ("pos", "vel", "n", "mode", "target", "R", "tau", "ubar", "role"):
         assert np.array_equal(runs[0][key], runs[1][key], equal_nan=True), key
+
+
+def test_election_equals_a_stable_sort_at_large_n():
+    """The linear-time selection of the election gives the set of a stable descending sort
+    (ties: the lower index), for swarms far larger than one selection bucket, with many
+    equal values, and for the hysteresis election with every remedy off."""
+    rng = np.random.default_rng(8)
+    for n in (17, 1000, 30001):
+        for decimals in (1, 3, 12):
+            ubz = np.round(rng.normal(size=n), decimals)
+            for p in (0.001, 0.1, 0.5, 0.9, 1.0):
+                k = W.n_targets_of(p, n)
+                role = np.zeros(n, np.int8)
+                W.elect(ubz, k, role)
+                want = np.argsort(-ubz, kind="stable")[:k]
+                assert set(np.flatnonzero(role == ROLE_TARGET)) == set(want), (n, p)
+                # elect_kept with nobody kept: the same election
+                kept = np.zeros(n, np.int8)
+                W.elect_kept(ubz, k, k, 0.0, kept)
+                assert np.array_equal(kept, role)
+
+
+def test_large_swarm_compacts_across_blocks():
+    """5000 swimmers (the targets' and the pursuers' compaction runs in blocks of
+    swarm.COMPACT_BLOCK): every recorded target is a current target other than the
+    pursuer itself, and the records are the same for 1 and 2 threads, de-clumping on."""
+    import numba
+    from dataclasses import replace
+
+    assert W.COMPACT_BLOCK < 5000
+    flow, pos0, params = _setup(n=5000)
+    p = replace(params, declump_radius=0.05)
+    runs = [
+        W.simulate_swarm(flow, pos0, 1.0, 0.15, 0.05, p, p_target=0.3, T_p=1.0, threads=th, **KW)
+        for th in (1, min(2, numba.config.NUMBA_NUM_THREADS))
+    ]
+    res = runs[0]
+    role, tgt = res["role"], res["target"]
+    k_idx, i_idx = np.nonzero(tgt >= 0)
+    assert k_idx.size > 300
+    assert np.all(role[k_idx, i_idx] == ROLE_PURSUER)
+    assert np.all(role[k_idx, tgt[k_idx, i_idx]] == ROLE_TARGET)
+    assert np.all(tgt[k_idx, i_idx] != i_idx)
+    for key in ("pos", "n", "mode", "target", "role"):
+        assert np.array_equal(runs[0][key], runs[1][key], equal_nan=True), key

@@ -71,7 +71,11 @@ def target_cells(
     r = np.arange(-((nb - 1) // 2), nb // 2 + 1)
     ox, oy, oz = (a.ravel() for a in np.meshgrid(r, r, r, indexing="ij"))
     cells2 = sum(np.maximum(np.abs(o) - 1, 0) ** 2 for o in (ox, oy, oz))
-    order = np.argsort(cells2, kind="stable")
+    # in the order of the bound, and among equal bounds nearest offset first (the home
+    # cell, then faces, edges, corners): the first targets found are near, so the search
+    # radius shrinks early (the result does not depend on the order)
+    centre2 = ox * ox + oy * oy + oz * oz
+    order = np.lexsort((centre2, cells2))
     cell = float(box_size) / nb
     bound = np.maximum(np.sqrt(cells2[order]) * cell - CELL_MARGIN * float(box_size), 0.0)
     return TargetCells(

@@ -11,9 +11,9 @@ only within the horizon ``tau <= T_p``, ranked by paper Eq. 11
 precalculated-target guidance (:mod:`turbnav.swim.guidance`); the driver and the record
 are those of :mod:`turbnav.swim.drive`, the roles and codes :mod:`turbnav.swim.modes`.
 
-The election is a reduction across the swarm, done serially with a stable sort (ties: the
-lower swimmer index ranks higher), so results are bit-identical for any thread count; the
-per-swimmer steps run in parallel. Roles are re-elected every control time; a pursuer whose
+The election is a reduction across the swarm, done serially with a linear-time selection
+that gives the set of a stable sort (ties: the lower swimmer index ranks higher), so results
+are bit-identical for any thread count; the per-swimmer steps run in parallel. Roles are re-elected every control time; a pursuer whose
 chosen target stops being a target simply chooses again (every choice is made afresh at
 every control time). Target velocities ``vbar`` are the smoothed swimmer velocities
 ``u + v_s n`` of every swimmer (updated once per control time with the heading chosen then;
@@ -49,7 +49,7 @@ from turbnav.swim.modes import (
     ROLE_TARGET,
     STAY_READINGS,
 )
-from turbnav.swim.search_brute import wrap_coordinate
+from turbnav.swim.search_brute import select_smallest, selection_counts, wrap_coordinate
 from turbnav.swim.search_cells import count_within, fill_target_cells, target_cells
 from turbnav.swim.search_lists import neighbour_lists
 from turbnav.swim.smoothing import smooth_update
@@ -66,6 +66,10 @@ __all__ = [
 ]
 
 
+#: swimmers per block of the parallel compaction of the targets (and of the pursuers)
+COMPACT_BLOCK = 2048
+
+
 def n_targets_of(p_target: float, n: int) -> int:
     """Number of targets ``round(p_target N)`` (at least 1; half-way rounds up)."""
     if not (0.0 < p_target <= 1.0):
@@ -80,13 +84,31 @@ def n_keep_of(keep_ratio: float, n_target: int, n: int) -> int:
 
 
 @njit(cache=True)
+def _top(score, n_target):
+    """Indices of the ``n_target`` highest ``score`` (ties: the lower index first; the set
+    that a stable descending sort puts first), unordered but for the ``n_target``-th,
+    which is last: a histogram selection in linear time
+    (:func:`turbnav.swim.search_brute.select_smallest` of ``-score``), where a sort took
+    ``N log N`` serial time per control time."""
+    n = score.shape[0]
+    q = np.empty(n)
+    for i in range(n):
+        q[i] = -score[i]
+    idx = np.empty(max(n_target, 1), dtype=np.int64)
+    d2 = np.empty(max(n_target, 1))
+    cnt = select_smallest(q, np.arange(n), n, n_target, idx, d2, selection_counts())
+    return idx[:cnt]
+
+
+@njit(cache=True)
 def elect(ubar_z, n_target, role):
     """Roles from the smoothed vertical flow velocity: the ``n_target`` highest become
-    targets. Stable (mergesort): among equal values the lower index ranks higher."""
-    order = np.argsort(-ubar_z, kind="mergesort")
+    targets; among equal values the lower index ranks higher (the set of a stable sort,
+    found in linear time by :func:`_top`)."""
+    top = _top(ubar_z, n_target)
     role[:] = ROLE_PURSUER
-    for j in range(n_target):
-        role[order[j]] = ROLE_TARGET
+    for j in range(top.shape[0]):
+        role[top[j]] = ROLE_TARGET
 
 
 @njit(cache=True)
@@ -100,26 +122,37 @@ def elect_kept(score, n_target, n_keep, margin, role):
     score is at least the lower cut; the remaining slots go to the highest-scoring swimmers
     that are not kept, in the order of :func:`elect` (ties: the lower index first). With
     ``margin = 0`` and ``n_keep = n_target`` the set is that of :func:`elect` except where
-    scores tie at the cut."""
+    scores tie at the cut. Linear time (three selections, no sort)."""
     n = score.shape[0]
-    order = np.argsort(-score, kind="mergesort")
-    cut = score[order[n_target - 1]]
+    top = _top(score, n_target)
+    cut = score[top[n_target - 1]]
     lower = cut - margin
     if n_keep > n_target:
-        lower = min(lower, score[order[min(n_keep, n) - 1]])
+        top_keep = _top(score, min(n_keep, n))
+        lower = min(lower, score[top_keep[top_keep.shape[0] - 1]])
     kept = 0
     for i in range(n):
         if role[i] == ROLE_TARGET and score[i] >= lower and kept < n_target:
             kept += 1
         else:
             role[i] = ROLE_PURSUER
-    j = 0
-    while kept < n_target:
-        i = order[j]
-        j += 1
+    if kept == n_target:
+        return
+    # the best of the others fill the remaining slots
+    free = np.empty(n - kept, dtype=np.int64)
+    q = np.empty(n - kept)
+    f = 0
+    for i in range(n):
         if role[i] != ROLE_TARGET:
-            role[i] = ROLE_TARGET
-            kept += 1
+            free[f] = i
+            q[f] = -score[i]
+            f += 1
+    need = n_target - kept
+    idx = np.empty(need, dtype=np.int64)
+    d2 = np.empty(need)
+    cnt = select_smallest(q, free, f, need, idx, d2, selection_counts())
+    for j in range(cnt):
+        role[idx[j]] = ROLE_TARGET
 
 
 @njit(cache=True)
@@ -211,6 +244,8 @@ def advance_swarm(
     rec4_all = np.empty((n, 4))
     mode_all = np.empty(n, dtype=np.int8)
     n_blocks = (n + SWIMMER_BLOCK - 1) // SWIMMER_BLOCK
+    n_cblocks = (n + COMPACT_BLOCK - 1) // COMPACT_BLOCK
+    bstart = np.zeros(n_cblocks + 1, dtype=np.int64)
     n_keep = max(n_target, min(n, int(math.floor(gp.hyst_keep * n_target + 0.5))))
     hysteresis = gp.hyst_margin > 0.0 or n_keep > n_target
     declump = gp.declump_r > 0.0
@@ -259,28 +294,43 @@ def advance_swarm(
                     hd[c, i] = nb[c]
                     v = row[c] + gp.v_s * nb[c]
                     vbar[c, i] = v if k == 0 else smooth_update(vbar[c, i], v, gp.alpha)
-        m = 0
-        for i in range(n):
-            if role[i] == ROLE_TARGET:
-                for c in range(3):
-                    ttw[c, m] = wrap_coordinate(pos[c, i], gp.box_size)
-                    ttv[c, m] = ctrl[i, c] + gp.v_s * hd[c, i]
-                    ttvb[c, m] = vbar[c, i]
-                tmap[m] = i
-                m += 1
+        # compaction in swimmer order, in parallel: targets per block, their offsets (a
+        # serial sum over the blocks), then each block writes its own
+        for b in prange(n_cblocks):
+            cnt = 0
+            for i in range(b * COMPACT_BLOCK, min(n, (b + 1) * COMPACT_BLOCK)):
+                cnt += role[i] == ROLE_TARGET
+            bstart[b + 1] = cnt
+        for b in range(n_cblocks):
+            bstart[b + 1] += bstart[b]
+        for b in prange(n_cblocks):
+            mb = bstart[b]
+            for i in range(b * COMPACT_BLOCK, min(n, (b + 1) * COMPACT_BLOCK)):
+                if role[i] == ROLE_TARGET:
+                    for c in range(3):
+                        ttw[c, mb] = wrap_coordinate(pos[c, i], gp.box_size)
+                        ttv[c, mb] = ctrl[i, c] + gp.v_s * hd[c, i]
+                        ttvb[c, mb] = vbar[c, i]
+                    tmap[mb] = i
+                    mb += 1
+        m = bstart[n_cblocks]
         tw = ttw[:, :m]
         tv = ttv[:, :m]
         tvb = ttvb[:, :m]
         tgt = (tw, tv, tvb, dummy_tz, t_origin, dt_ctrl)
         fill_target_cells(tw, gp.box_size, cells)
-        n_p = 0
+        n_p = n - m
         if declump:
-            for i in range(n):
-                if role[i] == ROLE_PURSUER:
-                    for c in range(3):
-                        pw[c, n_p] = wrap_coordinate(pos[c, i], gp.box_size)
-                    pidx[i] = n_p
-                    n_p += 1
+            # the pursuers compacted in swimmer order: block b's start is its swimmers less
+            # its targets before it
+            for b in prange(n_cblocks):
+                pb = b * COMPACT_BLOCK - bstart[b]
+                for i in range(b * COMPACT_BLOCK, min(n, (b + 1) * COMPACT_BLOCK)):
+                    if role[i] == ROLE_PURSUER:
+                        for c in range(3):
+                            pw[c, pb] = wrap_coordinate(pos[c, i], gp.box_size)
+                        pidx[i] = pb
+                        pb += 1
             fill_target_cells(pw[:, :n_p], gp.box_size, pcells)
         for block in prange(n_blocks):
             scratch = decision_scratch(gp.n_candidates, m)
