@@ -218,7 +218,6 @@ properties:
             declump_L_box: {type: number, minimum: 0}
             intercept_margin_u_rms: {type: number, minimum: 0, description: "swarm remedy: intercept only when J beats J_stay by this velocity (u_rms) times the horizon of J_stay (absent or 0: off)"}
             track_if_better: {type: boolean, description: "swarm remedy: track a target within r_track only if its predicted displacement over the horizon of J_stay (vbar_z T_p) beats J_stay, else rank the candidates as beyond r_track (absent or false: off)"}
-            track_if_better: {type: boolean, description: "swarm remedy: track a target within r_track only if its predicted displacement over the horizon of J_stay (vbar_z T_p) beats J_stay, else rank the candidates as beyond r_track (absent or false: off)"}
       figures:
         type: object
         additionalProperties: false
