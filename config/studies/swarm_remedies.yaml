@@ -1,18 +1,20 @@
 # Study: remedies for the swarm's losses (issue 24, item 2), each a swarm-only variant of the
-# paper's rule with one key changed (docs/readings.md, "Swarm remedies"), run at every
+# paper's rule with one or two keys changed (docs/readings.md, "Swarm remedies"), run at every
 # swarm speed, p_target and T_p of config/config.yaml from the same initial-position
 # replicates as the paper's rule. Merged over config/config.yaml:
 #   snakemake --cores 2 --configfile config/studies/swarm_remedies.yaml
 # Table results/swarm/dns64/paper-horizon/variants.csv (paired differences to the paper's
 # rule and to the baseline, SE over replicates), figure results/figures/swarm_variants.pdf;
-# results in docs/results.md, "Swarm remedies".
+# results in docs/results.md, "Swarm remedies". Knob values: the best of a first scan at
+# v_s = 4, p_target 0.5 (docs/results.md).
 
 swarm:
   variants:
-    hysteresis: {hysteresis_keep_ratio: 1.5}      # a target keeps its role in the top 1.5 n_target
-    aim_above: {tracking_aim: above}              # tracking aims aim_margin above the target
-    no_down: {tracking_aim: baseline}             # baseline instead of tracking a target below
-    predicted: {election: gradient, election_horizon_tau_eta: 3.5}
-    declump: {declump_eta: 1.0}                   # pursuers of a clump take different targets
-    combined: {hysteresis_keep_ratio: 1.5, tracking_aim: above, declump_eta: 1.0}
-  compare_variants: [hysteresis, aim_above, no_down, predicted, declump, combined]
+    hysteresis: {hysteresis_margin_u_rms: 0.3}     # a target keeps its role until 0.3 u_rms below the cut
+    aim_above: {tracking_aim: above}               # tracking aims aim_margin above the target
+    no_down: {tracking_aim: baseline}              # baseline instead of tracking a target below
+    predicted: {election: gradient, election_horizon_T_E: 0.1}   # elect by u_z predicted along the path
+    declump: {declump_eta: 0.1}                    # pursuers of a clump take different targets
+    track_better: {track_if_better: true}          # track only a target that beats J_stay
+    hyst_no_down: {hysteresis_margin_u_rms: 0.1, tracking_aim: baseline}
+  compare_variants: [hysteresis, aim_above, no_down, predicted, declump, track_better, hyst_no_down]
