@@ -94,12 +94,20 @@ def test_tracking_onset_against_a_loop():
 
 def test_size_table_averages_onsets_over_replicates():
     runs = _runs()
+    # a second size with the same run keys (a run key does not name the size)
+    runs = pd.concat([runs, runs.assign(n_swimmers=300)], ignore_index=True)
     onsets = pd.DataFrame(
-        {"run_key": runs["run_key"], "T_int_tau_eta": np.arange(len(runs), dtype=float)}
+        {
+            "run_key": runs["run_key"],
+            "n_swimmers": runs["n_swimmers"],
+            "T_int_tau_eta": np.arange(len(runs), dtype=float),
+        }
     )
     tab = size_table(runs, onsets, "paper").set_index(["variant", "p_target", "T_p_T_E"])
-    sel = runs[(runs.variant == "hyst") & (runs.p_target == 0.5)].index
-    assert math.isclose(tab.loc[("hyst", 0.5, 1.0), "T_int_tau_eta"], float(np.mean(sel)))
+    for n in (100, 300):
+        sel = runs[(runs.variant == "hyst") & (runs.p_target == 0.5) & (runs.n_swimmers == n)]
+        got = tab[tab.n_swimmers == n].loc[("hyst", 0.5, 1.0), "T_int_tau_eta"]
+        assert math.isclose(got, float(np.mean(sel.index)))
 
 
 def _config(**swarm):

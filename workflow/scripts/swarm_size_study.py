@@ -16,10 +16,17 @@ with tee_output(snakemake.log[0]):
     datasets = [open_dataset(p) for p in snakemake.input.runs]
     runs = swarm_run_table(datasets, read_table(snakemake.input.optimum))
     onsets = pd.DataFrame(
-        [{"run_key": ds.attrs["run_key"], **tracking_onset(ds)} for ds in datasets]
+        [
+            {
+                "run_key": ds.attrs["run_key"],
+                "n_swimmers": int(ds.sizes["trajectory"]),
+                **tracking_onset(ds),
+            }
+            for ds in datasets
+        ]
     )
     table = size_table(runs, onsets, snakemake.params.reference)
-    write_csv_atomic(runs.merge(onsets, on="run_key"), snakemake.output.runs)
+    write_csv_atomic(runs.merge(onsets, on=["run_key", "n_swimmers"]), snakemake.output.runs)
     write_csv_atomic(table, snakemake.output.table)
     figure_swarm_sizes(table, Path(snakemake.output.pdf).with_suffix(""))
     print(table.to_string(), flush=True)

@@ -114,9 +114,10 @@ def tracking_onset(ds) -> dict:
 def size_table(runs: pd.DataFrame, onsets: pd.DataFrame, reference_variant: str) -> pd.DataFrame:
     """:func:`paired_swarm_table` of runs of several sizes, with the mean over replicates
     of each configuration's :func:`tracking_onset` columns (``onsets``: one row per run,
-    keyed by ``run_key``)."""
+    keyed by ``run_key`` and ``n_swimmers``: a run key does not name the size)."""
     tab = paired_swarm_table(runs, reference_variant)
-    on = runs[["run_key", *_CONFIG]].merge(onsets, on="run_key")
-    cols = [c for c in onsets.columns if c != "run_key"]
+    keys = ["run_key", "n_swimmers"]
+    on = runs[[*_CONFIG, "run_key"]].merge(onsets, on=keys, validate="one_to_one")
+    cols = [c for c in onsets.columns if c not in keys]
     agg = on.groupby(_CONFIG, sort=False)[cols].mean().reset_index()
     return tab.merge(agg, on=_CONFIG, how="left")
