@@ -68,8 +68,8 @@ def figure_swarm_variants(paired, reference: str, stem):
 def figure_swarm_sizes(table, stem):
     """Swarm sizes: (a) the paired difference to the baseline against N (mean +- SE over
     replicates), one line per speed and p_target < 1; (b) the pursuers' mean time to their
-    first tracking (tau_eta) against N; (c) the fraction of initial pursuers that never
-    track. ``table``: :func:`turbnav.study.swarm_studies.size_table`."""
+    first tracking (tau_eta) against N; (c) the initial pursuers' mean distance to the
+    target they intercept at the first control time (eta). ``table``: :func:`turbnav.study.swarm_studies.size_table`."""
     plt = mpl()
     fig, axes = plt.subplots(1, 3, figsize=(14, 4))
     t = table[table["p_target"] < 1.0]
@@ -86,12 +86,14 @@ def figure_swarm_sizes(table, stem):
             **kw,
         )
         axes[1].plot(g["n_swimmers"], g["T_int_tau_eta"], **kw)
-        axes[2].plot(g["n_swimmers"], g["f_never_track"], **kw)
+        axes[2].plot(g["n_swimmers"], g["R0_eta"], **kw)
     axes[0].axhline(0.0, color="0.5", ls=":", lw=1)
     axes[0].set_ylabel(r"$\langle\chi_z\rangle$ - baseline (paired, $\pm$ SE)")
     axes[1].set_ylabel(r"time to first tracking ($\tau_\eta$)")
-    axes[2].set_ylabel("initial pursuers that never track")
-    for ax, title in zip(axes, ("(a) gain over the baseline", "(b) interception time", "(c)")):
+    axes[2].set_ylabel(r"initial interception distance ($\eta$)")
+    for ax, title in zip(
+        axes, ("(a) gain over the baseline", "(b) interception time", "(c) interception distance")
+    ):
         ax.set_xscale("log")
         ax.set_xlabel("swarm size N (same box)")
         ax.set_title(title, fontsize=10)
