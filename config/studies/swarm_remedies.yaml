@@ -6,15 +6,15 @@
 # Table results/swarm/dns64/paper-horizon/variants.csv (paired differences to the paper's
 # rule and to the baseline, SE over replicates), figure results/figures/swarm_variants.pdf;
 # results in docs/results.md, "Swarm remedies". Knob values: the best of a first scan at
-# v_s = 4, p_target 0.5 (docs/results.md).
+# v_s = 4, p_target 0.5 (docs/results.md), which also measured the election by a predicted
+# u_z and de-clumping (election: gradient | trend, declump_eta; both lose more than the
+# paper's rule there) and left them out of this sweep.
 
 swarm:
   variants:
     hysteresis: {hysteresis_margin_u_rms: 0.3}     # a target keeps its role until 0.3 u_rms below the cut
     aim_above: {tracking_aim: above}               # tracking aims aim_margin above the target
     no_down: {tracking_aim: baseline}              # baseline instead of tracking a target below
-    predicted: {election: gradient, election_horizon_T_E: 0.1}   # elect by u_z predicted along the path
-    declump: {declump_eta: 0.1}                    # pursuers of a clump take different targets
     track_better: {track_if_better: true}          # track only a target that beats J_stay
     hyst_no_down: {hysteresis_margin_u_rms: 0.1, tracking_aim: baseline}
-  compare_variants: [hysteresis, aim_above, no_down, predicted, declump, track_better, hyst_no_down]
+  compare_variants: [hysteresis, aim_above, no_down, track_better, hyst_no_down]
