@@ -87,7 +87,7 @@ if TUNING:
         log:
             f"{LOGS}/tuning/{TUNING['name']}/figure.log",
         params:
-            speeds=TUNING["v_s"],
+            speeds=TUNING_V_S,
             version=VERSION,
             code=code("tuning_figure.py"),
         script:

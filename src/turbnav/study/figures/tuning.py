@@ -21,7 +21,7 @@ def figure_tuning(trials: dict, importance: dict, holdout: dict, stem):
     (a) each trial's objective (mean ``<chi_z>`` over the training flows, dots) and the best
     so far (line) against the trial number (:func:`turbnav.study.tuning.trials_table`);
     (b) the fANOVA importance of each tuned key (:func:`turbnav.study.tuning.importance_table`);
-    (c) per speed, the replicate-mean ``<chi_z>`` on each flow of the tuned values, the
+    Keys: speed tokens (``"2"``, ``"1ueta"``). (c) per speed, the replicate-mean ``<chi_z>`` on each flow of the tuned values, the
     paper's variant and the baseline (p_target 1), training flows left of the gap and held-out
     flows right of it (:func:`turbnav.study.tuning.evaluate_sets` rows); bars: SE over the
     replicates of that flow.
