@@ -157,3 +157,17 @@ def test_swarm_only_variants_resolve_over_their_base_and_are_checked():
             validate_config(_config(variants=variants), schema)
     with pytest.raises(ConfigError, match=r"compare_variants\[0\]: 'y' is not a guided or swarm"):
         validate_config(_config(compare_variants=["y"]), schema)
+
+
+def test_study_figures_are_written(tmp_path):
+    from turbnav.study.figures.swarm_studies import figure_swarm_sizes, figure_swarm_variants
+
+    runs = _runs()
+    out = figure_swarm_variants(paired_swarm_table(runs, "paper"), "paper", tmp_path / "variants")
+    runs = pd.concat([runs, runs.assign(n_swimmers=300)], ignore_index=True)
+    onsets = runs[["run_key", "n_swimmers"]].assign(T_int_tau_eta=0.5, R0_eta=20.0)
+    out += figure_swarm_sizes(size_table(runs, onsets, "paper"), tmp_path / "sizes")
+    assert sorted(p.rsplit("/", 1)[1] for p in out) == [
+        "sizes.pdf", "sizes.png", "variants.pdf", "variants.png",
+    ]  # fmt: skip
+    assert all((tmp_path / p.rsplit("/", 1)[1]).stat().st_size > 5000 for p in out)
