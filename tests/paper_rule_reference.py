@@ -9,8 +9,9 @@ bit. Regenerate (only after a deliberate change of the paper rule) with::
     python tests/paper_rule_reference.py --write
 
 Digests are of the raw bytes, so they are specific to the floating-point results of this
-machine's compiled kernels; a mismatch on another CPU (other vector widths in libm) reads
-as a change, and the summaries stored beside them say by how much.
+machine's compiled kernels: the file records the CPU they were written on (``_host_cpu``),
+and the test compares them only on a CPU of the same name and features (elsewhere other
+vector widths in libm could change the last bits and, through a decision, a trajectory).
 """
 
 from __future__ import annotations
@@ -90,6 +91,18 @@ def guided_runs(params_of=lambda p: p):
     }
 
 
+def host_cpu() -> dict:
+    """The CPU that numba compiles for here (LLVM's name and a digest of its features): the
+    digests hold only where the kernels compile to the same code."""
+    import llvmlite.binding as llvm
+
+    feats = llvm.get_host_cpu_features().flatten()
+    return {
+        "name": llvm.get_host_cpu_name(),
+        "features": hashlib.sha256(feats.encode()).hexdigest(),
+    }
+
+
 def digests(runs: dict) -> dict:
     out = {}
     for name, res in runs.items():
@@ -108,6 +121,7 @@ def all_runs(params_of=lambda p: p) -> dict:
 
 if __name__ == "__main__":
     d = digests(all_runs())
+    d["_host_cpu"] = host_cpu()
     if "--write" in sys.argv:
         DIGESTS.write_text(json.dumps(d, indent=1, sort_keys=True) + "\n")
         print(f"wrote {DIGESTS}")

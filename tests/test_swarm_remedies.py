@@ -58,6 +58,12 @@ def test_remedies_off_reproduce_the_paper_rule_bit_for_bit():
     """The guided and swarm runs of tests/paper_rule_reference.py, pinned by the code before
     the remedies existed (commit 8a08aba), give the same bytes in every record array."""
     want = json.loads(PR.DIGESTS.read_text())
+    cpu = want.pop("_host_cpu")
+    if cpu != PR.host_cpu():
+        pytest.skip(
+            f"digests written on CPU {cpu['name']} (features {cpu['features'][:12]}); this is "
+            f"{PR.host_cpu()['name']}: the bytes of compiled kernels may differ"
+        )
     got = PR.digests(PR.all_runs())
     assert set(got) == set(want)
     for run, arrays in want.items():
