@@ -213,10 +213,11 @@ def decide(
             # no downward tracking: a target below is not followed, the baseline is swum
             headings.heading(gp.baseline_code, gp.baseline_param, A, out_n)
             return MODE_BASELINE
-        if tracking and gp.track_aim == TRACK_AIM_ABOVE and not clumped:
-            # no downward tracking: aim at the point aim_margin above the target, as an
-            # interception faster than the drift does
-            pz = rz + gp.aim_margin
+        if gp.strategy == GREEDY or (tracking and not clumped):
+            # greedy pursuit (Eq. 6) and the tracking mode of predictive control; with no
+            # downward tracking (aim above) the aim point is aim_margin above the target,
+            # as an interception faster than the drift has it
+            pz = rz + gp.aim_margin if tracking and gp.track_aim == TRACK_AIM_ABOVE else rz
             pn = math.sqrt(rx * rx + ry * ry + pz * pz)
             if pn > 0.0:
                 out_n[0] = rx / pn
@@ -232,26 +233,6 @@ def decide(
                 out_aim[1] = x + rx
                 out_aim[2] = y + ry
                 out_aim[3] = z + pz
-                out_aim[4] = tv[0, m]
-                out_aim[5] = tv[1, m]
-                out_aim[6] = tv[2, m]
-            return MODE_TRACK
-        if gp.strategy == GREEDY or (tracking and not clumped):
-            # greedy pursuit (Eq. 6) and the tracking mode of predictive control
-            if rn > 0.0:
-                out_n[0] = rx / rn
-                out_n[1] = ry / rn
-                out_n[2] = rz / rn
-            else:
-                headings.heading_up(out_n)
-            out_rec[0] = m
-            out_rec[1] = rn
-            out_rec[2] = rz / rn if rn > 0.0 else 0.0
-            if gp.reaim != 0:
-                out_aim[0] = 1.0
-                out_aim[1] = x + rx
-                out_aim[2] = y + ry
-                out_aim[3] = z + rz
                 out_aim[4] = tv[0, m]
                 out_aim[5] = tv[1, m]
                 out_aim[6] = tv[2, m]
