@@ -23,6 +23,7 @@ from pathlib import Path
 import yaml
 from turbnav.core.errors import ConfigError
 from turbnav.core.units import Speed, fmt_value
+from turbnav.swim.modes import GUIDED_UNIT_KEYS
 from turbnav.swim.registry import LOCAL_STRATEGIES, plugin_strategies, swept_strategies
 
 
@@ -527,15 +528,6 @@ def predicted_k_max_eta(dns: dict) -> float:
     from turbnav.flows.dns_params import dealias_k_max
 
     return dealias_k_max(int(dns["n"])) * (float(dns["nu"]) ** 3 / float(dns["power"])) ** 0.25
-
-
-#: unit suffixes allowed for each guided parameter (see turbnav.swim.guided_params.GuidedParams)
-GUIDED_UNIT_KEYS = {
-    "r_track": ("eta", "L", "L_box"),
-    "image_dz": ("eta", "L", "L_box"),
-    "aim_margin": ("eta", "L", "L_box"),
-    "smoothing": ("tau_eta", "T_E", "T_L"),
-}
 
 
 def swarm_variant_params(cfg: dict) -> dict[str, dict]:

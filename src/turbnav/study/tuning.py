@@ -28,6 +28,8 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from turbnav.swim.modes import GUIDED_UNIT_KEYS, OPTIONAL_UNIT_KEYS
+
 __all__ = [
     "RUN_KEYS",
     "Dimension",
@@ -45,14 +47,6 @@ __all__ = [
 
 #: keys of a trial that set the swarm run rather than the guided variant
 RUN_KEYS = ("T_p_T_E", "j_stay", "p_target")
-#: unit suffixes of a variant key: a tuned ``r_track_eta`` replaces the base variant's
-#: ``r_track_L`` (exactly one unit per quantity is allowed)
-_UNIT_STEMS = {
-    "r_track": ("eta", "L", "L_box"),
-    "image_dz": ("eta", "L", "L_box"),
-    "aim_margin": ("eta", "L", "L_box"),
-    "smoothing": ("tau_eta", "T_E", "T_L"),
-}
 _SAMPLERS = ("tpe", "cmaes", "random")
 
 
@@ -108,14 +102,15 @@ def search_space(space: dict, where: str = "tuning.space") -> list[Dimension]:
 
 def apply_values(base_variant: dict, base_run: dict, values: dict) -> tuple[dict, dict]:
     """The variant and run keys of a trial: ``values`` over the base variant (a tuned
-    length or time replaces the base's key of the same quantity in any unit) and over the
+    length or time replaces the base's key of the same quantity in any unit, a tuned
+    ``r_track_eta`` the base's ``r_track_L``) and over the
     base run keys (:data:`RUN_KEYS`)."""
     variant, run = dict(base_variant), dict(base_run)
     for k, v in values.items():
         if k in RUN_KEYS:
             run[k] = v
             continue
-        for stem, units in _UNIT_STEMS.items():
+        for stem, units in {**GUIDED_UNIT_KEYS, **OPTIONAL_UNIT_KEYS}.items():
             if k in (f"{stem}_{u}" for u in units):
                 for u in units:
                     variant.pop(f"{stem}_{u}", None)

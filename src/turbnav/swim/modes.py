@@ -1,4 +1,5 @@
-"""Codes of the guided and swarm strategies, of their control modes and of the swarm's roles.
+"""Codes of the guided and swarm strategies, of their control modes and of the swarm's roles,
+and the unit suffixes of their config keys.
 
 The kernels (:mod:`turbnav.swim.decision`, :mod:`turbnav.swim.guidance`,
 :mod:`turbnav.swim.swarm`) compile these as constants, the run datasets record them
@@ -24,6 +25,8 @@ __all__ = [
     "STAY_READINGS",
     "ROLE_PURSUER",
     "ROLE_TARGET",
+    "GUIDED_UNIT_KEYS",
+    "OPTIONAL_UNIT_KEYS",
     "TRACK_AIM_TARGET",
     "TRACK_AIM_ABOVE",
     "TRACK_AIM_BASELINE",
@@ -74,3 +77,17 @@ ELECT_UBAR = 0
 ELECT_GRADIENT = 1
 ELECT_TREND = 2
 ELECTIONS = {"ubar": ELECT_UBAR, "gradient": ELECT_GRADIENT, "trend": ELECT_TREND}
+
+#: unit suffixes of the guided parameters a variant must give (exactly one unit each:
+#: ``r_track_eta`` or ``r_track_L`` ...; :class:`turbnav.swim.guided_params.GuidedParams`)
+GUIDED_UNIT_KEYS = {
+    "r_track": ("eta", "L", "L_box"),
+    "image_dz": ("eta", "L", "L_box"),
+    "aim_margin": ("eta", "L", "L_box"),
+    "smoothing": ("tau_eta", "T_E", "T_L"),
+}
+#: unit suffixes of the remedies' parameters a variant may give (at most one unit each)
+OPTIONAL_UNIT_KEYS = {
+    "election_horizon": ("tau_eta", "T_E", "T_L"),
+    "declump": ("eta", "L", "L_box"),
+}
