@@ -77,6 +77,7 @@ def n_targets_of(p_target: float, n: int) -> int:
     return max(1, min(n, int(math.floor(p_target * n + 0.5))))
 
 
+@njit(cache=True)
 def n_keep_of(keep_ratio: float, n_target: int, n: int) -> int:
     """Rank below which a target keeps its role under :func:`elect_kept`:
     ``round(keep_ratio n_target)`` (half-way rounds up), between ``n_target`` and ``n``."""
@@ -246,7 +247,7 @@ def advance_swarm(
     n_blocks = (n + SWIMMER_BLOCK - 1) // SWIMMER_BLOCK
     n_cblocks = (n + COMPACT_BLOCK - 1) // COMPACT_BLOCK
     bstart = np.zeros(n_cblocks + 1, dtype=np.int64)
-    n_keep = max(n_target, min(n, int(math.floor(gp.hyst_keep * n_target + 0.5))))
+    n_keep = n_keep_of(gp.hyst_keep, n_target, n)
     hysteresis = gp.hyst_margin > 0.0 or n_keep > n_target
     declump = gp.declump_r > 0.0
     for kk in range(n_ctrl):
