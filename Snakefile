@@ -39,6 +39,13 @@ onstart:
 
 include: "workflow/rules/common.smk"
 include: "workflow/rules/flow.smk"
+
+
+if any(f["source"] == "single_scale" for f in FLOWS.values()):
+
+    include: "workflow/rules/flow_single_scale.smk"
+
+
 include: "workflow/rules/local.smk"
 include: "workflow/rules/guided.smk"
 
@@ -50,6 +57,36 @@ if config["flow"]["source"] == "jhtdb":
 
 include: "workflow/rules/swarm.smk"
 include: "workflow/rules/studies.smk"
+include: "workflow/rules/study_common.smk"
+
+
+# The Discussion studies of the paper (issue 25): each is off unless its config file
+# (config/studies/<study>.yaml) gives its key, so its rules are not even read otherwise.
+if config.get("tint_selection_study"):
+
+    include: "workflow/rules/study_tint_selection.smk"
+
+
+if config.get("segments_study"):
+
+    include: "workflow/rules/study_segments.smk"
+
+
+if config.get("random_pool_study"):
+
+    include: "workflow/rules/study_random_pool.smk"
+
+
+if config.get("density_study"):
+
+    include: "workflow/rules/study_density.smk"
+
+
+if config.get("single_scale_study"):
+
+    include: "workflow/rules/study_single_scale.smk"
+
+
 include: "workflow/rules/figures.smk"
 include: "workflow/rules/headline.smk"
 include: "workflow/rules/ensemble.smk"
