@@ -31,7 +31,13 @@ from turbnav.swim.search_lists import neighbour_lists, no_neighbour_lists, targe
 from turbnav.swim.smoothing import smooth_series
 from turbnav.swim.stepping import SCRATCH_COLS, swimmer_interval
 
-__all__ = ["TargetPaths", "check_time_axes", "advance_guided", "simulate_guided"]
+__all__ = [
+    "TargetPaths",
+    "TargetSegment",
+    "check_time_axes",
+    "advance_guided",
+    "simulate_guided",
+]
 
 
 @dataclass
@@ -64,12 +70,33 @@ class TargetPaths:
     def n_targets(self) -> int:
         return self.pos.shape[2]
 
-    def kernel_arrays(self, box_size: float, alpha: float):
-        """``(tw, tv, tvb, tz)`` for :func:`advance_guided`."""
-        tw = np.ascontiguousarray(self.pos - box_size * np.floor(self.pos / box_size))
-        tvb = np.ascontiguousarray(smooth_series(self.vel, alpha))
-        tz = np.ascontiguousarray(self.pos[:, 2, :].T)
-        return tw, np.ascontiguousarray(self.vel), tvb, tz
+    def kernel_arrays(self, box_size: float, alpha: float, k_first: int = 0, k_last=None):
+        """``(tw, tv, tvb, tz, k_first)`` for :func:`advance_guided`: the samples
+        ``k_first..k_last`` (default: all) of the paths. The velocities are smoothed over
+        the whole recorded path before the cut, so a target's smoothed velocity at a
+        segment's start carries its history as in the uncut run."""
+        sl = slice(int(k_first), None if k_last is None else int(k_last) + 1)
+        pos = self.pos[sl]
+        tw = np.ascontiguousarray(pos - box_size * np.floor(pos / box_size))
+        tvb = np.ascontiguousarray(smooth_series(self.vel, alpha)[sl])
+        tz = np.ascontiguousarray(pos[:, 2, :].T)
+        return tw, np.ascontiguousarray(self.vel[sl]), tvb, tz, int(k_first)
+
+
+@dataclass
+class TargetSegment:
+    """The targets that may be chosen over the control intervals ``k_start <= k < k_end``
+    of a guided run (and at the final control time, for the last segment): ``paths``
+    sampled at the run's control times from its start (at least up to ``k_end``). Within a
+    segment a swimmer sees only these targets, and interceptions and ``J_stay`` of
+    predictive control end at the segment's end (``T_end`` = the time of ``k_end``), as
+    if each segment were a run of its own whose swimmers carry their state (position,
+    integrator history, smoothed velocity) across the boundary. Used for target
+    populations ranked over trajectory segments (config/studies/segments.yaml)."""
+
+    k_start: int
+    k_end: int
+    paths: TargetPaths
 
 
 def check_time_axes(target_times, t_start: float, dt_ctrl: float, n_ctrl: int) -> None:
@@ -116,16 +143,18 @@ def advance_guided(
     At each control time ``t_k = t_origin + k dt_ctrl``, per swimmer (independently, in
     parallel): sample u and A, update the smoothed flow velocity ``ubar (3, N)`` (set to u
     at k = 0), :func:`turbnav.swim.decision.decide`, record row ``k - k0`` of ``rec``, and
-    (when ``move``) advance one interval. ``targets = (tw, tv, tvb, tz)``: wrapped
-    positions, sampled velocities and smoothed velocities ``(n_t, 3, M)``, and unwrapped z
-    paths ``(M, n_t)`` of the precalculated targets at the same control times; ``cells``: a
+    (when ``move``) advance one interval. ``targets = (tw, tv, tvb, tz, k_first)``:
+    wrapped positions, sampled velocities and smoothed velocities ``(n_t, 3, M)``, and
+    unwrapped z paths ``(M, n_t)`` of the precalculated targets at the control times from
+    index ``k_first`` (0: from the run's start; a :class:`TargetSegment`'s start); ``cells``: a
     :class:`turbnav.swim.search_cells.TargetCells` for them, refilled at every control
     time; ``lists``: the swimmers' :class:`turbnav.swim.search_lists.NeighbourLists` (drift
     from the same paths). ``rec = (pos (n,3,N) f8, vel (n,3,N) f4, n (n,3,N) f4, mode (n,N)
     i1, target (n,N) i4, R (n,N) f4, Rz/R (n,N) f4, tau (n,N) f4, ubar (n,3,N) f4)``
     (:data:`turbnav.swim.drive.GUIDED_RECORD`).
     """
-    tw_all, tv_all, tvb_all, tz = targets
+    tw_all, tv_all, tvb_all, tz, k_first = targets
+    t_paths = t_origin + k_first * dt_ctrl
     n = pos.shape[1]
     rec4_all = np.empty((n, 4))
     n_blocks = (n + SWIMMER_BLOCK - 1) // SWIMMER_BLOCK
@@ -134,10 +163,10 @@ def advance_guided(
         k = k0 + kk
         t_k = t_origin + k * dt_ctrl
         t_k1 = t_origin + (k + 1) * dt_ctrl
-        tw = tw_all[k]
-        tv = tv_all[k]
-        tvb = tvb_all[k]
-        tgt_k = (tw, tv, tvb, tz, t_origin, dt_ctrl)
+        tw = tw_all[k - k_first]
+        tv = tv_all[k - k_first]
+        tvb = tvb_all[k - k_first]
+        tgt_k = (tw, tv, tvb, tz, t_paths, dt_ctrl)
         fill_target_cells(tw, gp.box_size, cells)
         for block in prange(n_blocks):
             scratch = decision_scratch(gp.n_candidates, tw.shape[1])
@@ -165,7 +194,7 @@ def simulate_guided(
     v_s,
     T,
     dt_ctrl,
-    targets: TargetPaths,
+    targets,
     params: GuidedParams,
     strategy: int,
     T_E: float,
@@ -180,7 +209,10 @@ def simulate_guided(
 ):
     """Integrate guided swimmers (greedy or predictive) against precalculated targets.
 
-    Simulation units throughout. ``strategy``: :data:`turbnav.swim.modes.GREEDY` or
+    Simulation units throughout. ``targets``: a :class:`TargetPaths` (the targets of the
+    whole run) or a sequence of :class:`TargetSegment` that cover the run's control
+    intervals in order (each swimmer carries its state across their boundaries).
+    ``strategy``: :data:`turbnav.swim.modes.GREEDY` or
     :data:`~turbnav.swim.modes.PRED`; ``baseline_code``/``baseline_param``: the local
     strategy of the baseline mode (:mod:`turbnav.swim.headings` codes; theta_c in radians,
     tau_surf in time units). ``T`` is truncated to whole control intervals as in
@@ -197,56 +229,108 @@ def simulate_guided(
     if strategy not in (GREEDY, PRED):
         raise ValueError(f"strategy must be modes.GREEDY or modes.PRED, got {strategy!r}")
     rf = prepare_run(flow, pos0, v_s, T, dt_ctrl, sampling, baseline_code, baseline_param, t_start)
-    check_time_axes(targets.times, rf.t_start, rf.dt_ctrl, rf.n_ctrl)
+    whole = isinstance(targets, TargetPaths)
+    segments = [TargetSegment(0, rf.n_ctrl, targets)] if whole else list(targets)
+    check_segments(segments, rf.n_ctrl)
     pos, n = rf.pos, rf.pos.shape[1]
     L = float(flow.box_size)
-    gp = params.kernel_params(
-        strategy, rf.v_s, L, rf.dt_ctrl, T_E, rf.t_end, baseline_code, baseline_param
-    )
-    tgt = targets.kernel_arrays(L, gp.alpha)
     K = 1 if strategy == GREEDY else params.n_candidates
+    # per segment: its kernel parameters (T_end at its end), its targets' arrays from its
+    # first control index, their cell list and the swimmers' neighbour lists of them
+    seg_gp, seg_tgt, seg_cells, seg_lists = [], [], [], []
+    for seg in segments:
+        check_time_axes(
+            seg.paths.times[seg.k_start :],
+            rf.t_start + seg.k_start * rf.dt_ctrl,
+            rf.dt_ctrl,
+            seg.k_end - seg.k_start,
+        )
+        t_end = rf.t_end if whole else rf.t_start + seg.k_end * rf.dt_ctrl
+        gp = params.kernel_params(
+            strategy, rf.v_s, L, rf.dt_ctrl, T_E, t_end, baseline_code, baseline_param
+        )
+        seg_gp.append(gp)
+        # (the whole run's paths are passed uncut: a path longer than the run keeps its
+        # later samples, which J of predictive control reads, as it always did)
+        k_last = None if whole else seg.k_end
+        seg_tgt.append(seg.paths.kernel_arrays(L, gp.alpha, seg.k_start, k_last))
+        seg_cells.append(target_cells(seg.paths.n_targets, L))
+        if neighbour_lists_on:
+            # the lists index the drift by the run's control index
+            cut = slice(0, None if whole else seg.k_end + 1)
+            seg_lists.append(neighbour_lists(n, K, target_drift(seg.paths.pos[cut])))
+        else:
+            seg_lists.append(no_neighbour_lists(n))
     hist = np.zeros((2, 3, n))
     n_hist = np.zeros(n, dtype=np.int64)
     ctrl = np.zeros((n, SCRATCH_COLS))
     hd = np.zeros((3, n))
     aim = np.zeros((n, 7))
     ubar = np.zeros((3, n))
-    cells = target_cells(targets.n_targets, L)
-    if neighbour_lists_on:
-        lists = neighbour_lists(n, K, target_drift(targets.pos))
-    else:
-        lists = no_neighbour_lists(n)
     rec = record_arrays(rf.n_ctrl + 1, n)
 
     def step(fb, k, m, move):
-        advance_guided(
-            fb,
-            pos,
-            hist,
-            n_hist,
-            rf.t_start,
-            k,
-            m,
-            rf.dt_ctrl,
-            substeps,
-            rf.sampling_code,
-            ctrl,
-            hd,
-            aim,
-            ubar,
-            tgt,
-            cells,
-            lists,
-            gp,
-            tuple(r[k : k + m] for r in rec),
-            move,
-        )
+        for s, ka, ma in segment_pieces(segments, k, m, rf.n_ctrl):
+            advance_guided(
+                fb,
+                pos,
+                hist,
+                n_hist,
+                rf.t_start,
+                ka,
+                ma,
+                rf.dt_ctrl,
+                substeps,
+                rf.sampling_code,
+                ctrl,
+                hd,
+                aim,
+                ubar,
+                seg_tgt[s],
+                seg_cells[s],
+                seg_lists[s],
+                seg_gp[s],
+                tuple(r[ka : ka + ma] for r in rec),
+                move,
+            )
 
     drive_windows(flow, rf, step, rec, threads=threads, progress=progress)
     out = run_result(rec, rf, substeps, sampling)
     out["search"] = {
-        "list_uses": int(lists.uses.sum()),
-        "list_builds": int(lists.builds.sum()),
-        "nearest_kept": int(lists.near_uses.sum()),
+        "list_uses": sum(int(li.uses.sum()) for li in seg_lists),
+        "list_builds": sum(int(li.builds.sum()) for li in seg_lists),
+        "nearest_kept": sum(int(li.near_uses.sum()) for li in seg_lists),
     }
+    return out
+
+
+def check_segments(segments, n_ctrl: int) -> None:
+    """The segments must cover the control intervals ``0..n_ctrl`` in order, without gaps
+    or overlaps (ValueError naming the first that does not)."""
+    if not segments:
+        raise ValueError("no target segments given")
+    k = 0
+    for j, seg in enumerate(segments):
+        if seg.k_start != k or not seg.k_end > seg.k_start:
+            raise ValueError(
+                f"target segment {j} covers control intervals [{seg.k_start}, {seg.k_end}); "
+                f"the segments must cover [0, {n_ctrl}) in order, and this one must start "
+                f"at {k} and be non-empty"
+            )
+        k = seg.k_end
+    if k != n_ctrl:
+        raise ValueError(f"the target segments end at control index {k}, the run at {n_ctrl}")
+
+
+def segment_pieces(segments, k: int, m: int, n_ctrl: int):
+    """The window of ``m`` control intervals from ``k`` cut at segment boundaries:
+    ``(segment index, first index, count)`` per piece; the final control time ``n_ctrl``
+    (recorded, not stepped) belongs to the last segment."""
+    out = []
+    end = k + m
+    for s, seg in enumerate(segments):
+        hi = seg.k_end + (1 if s == len(segments) - 1 else 0)
+        a, b = max(k, seg.k_start), min(end, hi)
+        if a < b:
+            out.append((s, a, b - a))
     return out
