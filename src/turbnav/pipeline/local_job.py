@@ -20,7 +20,9 @@ __all__ = ["local_job"]
 
 
 def local_job(input, output, params, wildcards, threads, log, in_process=False):
-    """One ensemble with a local strategy (rule ``local_run``)."""
+    """One ensemble with a local strategy (rule ``local_run``); ``params.replicate`` (0 when
+    absent) picks the initial-position seed (the study of denser target pools runs
+    replicates, config ``density_study``)."""
     from turbnav.core.units import Speed
     from turbnav.flows.storeflow import StoreFlow
     from turbnav.swim.runs import RunSpec, run_ensemble
@@ -34,6 +36,7 @@ def local_job(input, output, params, wildcards, threads, log, in_process=False):
             speed=wildcards.vs,
             param=float(wildcards.param),
             n_swimmers=sw["n_swimmers"],
+            replicate=int(getattr(params, "replicate", 0)),
             **swimmer_kwargs(sw),
         )
         # every frame finite and equal to its write-time checksum before any swimmer moves

@@ -24,6 +24,7 @@ from turbnav.swim.chi import chi_z
 from turbnav.swim.registry import STRATEGY_CODES, local_strategy
 from turbnav.swim.runsetup import (
     initial_positions,
+    replicate_key,
     run_seed,
     run_window,
     speed_attrs,
@@ -68,10 +69,20 @@ class RunSpec:
     #: the u_rms value. It names the run (file names, seeds), so "1ueta" and the equal speed
     #: in u_rms are different runs.
     speed: str | None = None
+    #: initial-position replicate (0: the run of old, bit for bit; r >= 1: the seed key
+    #: ``<key>/r<r>``, :func:`turbnav.swim.runsetup.replicate_key`, so independent positions)
+    replicate: int = 0
 
     def key(self) -> str:
         p = fmt_value(self.param) if local_strategy(self.strategy).swept else "0"
-        return f"vs{speed_text(self)}/{self.strategy}-{p}"
+        rep = f"-r{int(self.replicate)}" if self.replicate else ""
+        return f"vs{speed_text(self)}/{self.strategy}-{p}{rep}"
+
+    def seed_key(self) -> str:
+        """The key of the run's seed stream: the run key of replicate 0
+        (``vs<v_s>/<strategy>-<param>``), with ``/r<r>`` for replicate r >= 1."""
+        p = fmt_value(self.param) if local_strategy(self.strategy).swept else "0"
+        return replicate_key(f"vs{speed_text(self)}/{self.strategy}-{p}", self.replicate)
 
     def validate(self) -> None:
         s = local_strategy(self.strategy)
@@ -80,6 +91,7 @@ class RunSpec:
         s.check_param(self.param)
         if int(self.n_swimmers) < 1:
             raise ValueError(f"n_swimmers = {self.n_swimmers}: must be >= 1")
+        replicate_key("", self.replicate)  # an integer >= 0
 
 
 def strategy_arrays(spec: RunSpec, units: Units, n: int):
@@ -99,7 +111,7 @@ def run_ensemble(flow, card: dict, spec: RunSpec, threads=None, progress=True):
 
     spec.validate()
     units = Units.from_card(card)
-    seq = run_seed(spec.seed, spec.key())
+    seq = run_seed(spec.seed, spec.seed_key())
     pos0 = initial_positions(spec.n_swimmers, flow.box_size, seq)
     code, param = strategy_arrays(spec, units, spec.n_swimmers)
     t0, T = run_window(flow, spec, units)
@@ -206,6 +218,8 @@ def trajectory_dataset(res, spec: RunSpec, units: Units, card: dict, seed_entrop
         "n_swimmers": int(n),
         "flow_Re_lambda": float(card.get("Re_lambda", float("nan"))),
     }
+    if spec.replicate:  # replicate 0 keeps the attributes of old (bit-identical outputs)
+        attrs["replicate"] = int(spec.replicate)
     return xr.Dataset(data_vars, coords=coords, attrs=attrs)
 
 
