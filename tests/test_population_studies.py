@@ -99,3 +99,25 @@ def test_flow_spread_against_numpy():
         assert out.loc[vs, "se_flows"] == pytest.approx(v[sl].std(ddof=1) / 2)
         assert out.loc[vs, "mean_se_within"] == pytest.approx(df["se_within"][sl].mean())
         assert out.loc[vs, "n_flows"] == 4
+
+
+def test_pair_summary_means_and_spread():
+    from turbnav.study.population_studies import pair_summary
+
+    rows = pd.DataFrame(
+        {
+            "flow": ["a", "b", "c", "a", "b", "c"],
+            "v_s": [1.0, 1.0, 1.0, 2.0, 2.0, 2.0],
+            "mean_ref": [1.0, 2.0, 3.0, 0.0, 0.0, 0.0],
+            "mean_alt": [1.5, 2.0, 3.5, 0.1, 0.2, 0.3],
+            "se_within": [0.01, 0.02, 0.03, 0.01, 0.01, 0.01],
+            "T_int": [1.0, 2.0, 3.0, 4.0, 5.0, 6.0],
+        }
+    )
+    rows["diff"] = rows["mean_alt"] - rows["mean_ref"]
+    s = pair_summary(rows, "v_s", extra=["T_int"]).set_index("v_s")
+    assert s.loc[1.0, "mean_ref"] == pytest.approx(2.0)
+    assert s.loc[1.0, "diff"] == pytest.approx(1.0 / 3)
+    assert s.loc[1.0, "sd_flows"] == pytest.approx(np.std([0.5, 0.0, 0.5], ddof=1))
+    assert s.loc[2.0, "T_int"] == pytest.approx(5.0)
+    assert s.loc[2.0, "mean_se_within"] == pytest.approx(0.01)

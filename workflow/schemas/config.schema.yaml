@@ -16,7 +16,24 @@ $defs:
     additionalProperties: false
     properties:
       name: {type: string, pattern: "^[A-Za-z0-9_.-]+$", description: "folder name under results/flow"}
-      source: {enum: [dns, store, jhtdb], description: "where the flow comes from"}
+      source: {enum: [dns, store, jhtdb, single_scale], description: "where the flow comes from (single_scale: the synthetic one-shell flow of turbnav.flows.single_scale)"}
+      single_scale:
+        type: object
+        required: [n, k0, u_rms, tau_c, nu, seed, dt_store, duration]
+        additionalProperties: false
+        description: "synthetic single-scale flow (source single_scale): solenoidal Fourier modes on one shell with Ornstein-Uhlenbeck amplitudes (turbnav.flows.single_scale); simulation units of the 2 pi box"
+        properties:
+          n: {type: integer, minimum: 8, maximum: 1024, multipleOf: 2, description: "grid points per side (even)"}
+          k0: {type: number, exclusiveMinimum: 0, description: "shell centre |m| (integer wavevectors of the 2 pi box)"}
+          shell_half_width: {type: number, exclusiveMinimum: 0, description: "the shell k0 - w <= |m| < k0 + w (default 0.5: |m| rounded to k0)"}
+          u_rms: {type: number, exclusiveMinimum: 0, description: "target <|u|^2>^(1/2), 3-D norm, simulation units"}
+          tau_c: {type: number, exclusiveMinimum: 0, description: "OU correlation time of the amplitudes, simulation time units (with T_E_target: the start of the calibration)"}
+          T_E_target: {type: ["number", "null"], exclusiveMinimum: 0, description: "if set, tau_c is solved per realisation so that the card's T_E equals this (simulation time units; default null: tau_c as given)"}
+          nu: {type: number, exclusiveMinimum: 0, description: "nominal viscosity: only the card's Kolmogorov scales (eta, epsilon, u_eta, Re_lambda) use it"}
+          seed: {type: integer, minimum: 0}
+          dt_store: {type: number, exclusiveMinimum: 0, description: "frame interval, simulation time units"}
+          duration: {type: number, exclusiveMinimum: 0, description: "recorded duration, simulation time units (round(duration/dt_store) + 1 frames)"}
+          normalise: {type: boolean, description: "rescale the record so its time-mean <|u|^2> is u_rms^2 exactly (default true)"}
       dns:
         type: object
         required: [n, nu, power, k_force, cfl, seed, dt_store_tau_eta, duration_T_L]
@@ -128,8 +145,9 @@ properties:
       properties:
         name: {type: string, pattern: "^[A-Za-z0-9_.-]+$", description: "folder name under results/flow"}
         group: {type: string, pattern: "^[A-Za-z0-9_.-]+$", description: "ensemble group whose statistics are pooled (default: ensemble)"}
-        source: {enum: [dns, store], description: "where the flow comes from"}
+        source: {enum: [dns, store, single_scale], description: "where the flow comes from"}
         dns: {type: object}
+        single_scale: {type: object}
         store: {type: object}
         checks: {type: object}
   swimmers:
@@ -322,3 +340,81 @@ properties:
       T_p_T_E: {type: number, exclusiveMinimum: 0, default: 1.0, description: "horizon in T_E"}
       n_swimmers: {type: array, minItems: 1, uniqueItems: true, items: {type: integer, minimum: 2}, description: "swarm sizes"}
       replicates: {type: integer, minimum: 1, default: 3, description: "initial-position replicates per configuration"}
+  tint_selection_study:
+    type: ["object", "null"]
+    default: null
+    description: "targets ranked by chi_z over [T_int, T], T_int the median time to first tracking of the ordinary guided run (issue 25 item 1; config/studies/tint_selection.yaml; table results/studies/tint_selection/table.csv, figure results/figures/studies/tint_selection.*)"
+    additionalProperties: false
+    properties:
+      v_s: {oneOf: [{type: "null"}, {$ref: "#/$defs/speeds"}], default: null, description: "speeds (each in guided.v_s); null: every guided speed"}
+      variant: {type: string, default: paper, description: "guided variant (a key of guided.variants)"}
+      strategies: {type: array, minItems: 1, uniqueItems: true, items: {enum: [greedy, pred]}, default: [greedy, pred], description: "guided strategies, each with its own T_int"}
+      statistic: {enum: [median, mean], default: median, description: "T_int: this statistic of the time to first tracking over the swimmers that track"}
+  segments_study:
+    type: ["object", "null"]
+    default: null
+    description: "target populations of trajectory segments ranked over windows of T/n_segments, switched at the boundaries (issue 25 item 2; config/studies/segments.yaml; table results/studies/segments/table.csv, figure results/figures/studies/segments.*)"
+    additionalProperties: false
+    properties:
+      n_segments: {type: array, minItems: 1, uniqueItems: true, items: {type: integer, minimum: 2}, default: [8, 4, 2], description: "segments per run (T_seg = T/n); n = 1 is the ordinary guided run, always the reference"}
+      v_s: {oneOf: [{type: "null"}, {$ref: "#/$defs/speeds"}], default: null, description: "speeds (each in guided.v_s); null: every guided speed"}
+      variant: {type: string, default: paper, description: "guided variant (a key of guided.variants)"}
+      strategies: {type: array, minItems: 1, uniqueItems: true, items: {enum: [greedy, pred]}, default: [greedy, pred], description: "guided strategies"}
+  random_pool_study:
+    type: ["object", "null"]
+    default: null
+    description: "random-direction runs join the target pool of each speed (issue 25 item 3; config/studies/random_pool.yaml; tables results/studies/random_pool/*.csv, figure results/figures/studies/random_pool.*)"
+    additionalProperties: false
+    properties:
+      v_s: {oneOf: [{type: "null"}, {$ref: "#/$defs/speeds"}], default: null, description: "speeds (each in local.v_s); null: every local speed"}
+      n_random_runs: {type: integer, minimum: 1, default: 1, description: "random-direction runs per speed (swimmers.n_swimmers each; run r >= 1 from the seed key of replicate r)"}
+      variant: {type: string, default: paper, description: "guided variant (a key of guided.variants) of the paired guided runs"}
+      strategies: {type: array, minItems: 1, uniqueItems: true, items: {enum: [greedy, pred]}, default: [greedy, pred], description: "guided strategies run against both populations"}
+  single_scale_study:
+    type: ["object", "null"]
+    default: null
+    description: "the single-scale flow against the DNS (issue 25 item 5; config/studies/single_scale.yaml; table results/studies/single_scale/table.csv, figure results/figures/studies/single_scale.*)"
+    required: [reference_flows]
+    additionalProperties: false
+    properties:
+      reference_flows: {type: array, minItems: 1, uniqueItems: true, items: {type: string, pattern: "^[A-Za-z0-9_.-]+$"}, description: "DNS flows (not in flows:) whose existing results under results/ are compared: card, local summary and optimum, guided summary"}
+      reference_swarm_flows: {type: array, uniqueItems: true, items: {type: string}, default: [], description: "those of reference_flows with a swarm summary of swarm.variant"}
+      reference_kind: {type: string, default: dns, description: "label of the reference flows in the table"}
+      kind: {type: string, default: single_scale, description: "label of the flows of flows: in the table"}
+      swarm_p_target: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.5, description: "the swarm at this p_target (and swarm_T_p_T_E) over predictive guidance, beside the best swarm with p_target < 1"}
+      swarm_T_p_T_E: {type: number, exclusiveMinimum: 0, default: 1.0}
+      ladder:
+        type: object
+        additionalProperties: false
+        description: "the Reynolds ladder's fit of pred / best local = A (u_eta/u_rms)^beta (column strength)^gamma (docs/results.md), as its value at a reference flow: ratio(x, c) = ratio_ref (x_ref/x)^beta (c/c_ref)^gamma with x = u_rms/u_eta"
+        properties:
+          source: {type: string}
+          variant: {type: string, default: paper}
+          u_rms_over_u_eta_ref: {type: number, exclusiveMinimum: 0}
+          column_strength_ref: {type: number, exclusiveMinimum: 0}
+          fits:
+            type: array
+            items:
+              type: object
+              required: [v_s, ratio_ref, beta, gamma]
+              additionalProperties: false
+              properties:
+                v_s: {$ref: "#/$defs/speed"}
+                ratio_ref: {type: number, exclusiveMinimum: 0}
+                ratio_ref_lo95: {type: number}
+                ratio_ref_hi95: {type: number}
+                beta: {type: number}
+                gamma: {type: number}
+  density_study:
+    type: ["object", "null"]
+    default: null
+    description: "denser target populations: N_target from the ordinary pool (design top) and from a pool grown by local-run replicates at the paper's selected fraction (design frac) (issue 25 item 4; config/studies/density.yaml; tables results/studies/density/{table,spread}.csv, figure results/figures/studies/density.*)"
+    required: [v_s, n_target]
+    additionalProperties: false
+    properties:
+      v_s: {$ref: "#/$defs/speeds", description: "speeds (each in local.v_s)"}
+      frac_v_s: {oneOf: [{type: "null"}, {$ref: "#/$defs/speeds"}], default: null, description: "speeds of design frac (each in v_s; its pool needs N_target/targets.n_target replicates of every pool run); null: v_s"}
+      n_target: {type: array, minItems: 1, uniqueItems: true, items: {type: integer, minimum: 1}, description: "population sizes; targets.n_target (the ordinary population, the paired reference) is always in the table"}
+      designs: {type: array, minItems: 1, uniqueItems: true, items: {enum: [top, frac]}, default: [top, frac], description: "top: the N best of the ordinary pool; frac: the N best of a pool of N x (pool / targets.n_target) trajectories"}
+      variant: {type: string, default: paper, description: "guided variant (a key of guided.variants)"}
+      strategies: {type: array, minItems: 1, uniqueItems: true, items: {enum: [greedy, pred]}, default: [greedy, pred], description: "guided strategies run against every population"}

@@ -21,7 +21,12 @@ __all__ = ["guided_job"]
 
 def guided_job(input, output, params, wildcards, threads, log, in_process=False):
     """One guided ensemble, greedy or predictive, at one speed (rule ``guided_run``);
-    ``params.replicate`` (0 when absent) picks the initial-position seed."""
+    ``params.replicate`` (0 when absent) picks the initial-position seed.
+
+    The targets are ``input.targets`` (a targets dataset), or, with ``params.n_segments``
+    (rule ``segments_guided_run``, config/studies/segments.yaml), populations of
+    ``params.n_target`` trajectory segments ranked over each of ``n_segments`` windows from
+    the baseline runs ``input.runs`` (:func:`turbnav.study.targets.segment_populations`)."""
     from turbnav.core.units import Speed
     from turbnav.flows.storeflow import StoreFlow
     from turbnav.io.results import open_dataset
@@ -43,15 +48,27 @@ def guided_job(input, output, params, wildcards, threads, log, in_process=False)
         )
         check = verified_store(input.store)
         jl(verified_text("guided", check))
+        n_segments = getattr(params, "n_segments", None)
+        if n_segments:
+            from turbnav.study.targets import segment_populations
+
+            pool = [open_dataset(p) for p in input.runs]
+            targets = segment_populations(pool, int(params.n_target), int(n_segments))
+        else:
+            targets = open_dataset(input.targets)
         ds = run_guided(
             StoreFlow(input.store, share_frames=in_process),
             card,
             spec,
-            open_dataset(input.targets),
+            targets,
             read_table(input.optimum),
             threads=n_threads,
             progress=job_progress(jl),
         )
+        if n_segments:
+            ds.attrs["segment_thresholds_chi_z"] = [
+                float(d.attrs["threshold_chi_z"]) for _, _, d in targets
+            ]
         return ds, (
             f"{spec.key()}: <chi_z> = {float(ds.chi_z.mean()):.4f} "
             f"(baseline {ds.attrs['baseline_strategy']})"

@@ -133,3 +133,40 @@ def flow_spread(df, by, value: str, se: str | None = "se_within"):
             }
         )
     return pd.DataFrame(rows)
+
+
+def paired_rows(pairs, integral_length=None):
+    """One row per pair of guided runs: ``pairs`` is an iterable of dicts with the keys
+    ``alt`` and ``ref`` (the two datasets, or paths to them) and any labels (flow, v_s,
+    strategy, ...), which are copied into the row. A row holds the labels,
+    :func:`paired_guided_row` and :func:`interception_stats` of both runs (the latter's
+    columns suffixed ``_alt`` and ``_ref``). ``integral_length``: a mapping flow name ->
+    the card's integral length (simulation units), for ``R_first_L``."""
+    import pandas as pd
+
+    from turbnav.io.results import open_dataset
+
+    rows = []
+    for p in pairs:
+        labels = {k: v for k, v in p.items() if k not in ("alt", "ref")}
+        alt, ref = (open_dataset(p[k]) if isinstance(p[k], str) else p[k] for k in ("alt", "ref"))
+        L = (integral_length or {}).get(labels.get("flow"))
+        row = labels | paired_guided_row(alt, ref)
+        for name, ds in (("alt", alt), ("ref", ref)):
+            row |= {f"{k}_{name}": v for k, v in interception_stats(ds, L).items()}
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def pair_summary(rows, by, extra=()):
+    """The ensemble table of :func:`paired_rows` (one row per flow and group of ``by``):
+    per group the means over flows of ``mean_ref`` and ``mean_alt``, the paired difference
+    ``diff`` with its flow-to-flow SD ``sd_flows``, the SE of its ensemble mean
+    ``se_flows``, the mean within-flow SE ``mean_se_within`` and ``n_flows``
+    (:func:`flow_spread`), and the mean over flows of each column in ``extra``."""
+    by = [by] if isinstance(by, str) else list(by)
+    out = flow_spread(rows, by, "diff").rename(columns={"mean": "diff"})
+    means = rows.groupby(by, sort=True)[["mean_ref", "mean_alt", *extra]].mean().reset_index()
+    cols = ["mean_ref", "mean_alt", "diff", "sd_flows", "se_flows", "mean_se_within", "n_flows"]
+    merged = means.merge(out, on=by)
+    return merged[by + cols + list(extra)]

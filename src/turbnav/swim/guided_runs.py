@@ -53,15 +53,28 @@ class GuidedRunSpec:
 def run_guided(
     flow, card: dict, spec: GuidedRunSpec, targets_ds, optimum, threads=None, progress=True
 ):
-    """Integrate one guided ensemble and return its trajectory ``xarray.Dataset``."""
-    from turbnav.swim.guidance import TargetPaths, simulate_guided
+    """Integrate one guided ensemble and return its trajectory ``xarray.Dataset``.
+
+    ``targets_ds``: the targets dataset of the speed (``turbnav.study.targets``), or
+    ``[(k_a, k_b, dataset)]``, populations that change at the control indices ``k_a``
+    (:class:`turbnav.swim.guidance.TargetSegment`; the attribute ``target_segments`` of the
+    result then lists the windows)."""
+    from turbnav.swim.guidance import TargetPaths, TargetSegment, simulate_guided
     from turbnav.swim.modes import GUIDED_NAMES
 
     if spec.strategy not in GUIDED_NAMES:
         raise ValueError(
             f"guided strategy {spec.strategy!r} unknown (allowed: {', '.join(GUIDED_NAMES)})"
         )
-    targets = TargetPaths.from_dataset(targets_ds)
+    segmented = isinstance(targets_ds, (list, tuple))
+    if segmented:
+        windows = [(int(a), int(b)) for a, b, _ in targets_ds]
+        targets = [TargetSegment(a, b, TargetPaths.from_dataset(d)) for a, b, d in targets_ds]
+        n_targets = targets[0].paths.n_targets
+        targets_ds = targets_ds[0][2]
+    else:
+        targets = TargetPaths.from_dataset(targets_ds)
+        n_targets = targets.n_targets
     tv = float(targets_ds.attrs["v_s_u_rms"])
     if not np.isclose(tv, spec.v_s, rtol=1e-9):
         raise ValueError(f"targets are for v_s = {tv} u_rms, the guided run for {spec.v_s}")
@@ -95,7 +108,7 @@ def run_guided(
             **speed_attrs(spec, units),
             "baseline_strategy": base_name,
             "baseline_param": base_param,
-            "n_targets": int(targets.n_targets),
+            "n_targets": int(n_targets),
             "targets_threshold_chi_z": float(targets_ds.attrs.get("threshold_chi_z", np.nan)),
             "run_key": spec.key(),
             "seed": int(spec.seed),
@@ -110,4 +123,6 @@ def run_guided(
             "heading": "reaim" if params.reaim else "held",
         }
     )
+    if segmented:
+        ds.attrs["target_segments"] = [list(w) for w in windows]
     return ds

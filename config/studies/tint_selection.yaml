@@ -1,0 +1,31 @@
+# Study: targets chosen by their exploitable performance (issue 25, item 1; the paper's
+# Discussion: "target selection could instead be based on the typical interception time
+# T_int, favoring trajectories that remain high-performing when they are likely to be
+# closely tracked"). Per flow, speed and guided strategy, T_int is the median time to first
+# tracking of the ordinary guided run; the population is ranked by chi_z over [T_int, T]
+# instead of [0, T], and the guided run against it starts from the same positions as the
+# ordinary one (paired). Four flows of config/ensemble.yaml give the flow-to-flow spread.
+# Merged over config/config.yaml:
+#   snakemake --cores 2 --configfile config/studies/tint_selection.yaml
+# Table results/studies/tint_selection/table.csv (per flow: runs.csv), figure
+# results/figures/studies/tint_selection.*; results in docs/results.md, "Targets chosen by
+# their exploitable performance".
+
+flows:
+  - {name: dns64, group: n64, dns: {seed: 1}}
+  - {name: dns64-s2, group: n64, dns: {seed: 2}}
+  - {name: dns64-s3, group: n64, dns: {seed: 3}}
+  - {name: dns64-s4, group: n64, dns: {seed: 4}}
+
+local:
+  half_split: true
+
+# the swarm stage is not part of this study: it runs on the default flow only
+swarm:
+  flows: [dns64]
+
+tint_selection_study:
+  v_s: null               # every guided speed
+  variant: paper
+  strategies: [greedy, pred]
+  statistic: median

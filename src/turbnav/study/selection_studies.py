@@ -1,0 +1,100 @@
+"""Two target-selection studies of the paper's Discussion (issue 25):
+
+- targets chosen by their exploitable performance: rank the baseline trajectories by chi_z
+  over ``[T_int, T]`` instead of ``[0, T]``, where ``T_int`` is the typical time a guided
+  swimmer needs to reach tracking (measured from the ordinary guided run of the same speed
+  and strategy), config/studies/tint_selection.yaml;
+- segments and switching: populations of trajectory segments ranked over windows of
+  ``T_seg`` (:func:`turbnav.study.targets.segment_populations`; the runs switch population
+  at the boundaries), config/studies/segments.yaml.
+
+Tables only (the runs are the ordinary guided job); no kernel.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from turbnav.study.population_studies import first_tracking_times
+from turbnav.study.targets import build_target_population
+
+__all__ = ["interception_window", "tint_population", "target_overlap", "with_whole_run_rows"]
+
+
+def interception_window(guided_ds, statistic: str = "median"):
+    """``(k_int, T_int)``: the typical time to first tracking of a guided run (the
+    ``statistic``, ``median`` or ``mean``, over the swimmers that ever track; simulation
+    units) and the control index nearest to it, at most two before the run's end so that
+    a window of selection is left."""
+    t = first_tracking_times(guided_ds)
+    t = t[np.isfinite(t)]
+    times = np.asarray(guided_ds["time"].values, dtype=np.float64)
+    if statistic not in ("median", "mean"):
+        raise ValueError(f"statistic = {statistic!r} (allowed: median, mean)")
+    if not t.size:
+        return 0, math.nan
+    T_int = float(np.median(t) if statistic == "median" else t.mean())
+    dt = float(times[1] - times[0])
+    return int(min(round(T_int / dt), times.size - 3)), T_int
+
+
+def tint_population(pool, guided_ds, n_target: int, statistic: str = "median"):
+    """The ``n_target`` baseline trajectories of ``pool`` with the largest chi_z over
+    ``[T_int, T]`` (:func:`interception_window` of ``guided_ds``); the dataset of
+    :func:`turbnav.study.targets.build_target_population` with the window, plus the
+    attributes ``T_int`` (simulation units), ``T_int_tau_eta``, ``T_int_T_E`` and
+    ``T_int_statistic``."""
+    k_int, T_int = interception_window(guided_ds, statistic)
+    n_t = pool[0].sizes["time"]
+    ds = build_target_population(pool, n_target, window=(k_int, n_t - 1))
+    ds.attrs |= {
+        "T_int": T_int,
+        "T_int_tau_eta": T_int / float(guided_ds.attrs["tau_eta"]),
+        "T_int_T_E": T_int / float(guided_ds.attrs["T_E"]),
+        "T_int_statistic": statistic,
+        "T_int_from": str(guided_ds.attrs.get("run_key", "")),
+    }
+    return ds
+
+
+def target_overlap(a, b) -> float:
+    """The fraction of the targets of population ``a`` that are also in ``b`` (the same
+    trajectory of the same source run; both drawn from one pool)."""
+
+    def keys(ds):
+        runs = list(ds.attrs["source_runs"])
+        return {
+            (runs[int(r)], int(t))
+            for r, t in zip(ds["source_run"].values, ds["source_trajectory"].values)
+        }
+
+    ka = keys(a)
+    return len(ka & keys(b)) / len(ka)
+
+
+def with_whole_run_rows(rows, T_E, cards):
+    """The rows of :func:`turbnav.study.population_studies.paired_rows` of the segments
+    study with the segment length ``T_seg_T_E`` and ``T_seg_tau_eta`` (the run's duration T
+    over ``n_segments``, from the cards: ``duration`` in simulation units, ``tau_eta``),
+    plus one row per flow, speed and strategy for the ordinary population (``n_segments``
+    1, T_seg = T): the reference itself, difference 0, its own interception statistics.
+    ``T_E``: flow name -> T_E (simulation units)."""
+    import pandas as pd
+
+    rows = rows.copy()
+    T = {f: float(c["duration"]) for f, c in cards.items()}
+    tau = {f: float(c["tau_eta"]) for f, c in cards.items()}
+    keys = ["flow", "v_s", "strategy"]
+    whole = rows.drop_duplicates(keys).copy()
+    whole["n_segments"] = 1
+    whole["mean_alt"] = whole["mean_ref"]
+    whole["diff"] = 0.0
+    whole["se_within"] = 0.0
+    for c in [c for c in rows.columns if c.endswith("_ref") and c != "mean_ref"]:
+        whole[c[: -len("_ref")] + "_alt"] = whole[c]
+    out = pd.concat([rows, whole], ignore_index=True)
+    out["T_seg_T_E"] = [T[f] / n / T_E[f] for f, n in zip(out["flow"], out["n_segments"])]
+    out["T_seg_tau_eta"] = [T[f] / n / tau[f] for f, n in zip(out["flow"], out["n_segments"])]
+    return out.sort_values(keys + ["n_segments"]).reset_index(drop=True)
