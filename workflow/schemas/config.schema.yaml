@@ -378,6 +378,7 @@ properties:
     additionalProperties: false
     properties:
       reference_flows: {type: array, minItems: 1, uniqueItems: true, items: {type: string, pattern: "^[A-Za-z0-9_.-]+$"}, description: "DNS flows (not in flows:) whose existing results under results/ are compared: card, local summary and optimum, guided summary"}
+      reference_guided: {type: object, default: {}, additionalProperties: {type: array, uniqueItems: true, items: {type: string}}, description: "guided variant -> those of reference_flows whose guided runs of it exist (results/guided/<flow>/<variant>/...)"}
       reference_swarm_flows: {type: array, uniqueItems: true, items: {type: string}, default: [], description: "those of reference_flows with a swarm summary of swarm.variant"}
       reference_kind: {type: string, default: dns, description: "label of the reference flows in the table"}
       kind: {type: string, default: single_scale, description: "label of the flows of flows: in the table"}

@@ -460,7 +460,8 @@ def _ensemble_checks(cfg: dict, schema: dict | None) -> list[str]:
             if flow["source"] == "jhtdb":
                 out.append(
                     f"config key flows[{i}].source: 'jhtdb' serves a single flow (allowed in "
-                    "flows: dns, store; put a JHTDB flow in flow: with no flows list)"
+                    "flows: dns, store, single_scale; put a JHTDB flow in flow: with no flows "
+                    "list)"
                 )
     for stage in ("guided", "swarm"):
         sel = (cfg.get(stage) or {}).get("flows")
@@ -489,6 +490,8 @@ def _flow_checks(flow: dict, key: str) -> list[str]:
     out = []
     if flow["source"] == "dns" and "dns" not in flow:
         out.append(f"config key {key}.dns: required when {key}.source is 'dns'")
+    if flow["source"] == "single_scale" and "single_scale" not in flow:
+        out.append(f"config key {key}.single_scale: required when {key}.source is 'single_scale'")
     if flow["source"] == "store" and not (flow.get("store") or {}).get("path"):
         out.append(
             f"config key {key}.store.path: required when {key}.source is 'store' "
