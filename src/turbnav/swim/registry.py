@@ -27,6 +27,14 @@ not allocate or keep state; the heading is held over the control interval. Plug-
 ``>= FIRST_PLUGIN_CODE`` (codes below are the built-in and guided ones). A plug-in cannot be
 the baseline of the guided and swarm stages (their kernels run the built-in headings only).
 
+Unlisted strategies (``listed=False``): a study's own local strategy, run by
+:func:`turbnav.swim.runs.run_ensemble` and the plug-in kernels like any plug-in, but kept
+out of :data:`LOCAL_STRATEGIES` and so out of every rule, sweep, figure and table that lists
+the local strategies (:func:`local_strategy` and :func:`by_code` still find it). A strategy
+whose parameter differs per swimmer (a heading that must not keep state can only read its
+swimmer's parameter) gives ``draw_param``: ``run_ensemble`` draws the parameters from the
+run's own seed stream.
+
 This module holds data only (no numba): reading it does not pull any kernel into a stage's
 code digest.
 """
@@ -88,6 +96,10 @@ class LocalStrategy:
     ``heading``: a plug-in's numba heading function ``heading(param, u, A, out)`` (module
     docstring); None for the built-in strategies, which ``turbnav.swim.headings.heading``
     dispatches by code.
+    ``listed``: False keeps the strategy out of :data:`LOCAL_STRATEGIES` (module docstring).
+    ``draw_param``: None (every swimmer runs ``RunSpec.param``), or a function
+    ``draw_param(rng, n) -> float64[n]``, the per-swimmer parameters in simulation units
+    from ``rng`` (a ``numpy.random.Generator`` of the run's seed stream).
     """
 
     name: str
@@ -101,6 +113,8 @@ class LocalStrategy:
     needs_gradient: bool = False
     baseline: bool = False
     heading: object = None
+    listed: bool = True
+    draw_param: object = None
 
     @property
     def swept(self) -> bool:
@@ -144,6 +158,8 @@ class LocalStrategy:
 
 
 LOCAL_STRATEGIES: dict[str, LocalStrategy] = {}
+#: the registered strategies with ``listed=False`` (module docstring), by name
+_UNLISTED: dict[str, LocalStrategy] = {}
 
 
 class _StrategyCodes(Mapping):
@@ -200,20 +216,28 @@ def register(strategy: LocalStrategy) -> LocalStrategy:
             )
     elif strategy.code >= FIRST_PLUGIN_CODE:
         raise ValueError(f"{where}: code {strategy.code} is a plug-in code but heading is None")
-    if LOCAL_STRATEGIES.get(strategy.name) == strategy:
-        return LOCAL_STRATEGIES[strategy.name]
-    if strategy.name in LOCAL_STRATEGIES:
+    if not strategy.listed and (strategy.swept or strategy.baseline):
+        raise ValueError(f"{where}: an unlisted strategy has no sweep and is no baseline")
+    home = LOCAL_STRATEGIES if strategy.listed else _UNLISTED
+    if home.get(strategy.name) == strategy:
+        return home[strategy.name]
+    if strategy.name in LOCAL_STRATEGIES or strategy.name in _UNLISTED:
         raise ValueError(f"a local strategy named {strategy.name!r} is already registered")
-    if any(s.code == strategy.code for s in LOCAL_STRATEGIES.values()):
+    if any(s.code == strategy.code for s in _all_strategies()):
         raise ValueError(f"strategy {strategy.name!r}: code {strategy.code} is taken")
-    LOCAL_STRATEGIES[strategy.name] = strategy
+    home[strategy.name] = strategy
     return strategy
 
 
+def _all_strategies() -> list[LocalStrategy]:
+    """Every registered strategy, listed ones first."""
+    return [*LOCAL_STRATEGIES.values(), *_UNLISTED.values()]
+
+
 def local_strategy(name: str) -> LocalStrategy:
-    """The registered strategy ``name`` (ValueError naming the allowed names)."""
+    """The registered strategy ``name``, listed or not (ValueError naming the allowed names)."""
     try:
-        return LOCAL_STRATEGIES[name]
+        return LOCAL_STRATEGIES[name] if name in LOCAL_STRATEGIES else _UNLISTED[name]
     except KeyError:
         raise ValueError(
             f"local strategy {name!r} unknown (allowed: {', '.join(LOCAL_STRATEGIES)})"
@@ -236,16 +260,17 @@ def baseline_names() -> list[str]:
 
 
 def by_code(code: int) -> LocalStrategy:
-    """The registered strategy with kernel code ``code`` (ValueError if none)."""
-    for s in LOCAL_STRATEGIES.values():
+    """The registered strategy with kernel code ``code``, listed or not (ValueError if none)."""
+    for s in _all_strategies():
         if s.code == code:
             return s
     raise ValueError(f"no local strategy has code {code}")
 
 
 def plugin_strategies() -> list[LocalStrategy]:
-    """Registered plug-in strategies (``heading`` set), in registration order."""
-    return [s for s in LOCAL_STRATEGIES.values() if s.plugin]
+    """Registered plug-in strategies (``heading`` set), listed ones first, in registration
+    order (the kernels of :mod:`turbnav.swim.plugin_kernels` run all of them)."""
+    return [s for s in _all_strategies() if s.plugin]
 
 
 def _module_files(module) -> list[Path]:

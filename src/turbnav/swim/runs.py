@@ -105,7 +105,9 @@ def run_ensemble(flow, card: dict, spec: RunSpec, threads=None, progress=True):
     """Integrate one ensemble on ``flow`` and return its trajectory ``xarray.Dataset``.
 
     ``flow`` implements the :mod:`turbnav.flows.fields` interface (a stored flow or an analytic
-    one); ``card`` is its flow card (for unit conversion and chi_z).
+    one); ``card`` is its flow card (for unit conversion and chi_z). A strategy with
+    ``draw_param`` (:class:`turbnav.swim.registry.LocalStrategy`) runs per-swimmer
+    parameters drawn from the run's seed stream, kept in the variable ``strategy_param``.
     """
     from turbnav.swim.integrate import simulate
 
@@ -114,6 +116,9 @@ def run_ensemble(flow, card: dict, spec: RunSpec, threads=None, progress=True):
     seq = run_seed(spec.seed, spec.seed_key())
     pos0 = initial_positions(spec.n_swimmers, flow.box_size, seq)
     code, param = strategy_arrays(spec, units, spec.n_swimmers)
+    draw = local_strategy(spec.strategy).draw_param
+    if draw is not None:  # per-swimmer parameters, from a child of the run's seed stream
+        param = _drawn_params(draw, seq, spec.n_swimmers)
     t0, T = run_window(flow, spec, units)
     res = simulate(
         flow,
@@ -129,7 +134,23 @@ def run_ensemble(flow, card: dict, spec: RunSpec, threads=None, progress=True):
         threads=threads,
         progress=progress,
     )
-    return trajectory_dataset(res, spec, units, card, seed_entropy=seq.entropy)
+    ds = trajectory_dataset(res, spec, units, card, seed_entropy=seq.entropy)
+    if draw is not None:
+        ds["strategy_param"] = (
+            ("trajectory",),
+            param,
+            {"units": "simulation units", "long_name": "per-swimmer strategy parameter"},
+        )
+    return ds
+
+
+def _drawn_params(draw, seq, n: int) -> np.ndarray:
+    """``draw(rng, n)`` with ``rng`` on the first child of the run's seed stream ``seq``
+    (independent of the initial positions, which use ``seq`` itself)."""
+    param = np.asarray(draw(np.random.default_rng(seq.spawn(1)[0]), n), dtype=np.float64)
+    if param.shape != (n,):
+        raise ValueError(f"draw_param returned shape {param.shape} for {n} swimmers")
+    return param
 
 
 def trajectory_dataset(res, spec: RunSpec, units: Units, card: dict, seed_entropy=None):
