@@ -26,6 +26,7 @@ from turbnav.study.density import (
     population_name,
     replicates_needed,
     same_selection,
+    selection_matches,
 )
 from turbnav.study.targets import build_target_population
 from turbnav.swim.modes import MODE_BASELINE, MODE_INTERCEPT, MODE_TRACK
@@ -191,6 +192,8 @@ def test_fraction_pool_takes_the_first_trajectories_of_each_replicate():
     assert same_selection(density_population("top", n_ref, reps, n_ref), ordinary)
     assert same_selection(density_population("frac", n_ref, reps, n_ref), ordinary)
     assert not same_selection(density_population("top", n_ref, reps[1:], n_ref), ordinary)
+    assert selection_matches(reps[0], ordinary)
+    assert not selection_matches(reps[1], ordinary)
     # top: always from the ordinary pool (replicate 0)
     t = density_population("top", 100, reps, n_ref)
     chi = np.concatenate([d.chi_z.values for d in reps[0]])
@@ -359,3 +362,55 @@ def test_density_spread_by_hand():
     assert d["n_flows"] == 3
     m = s[s["quantity"] == "mean_alt"].iloc[0]
     assert m["mean"] == pytest.approx(0.7) and m["mean_se_within"] == pytest.approx(0.05)
+
+
+# ---- workflow and figure ---------------------------------------------------------------------
+
+
+def test_the_study_plans_its_jobs_and_only_with_its_key(tmp_path, snakemake_runner):
+    import re
+
+    import yaml
+    from conftest import job_counts
+
+    from test_config import ROOT
+
+    extra = tmp_path / "density.yaml"
+    extra.write_text(
+        yaml.safe_dump({"density_study": {"v_s": ["2.0 u_rms"], "n_target": [10, 20, 40]}})
+    )
+    r = snakemake_runner(
+        tmp_path / "work", "-n", "results/studies/density/table.csv",
+        configs=[ROOT / "config/smoke.yaml", extra],
+    )  # fmt: skip
+    out = r.stdout + r.stderr
+    counts = job_counts(out)
+    # smoke: 5 pool runs of 64 swimmers per speed, 20 targets (fraction 1/16): frac40 takes
+    # 128 trajectories per run, so replicate 1 of every pool run; frac10 the first 32
+    assert counts["density_local_run"] == 5, counts
+    assert counts["density_targets"] == 4  # top10, top40, frac10, frac40 (20: the ordinary)
+    assert counts["study_guided_run"] == 4 * 2  # populations x strategies
+    assert counts["density_table"] == 1
+    planned = set(re.findall(r"results/studies/density/\S+?\.zarr", out))
+    assert "results/studies/density/smoke24/pool/vs2/surf-0.5-r1.zarr" in planned
+    assert "results/studies/density/smoke24/frac40/guided/paper/vs2/pred.zarr" in planned
+    assert not any("top20" in p or "frac20" in p or "-r2" in p for p in planned)
+    # without its key the study's rules are not read
+    r = snakemake_runner(tmp_path / "plain", "-n", configs=[ROOT / "config/smoke.yaml"])
+    assert "density" not in r.stdout + r.stderr
+
+
+def test_density_figure_is_written(tmp_path):
+    from turbnav.study.figures.density import figure_density
+
+    rows = []
+    for design in ("top", "frac"):
+        for n in (250, 1000, 4000):
+            for q in ("diff", "R_first_L", "T_int_median_T_E", "d_near_L", "d_near_uniform_L"):
+                rows.append(
+                    dict(v_s=2.0, design=design, n_target=n, strategy="greedy", quantity=q,
+                         mean=1.0 / n, sd_flows=0.1 / n, se_flows=0.05 / n, n_flows=4)
+                )  # fmt: skip
+    out = figure_density(pd.DataFrame(rows), tmp_path / "density")
+    assert [p[-3:] for p in out] == ["pdf", "png"]
+    assert all((tmp_path / f"density.{e}").stat().st_size > 1000 for e in ("pdf", "png"))

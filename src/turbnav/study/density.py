@@ -34,7 +34,7 @@ import re
 import numpy as np
 
 from turbnav.study.population_studies import flow_spread, interception_stats, paired_guided_row
-from turbnav.study.targets import build_target_population
+from turbnav.study.targets import build_target_population, select_targets
 
 __all__ = [
     "DESIGNS",
@@ -46,6 +46,7 @@ __all__ = [
     "fraction_pool",
     "density_population",
     "same_selection",
+    "selection_matches",
     "nearest_distance_uniform",
     "wrapped",
     "nearest_distances",
@@ -154,6 +155,27 @@ def same_selection(a, b) -> bool:
     )
 
 
+def selection_matches(pool_runs, targets_ds) -> bool:
+    """Whether ``targets_ds`` holds the ``n_target`` best of ``pool_runs`` (the selection of
+    :func:`turbnav.study.targets.build_target_population`, from the runs' chi_z alone):
+    equal source run keys, trajectories and chi_z, in rank order. Checks that the ordinary
+    population is the ``N_target = n_reference`` point of both designs without building
+    it again."""
+    chi = np.concatenate([np.asarray(d["chi_z"].values, dtype=np.float64) for d in pool_runs])
+    keys = np.concatenate([[d.attrs["run_key"]] * d.sizes["trajectory"] for d in pool_runs])
+    traj = np.concatenate([np.arange(d.sizes["trajectory"]) for d in pool_runs])
+    m = int(targets_ds.sizes["target"])
+    if m > chi.size:
+        return False
+    order, _ = select_targets(chi, m)
+    tk = np.asarray(targets_ds.attrs["source_runs"])[targets_ds["source_run"].values]
+    return bool(
+        np.array_equal(keys[order], tk)
+        and np.array_equal(traj[order], targets_ds["source_trajectory"].values)
+        and np.array_equal(chi[order], targets_ds["chi_z"].values)
+    )
+
+
 def nearest_distance_uniform(m: int, box: float) -> float:
     """Mean distance from a uniform point to the nearest of ``m`` uniform points in a
     periodic cube of side ``box``: Gamma(4/3) (3 / (4 pi n))^(1/3) with n = m / box^3 (the
@@ -238,6 +260,7 @@ SPREAD_VALUES = (
     "frac_never_track",
     "frac_track",
     "d_near_L",
+    "d_near_uniform_L",
     "d_near_ratio",
     "d_tt_ratio",
 )
