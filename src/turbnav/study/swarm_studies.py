@@ -93,19 +93,17 @@ def tracking_onset(ds) -> dict:
     the fraction that never tracks (``f_never_track``), and the distance to the chosen
     target at the first control time among those that intercept then (``R0_eta``, mean, in
     eta)."""
-    from turbnav.swim.modes import MODE_INTERCEPT, MODE_TRACK, ROLE_PURSUER
+    from turbnav.study.population_studies import first_tracking_times
+    from turbnav.swim.modes import MODE_INTERCEPT, ROLE_PURSUER
 
     mode = ds["mode"].values
-    role = ds["role"].values
-    t = (ds["time"].values - ds["time"].values[0]) / ds.attrs["tau_eta"]
-    pursuer0 = role[:, 0] == ROLE_PURSUER
-    track = (mode == MODE_TRACK)[pursuer0]
-    ever = track.any(axis=1)
-    first = np.argmax(track, axis=1)
+    pursuer0 = ds["role"].values[:, 0] == ROLE_PURSUER
+    t_first = first_tracking_times(ds)[pursuer0] / ds.attrs["tau_eta"]
+    ever = np.isfinite(t_first)
     R0 = ds["R"].values[pursuer0, 0]
     icp = mode[pursuer0, 0] == MODE_INTERCEPT
     return {
-        "T_int_tau_eta": float(t[first[ever]].mean()) if ever.any() else float("nan"),
+        "T_int_tau_eta": float(t_first[ever].mean()) if ever.any() else float("nan"),
         "f_never_track": float(1.0 - ever.mean()) if ever.size else float("nan"),
         "R0_eta": float(np.nanmean(R0[icp]) / ds.attrs["eta"]) if icp.any() else float("nan"),
     }
