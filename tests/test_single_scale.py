@@ -225,3 +225,59 @@ def test_params_refused():
         SingleScaleParams(tau_c=0.0).validate()
     with pytest.raises(ValueError, match="no integer wavevector"):
         shell_wavevectors(1.2, 0.05)
+
+
+def test_study_tables_by_hand():
+    """turbnav.study.single_scale on two hand-made flows: ratios, delta-method SE, the best
+    swarm over the given p_target only, flow-to-flow SD, the ladder's power law."""
+    import pandas as pd
+
+    from turbnav.study.single_scale import flow_values, ladder_prediction, spread_table
+
+    def flow(kind, base, pred, swarm):
+        opt = pd.DataFrame(
+            [
+                dict(speed="2", v_s=2.0, strategy="surf", param_opt=1.0, mean=base, se=0.01,
+                     baseline=True),
+                dict(speed="2", v_s=2.0, strategy="cga", param_opt=30.0, mean=base - 0.1,
+                     se=0.01, baseline=False),
+            ]
+        )  # fmt: skip
+        g = pd.DataFrame(
+            [
+                dict(variant="paper", speed="2", v_s=2.0, strategy=s, mean=m, se=0.02,
+                     baseline_mean=base, baseline_se=0.01)
+                for s, m in (("greedy", pred - 0.05), ("pred", pred))
+            ]
+        )  # fmt: skip
+        w = pd.DataFrame(
+            [
+                dict(variant="paper", speed="2", v_s=2.0, p_target=p, T_p_T_E=1.0, mean=m, se=0.03)
+                for p, m in swarm
+            ]
+        )
+        return {"kind": kind, "optimum": opt, "guided": g, "swarm": w}
+
+    flows = {
+        "a": flow("k", 0.4, 0.6, [(0.5, 0.45), (0.25, 0.9), (0.9, 0.5), (1.0, 0.4)]),
+        "b": flow("k", 0.5, 0.6, [(0.5, 0.3), (0.9, 0.36), (1.0, 0.5)]),
+    }
+    v = flow_values(flows, "paper", [0.5, 0.9], 0.5, 1.0).set_index(["flow", "quantity"])
+    assert v.loc[("a", "best_local"), "value"] == 0.4
+    assert v.loc[("a", "best_local"), "strategy"] == "surf-1"
+    assert v.loc[("a", "pred/best_local"), "value"] == pytest.approx(1.5)
+    se = 1.5 * math.hypot(0.02 / 0.6, 0.01 / 0.4)
+    assert v.loc[("a", "pred/best_local"), "se_within"] == pytest.approx(se)
+    # p_target 0.25 is not in the set: the best of 0.5 and 0.9 is 0.9 (0.5)
+    assert v.loc[("a", "swarm_best/pred"), "value"] == pytest.approx(0.5 / 0.6)
+    assert v.loc[("a", "swarm_best/pred"), "strategy"] == "p0.9-Tp1"
+    assert v.loc[("b", "swarm_p0.5/pred"), "value"] == pytest.approx(0.3 / 0.6)
+    s = spread_table(v.reset_index()).set_index("quantity")
+    r = [1.5, 1.2]
+    assert s.loc["pred/best_local", "mean"] == pytest.approx(np.mean(r))
+    assert s.loc["pred/best_local", "sd_flows"] == pytest.approx(np.std(r, ddof=1))
+    assert s.loc["pred/best_local", "n_flows"] == 2
+    fit = {"ratio_ref": 2.0, "beta": -0.4, "gamma": -0.2}
+    # ratio = A x^0.4 c^-0.2: at x = x_ref / 2, c = c_ref: 2 * 2^-0.4
+    assert ladder_prediction(fit, 9.0, 0.7, 18.0, 0.7) == pytest.approx(2.0 * 2**-0.4)
+    assert ladder_prediction(fit, 18.0, 0.35, 18.0, 0.7) == pytest.approx(2.0 * 2**0.2)
