@@ -109,30 +109,19 @@ def interception_stats(ds, integral_length: float | None = None) -> dict:
 
 def flow_spread(df, by, value: str, se: str | None = "se_within"):
     """Statistics over flows of the column ``value`` of ``df`` (one row per flow and group
-    of ``by``): ``mean`` (the ensemble mean), ``sd_flows`` (the flow-to-flow SD, ddof 1),
-    ``se_flows`` (= sd_flows / sqrt(n_flows), the SE of the ensemble mean), ``mean_se_within``
-    (the mean of the column ``se``, the typical within-flow SE; NaN without it) and
-    ``n_flows``. Returns a DataFrame with one row per group."""
-    import pandas as pd
+    of ``by``; column ``flow``), by :func:`turbnav.study.flowsets.ensemble_stats`: ``mean``
+    (the ensemble mean), ``sd_flows`` (the flow-to-flow SD, ddof 1), ``se_flows`` (=
+    sd_flows / sqrt(n_flows), the SE of the ensemble mean; ``se_mean`` there),
+    ``mean_se_within`` (the mean of the column ``se``, the typical within-flow SE; NaN
+    without it) and ``n_flows``. Returns a DataFrame with one row per group."""
+    from turbnav.study.flowsets import ensemble_stats
 
     by = [by] if isinstance(by, str) else list(by)
-    rows = []
-    for key, g in df.groupby(by, sort=True, dropna=False):
-        key = key if isinstance(key, tuple) else (key,)
-        v = g[value].to_numpy(dtype=np.float64)
-        n = int(np.isfinite(v).sum())
-        sd = float(np.nanstd(v, ddof=1)) if n > 1 else math.nan
-        rows.append(
-            dict(zip(by, key))
-            | {
-                "mean": float(np.nanmean(v)) if n else math.nan,
-                "sd_flows": sd,
-                "se_flows": sd / math.sqrt(n) if n > 1 else math.nan,
-                "mean_se_within": float(g[se].mean()) if se and se in g else math.nan,
-                "n_flows": n,
-            }
-        )
-    return pd.DataFrame(rows)
+    if not se or se not in df:
+        df = df.assign(_no_se=np.nan)
+        se = "_no_se"
+    out = ensemble_stats(df, by, value=value, se=se).rename(columns={"se_mean": "se_flows"})
+    return out[[*by, "mean", "sd_flows", "se_flows", "mean_se_within", "n_flows"]]
 
 
 def paired_rows(pairs, integral_length=None):
