@@ -1,0 +1,18 @@
+#!/usr/bin/env bash
+# CI step (.ci/run): start the single-node SLURM cluster, run the cluster test
+# (tests/test_slurm.py: the smoke workflow through SLURM equals the local run), stop it.
+# If apt-get cannot install SLURM (cluster/slurm-local.sh exit 3: the Debian mirror is
+# unreachable, an outage outside the project), the step is skipped with a message; any other
+# failure (the plugin's install, the cluster's configuration or start, the test) fails CI.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+python -m pip install --quiet -e ".[slurm]"
+rc=0
+SLURM_LOCAL_TIMEOUT=120 timeout 300 bash cluster/slurm-local.sh start || rc=$?
+if [[ $rc == 3 ]]; then
+    echo "ci-slurm: SKIPPED the SLURM test: apt-get could not install slurm-wlm/munge" >&2
+    exit 0
+fi
+[[ $rc == 0 ]] || { echo "ci-slurm: the SLURM cluster did not start (exit $rc)" >&2; exit 1; }
+trap 'bash cluster/slurm-local.sh stop' EXIT
+TURBNAV_REQUIRE_SLURM=1 python -m pytest -q -p no:cacheprovider -m slurm tests/test_slurm.py
