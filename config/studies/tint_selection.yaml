@@ -26,6 +26,11 @@ swarm:
 
 tint_selection_study:
   v_s: null               # every guided speed
-  variant: paper
+  # rescaled: the guided lengths in large-scale units, so that the mean distance to the
+  # nearest of 1000 targets is ~12 r_track, as in the paper's flow. With the paper's
+  # values in eta (variant paper: r_track = 10 eta ~ 0.45 L here) most swimmers start
+  # within r_track of a target, the median time to first tracking is 0 at most speeds and
+  # the selection over [T_int, T] is the paper's (docs/results.md).
+  variant: rescaled
   strategies: [greedy, pred]
   statistic: median
