@@ -18,9 +18,11 @@ TINT_PAIRS = [
         "flow": f,
         "v_s": vs,
         "strategy": s,
-        "alt": study_guided_path("tint_selection", f, f"tint-{s}", TINT_VARIANT, vs, s),
+        "alt": study_guided_path(
+            "tint_selection", f, f"tint-{TINT_VARIANT}-{s}", TINT_VARIANT, vs, s
+        ),
         "ref": f"{guided_dir(f)}/{TINT_VARIANT}/vs{vs}/{s}.zarr",
-        "alt_targets": f"{TINT_DIR}/{f}/tint-{s}/targets/vs{vs}.zarr",
+        "alt_targets": f"{TINT_DIR}/{f}/tint-{TINT_VARIANT}-{s}/targets/vs{vs}.zarr",
         "ref_targets": f"{target_dir(f)}/vs{vs}.zarr",
     }
     for f in GUIDED_FLOWS
@@ -32,13 +34,14 @@ TINT_PAIRS = [
 rule tint_targets:
     input:
         runs=lambda wc: pool_runs_at(wc.flow, wc.vs),
-        guided=lambda wc: f"{guided_dir(wc.flow)}/{TINT_VARIANT}/vs{wc.vs}/{wc.strategy}.zarr",
+        guided=lambda wc: f"{guided_dir(wc.flow)}/{wc.variant}/vs{wc.vs}/{wc.strategy}.zarr",
     output:
-        directory(f"{TINT_DIR}/{{flow}}/tint-{{strategy}}/targets/vs{{vs}}.zarr"),
+        directory(f"{TINT_DIR}/{{flow}}/tint-{{variant}}-{{strategy}}/targets/vs{{vs}}.zarr"),
     log:
-        f"{LOGS}/studies/tint_selection/{{flow}}/targets-{{strategy}}-vs{{vs}}.log",
+        f"{LOGS}/studies/tint_selection/{{flow}}/targets-{{variant}}-{{strategy}}-vs{{vs}}.log",
     wildcard_constraints:
         strategy="|".join(GUIDED_NAMES),
+        variant=r"[A-Za-z0-9_]+",
     conda:
         CONDA_ENV
     params:

@@ -16,7 +16,7 @@ with tee_output(snakemake.log[0]):
     write_dataset_atomic(ds, snakemake.output[0])
     print(
         f"[tint_targets] {snakemake.wildcards.flow} vs{snakemake.wildcards.vs} "
-        f"{snakemake.wildcards.strategy}: T_int = {ds.attrs['T_int_tau_eta']:.3f} tau_eta "
+        f"{snakemake.wildcards.variant} {snakemake.wildcards.strategy}: T_int = {ds.attrs['T_int_tau_eta']:.3f} tau_eta "
         f"({ds.attrs['T_int_T_E']:.3f} T_E), threshold over [T_int, T] = "
         f"{ds.attrs['threshold_chi_z']:.4f}",
         flush=True,
