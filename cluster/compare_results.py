@@ -7,9 +7,12 @@ file under ``results/`` is compared by SHA-256: the Zarr chunk files and metadat
 flow store and result dataset, the CSV, JSON and Markdown tables and cards. Left out: logs
 (``results/logs/``, timings and host names), figures (``*.pdf``, ``*.png``: their metadata
 carry creation dates; the tables they plot are compared) and the store-fingerprint cache
-(mtimes and inodes). A file present on one side only is a difference. Exit status 0 when
-every compared file is identical, 1 otherwise; ``--json`` writes the counts and the names of
-the differing and missing files.
+(mtimes and inodes). One allowance: a JSON file (a Zarr store's ``zarr.json``, a card) that
+differs only in keys named ``wall_time*`` (the DNS records its own wall time in the flow
+store's provenance) counts as identical and is listed under ``wall_time_only``. A file
+present on one side only is a difference. Exit status 0 when every compared file is
+identical, 1 otherwise; ``--json`` writes the counts and the names of the differing and
+missing files.
 """
 
 from __future__ import annotations
@@ -39,18 +42,46 @@ def result_files(run: Path) -> dict[str, str]:
     return out
 
 
+def _strip_wall_times(v):
+    """``v`` with every key named wall_time* removed, JSON held in strings included."""
+    if isinstance(v, dict):
+        return {k: _strip_wall_times(x) for k, x in v.items() if not k.startswith("wall_time")}
+    if isinstance(v, list):
+        return [_strip_wall_times(x) for x in v]
+    if isinstance(v, str) and v[:1] in "{[":
+        try:
+            return _strip_wall_times(json.loads(v))
+        except ValueError:
+            return v
+    return v
+
+
+def equal_but_wall_times(a: Path, b: Path) -> bool:
+    if a.suffix != ".json":
+        return False
+    try:
+        ja, jb = json.loads(a.read_text()), json.loads(b.read_text())
+    except ValueError:
+        return False
+    return ja != jb and _strip_wall_times(ja) == _strip_wall_times(jb)
+
+
 def compare(run_a: Path, run_b: Path) -> dict:
     """Counts and names: ``files`` (compared on both sides), ``identical``, ``differ``,
     ``only_a``, ``only_b``, ``chunks`` (Zarr chunk files among the compared), ``equal``."""
     a, b = result_files(run_a), result_files(run_b)
     both = sorted(set(a) & set(b))
-    differ = [k for k in both if a[k] != b[k]]
+    changed = [k for k in both if a[k] != b[k]]
+    ra, rb = Path(run_a) / "results", Path(run_b) / "results"
+    wall = [k for k in changed if equal_but_wall_times(ra / k, rb / k)]
+    differ = [k for k in changed if k not in wall]
     chunks = [k for k in both if "/c/" in k or k.rsplit("/", 1)[-1][0].isdigit()]
     return {
         "files": len(both),
         "chunks": len(chunks),
         "identical": len(both) - len(differ),
         "differ": differ,
+        "wall_time_only": wall,
         "only_a": sorted(set(a) - set(b)),
         "only_b": sorted(set(b) - set(a)),
         "equal": bool(both) and not differ and set(a) == set(b),
@@ -69,9 +100,10 @@ def main(argv=None) -> int:
     print(
         f"{r['files']} files compared ({r['chunks']} Zarr chunks): {r['identical']} identical, "
         f"{len(r['differ'])} differ, {len(r['only_a'])} only in {args.run_a}, "
-        f"{len(r['only_b'])} only in {args.run_b}"
+        f"{len(r['only_b'])} only in {args.run_b}; "
+        f"{len(r['wall_time_only'])} of the identical differ only in recorded wall times"
     )
-    for k in ("differ", "only_a", "only_b"):
+    for k in ("differ", "only_a", "only_b", "wall_time_only"):
         for name in r[k][:20]:
             print(f"  {k}: {name}")
     return 0 if r["equal"] else 1

@@ -49,11 +49,7 @@ def _cluster_up() -> str | None:
 _WHY = _cluster_up()
 # set by cluster/ci-slurm.sh, which has started the cluster: a missing one fails, not skips
 _REQUIRED = os.environ.get("TURBNAV_REQUIRE_SLURM") == "1"
-pytestmark = [
-    pytest.mark.slurm,
-    pytest.mark.slow,
-    pytest.mark.skipif(_WHY is not None and not _REQUIRED, reason=_WHY or ""),
-]
+needs_cluster = pytest.mark.skipif(_WHY is not None and not _REQUIRED, reason=_WHY or "")
 
 
 def _slurm_jobs(run_id: str) -> list[tuple[str, str]]:
@@ -66,6 +62,9 @@ def _slurm_jobs(run_id: str) -> list[tuple[str, str]]:
     return [tuple(line.split("|", 1)) for line in out.splitlines()]
 
 
+@pytest.mark.slurm
+@pytest.mark.slow
+@needs_cluster
 def test_smoke_through_slurm_equals_local(tmp_path):
     assert _WHY is None, _WHY
     local, cluster = tmp_path / "local", tmp_path / "slurm"
@@ -90,3 +89,32 @@ def test_smoke_through_slurm_equals_local(tmp_path):
     n_swimmer = sum(planned.get(rule, 0) for rule in SWIMMER_RULES)
     n_groups = sum(n in ("local", "tables", "guided", "swarm") for n in names)
     assert 0 < n_groups < n_swimmer / 3, (n_groups, n_swimmer)
+
+
+def test_jhtdb_rules_stay_on_the_submit_host(tmp_path, monkeypatch):
+    """With config/paper.yaml, the JHTDB jobs are local rules under both SLURM profiles: in
+    the workflow's localrules and in none of the profiles' groups (a grouped rule is never
+    local). No network: the workflow is only parsed."""
+    yaml = pytest.importorskip("yaml")
+    pytest.importorskip("givernylocal")
+    from snakemake.api import SnakemakeApi
+    from snakemake.settings.types import ConfigSettings, OutputSettings, ResourceSettings
+
+    monkeypatch.setenv("JHTDB_AUTH_TOKEN", "not-a-token")  # parsed, never sent
+    monkeypatch.chdir(tmp_path)
+    with SnakemakeApi(OutputSettings(quiet={"all"})) as api:
+        wf = api.workflow(
+            resource_settings=ResourceSettings(cores=2),
+            config_settings=ConfigSettings(configfiles=[ROOT / "config" / "paper.yaml"]),
+            snakefile=ROOT / "Snakefile",
+            workdir=tmp_path,
+        )._workflow
+        jhtdb = sorted(r.name for r in wf.rules if r.name.startswith("jhtdb_"))
+        local = set(wf._localrules)
+    assert {"jhtdb_check", "jhtdb_card", "jhtdb_speed"} <= set(jhtdb), jhtdb
+    assert set(jhtdb) <= local, (jhtdb, local)
+    for profile in ("slurm", "slurm-local"):
+        cfg = yaml.safe_load((ROOT / "profiles" / profile / "config.yaml").read_text())
+        grouped = {g.split("=")[0] for g in cfg.get("groups", [])}
+        assert not grouped & set(jhtdb), (profile, grouped)
+        assert "jhtdb=1" in cfg["resources"], profile  # and they run one at a time
