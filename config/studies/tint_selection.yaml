@@ -25,7 +25,7 @@ swarm:
   flows: [dns64]
 
 tint_selection_study:
-  v_s: null               # every guided speed
+  v_s: [0.22 u_rms, 0.89 u_rms, 2 u_rms, 4 u_rms]   # 4 of the 7 speeds (null: every one)
   # rescaled: the guided lengths in large-scale units, so that the mean distance to the
   # nearest of 1000 targets is ~12 r_track, as in the paper's flow. With the paper's
   # values in eta (variant paper: r_track = 10 eta ~ 0.45 L here) most swimmers start
