@@ -3,8 +3,9 @@
     python cluster/bench.py MODE WORKDIR [--configfile F ...] [--seed-from RUN] [--out J]
 
 MODE: ``local`` (``--cores 2``, the workflow profile: in-process swimmer jobs), ``slurm``
-(profiles/slurm-local without its groups: one SLURM job per job) or ``slurm-grouped``
-(profiles/slurm-local as it is). ``--seed-from RUN`` first copies RUN's flow
+(profiles/slurm-local without its groups: one SLURM job per job), ``slurm-grouped``
+(profiles/slurm-local as it is) or ``slurm-array`` (without its groups, the swimmer rules
+as job arrays, as profiles/slurm does). ``--seed-from RUN`` first copies RUN's flow
 (``results/flow/``) and Snakemake's metadata of it into WORKDIR, so a run starts from the
 same flow store without the DNS. Records (JSON, ``--out``, default WORKDIR/bench.json): the
 wall time of the Snakemake process, its exit status, the jobs Snakemake ran, the SLURM jobs
@@ -33,11 +34,14 @@ ROOT = Path(__file__).resolve().parents[1]
 PROFILE = ROOT / "profiles" / "slurm-local"
 
 
-def ungrouped_profile(dest: Path) -> Path:
-    """profiles/slurm-local less its groups, written into ``dest``."""
+def ungrouped_profile(dest: Path, arrays: bool = False) -> Path:
+    """profiles/slurm-local less its groups (``arrays``: swimmer rules as job arrays),
+    written into ``dest``."""
     cfg = yaml.safe_load((PROFILE / "config.yaml").read_text())
     cfg.pop("groups", None)
     cfg.pop("group-components", None)
+    if arrays:
+        cfg["slurm-array-jobs"] = "local_run,guided_run,swarm_run"
     dest.mkdir(parents=True, exist_ok=True)
     (dest / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
     return dest
@@ -60,6 +64,8 @@ def snakemake_cmd(mode: str, workdir: Path, configs, extra, profile_dir: Path) -
         cmd += ["--cores", "2"]
     elif mode == "slurm":
         cmd += ["--profile", str(ungrouped_profile(profile_dir))]
+    elif mode == "slurm-array":
+        cmd += ["--profile", str(ungrouped_profile(profile_dir, arrays=True))]
     elif mode == "slurm-grouped":
         cmd += ["--profile", str(PROFILE)]
     else:
@@ -151,7 +157,7 @@ def run(mode, workdir: Path, configs=(), extra=(), seed_from=None, log=None) -> 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("mode", choices=["local", "slurm", "slurm-grouped"])
+    ap.add_argument("mode", choices=["local", "slurm", "slurm-grouped", "slurm-array"])
     ap.add_argument("workdir", type=Path)
     ap.add_argument("--configfile", nargs="*", default=[])
     ap.add_argument("--seed-from", type=Path)

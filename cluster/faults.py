@@ -43,9 +43,10 @@ from bench import PROFILE, seed_flow, ungrouped_profile  # noqa: E402
 from compare_results import compare, result_files  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-# SLURM comments of swimmer jobs: rule_<rule>_wildcards_<...> alone, rule_<group> grouped
+# The plugin's SLURM comment: rule_<rule>[_wildcards_<...>] for a job alone,
+# rule_<group>_<its rules, sorted, joined by _> for a group job (Snakemake's GroupJob.name)
 SWIM_RULES = ("local_run", "guided_run", "swarm_run")
-SWIM_GROUPS = ("local", "guided", "swarm")
+SWIM_GROUPS = ("local_local_run", "guided_guided_run", "swarm_swarm_run")
 
 
 def is_swimmer(comment: str) -> bool:

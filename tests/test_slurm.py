@@ -87,7 +87,10 @@ def test_smoke_through_slurm_equals_local(tmp_path):
     assert not set(names) & set(SWIMMER_RULES), names
     planned = job_counts(out)
     n_swimmer = sum(planned.get(rule, 0) for rule in SWIMMER_RULES)
-    n_groups = sum(n in ("local", "tables", "guided", "swarm") for n in names)
+    # a group job's name: <group>_<its rules, sorted> (Snakemake's GroupJob.name)
+    groups = {"local_local_run", "tables_speed_optimum_targets", "guided_guided_run"}
+    groups.add("swarm_swarm_run")
+    n_groups = sum(n in groups for n in names)
     assert 0 < n_groups < n_swimmer / 3, (n_groups, n_swimmer)
 
 

@@ -11,7 +11,10 @@
 # (threads.flow, threads.swimmers), so results are bit-identical to a local run.
 executor: slurm
 jobs: 20                      # SLURM jobs queued or running at once
-cores: 2                      # local rules on the submit host; also the CPUs of a group job
+# local rules on the submit host (the JHTDB jobs, serial anyway: jhtdb=1) and the CPU limit
+# of a group job: the plugin runs a group's jobs one after another (its jobstep executor
+# takes --jobs 1), so a group job asks for 1 CPU and two groups share the 2 CPUs
+cores: 1
 resources:
   - jhtdb=1
 config:
