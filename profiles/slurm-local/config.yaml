@@ -1,14 +1,17 @@
 # Snakemake profile for the single-node SLURM cluster of this machine (cluster/slurm-local.sh,
-# partition "local", this machine's CPUs); the same settings as profiles/slurm, sized for it:
+# partition "local", this machine's CPUs; profiles/slurm is the one for a real site):
 #   pip install -e ".[slurm]" && cluster/slurm-local.sh start
 #   snakemake --profile profiles/slurm-local --configfile config/smoke.yaml
 # Every job but the JHTDB local rules is a SLURM job. Swimmer jobs run as scripts (config
 # execution.swimmer_jobs: script; an in-process job would need this Snakemake process's
 # numba warm-up) and are grouped: --group-components packs that many independent jobs of a
-# rule into one SLURM job, which runs them with the local executor on the CPUs it was given,
-# so a 1-3 s job pays no sbatch, queue wait or Snakemake start-up of its own (README,
-# "Running on a cluster", for the measured overheads). Threads are the config's
-# (threads.flow, threads.swimmers), so results are bit-identical to a local run.
+# rule into one SLURM job, so they share one sbatch, one wait in the queue and one status
+# poll; inside it the plugin still starts each job as a job step (srun and a Snakemake
+# process of its own), one after another. Sizes: at least one group per CPU in the smoke
+# config, 7 jobs a group in the default one (README, "Running on a cluster").
+# cores: 1 caps every rule's threads at 1 (flow_dns included; the swimmer kernels and a
+# small DNS give bit-identical results with 1 and 2 threads), results are those of a local
+# run.
 executor: slurm
 jobs: 20                      # SLURM jobs queued or running at once
 # local rules on the submit host (the JHTDB jobs, serial anyway: jhtdb=1) and the CPU limit
@@ -44,7 +47,7 @@ groups:
   - guided_run=guided
   - swarm_run=swarm
 group-components:
-  - local=13
+  - local=7
   - tables=14
-  - guided=7
-  - swarm=12
+  - guided=4
+  - swarm=6
