@@ -18,24 +18,28 @@ def _over_flows(df, value):
     return g.mean().index.to_numpy(), g.mean().to_numpy(), g.std(ddof=1).to_numpy()
 
 
+def _paired(populations, value):
+    """Per flow and speed: ``value`` of the random pool minus that of the paper's pool."""
+    p = populations.pivot_table(index=["flow", "v_s"], columns="population", values=value)
+    return (p["random"] - p["paper"]).rename("d").reset_index()
+
+
 def figure_random_pool(populations, guided, stem):
-    """Six panels against v_s, means over flows with the flow-to-flow SD as error bars,
-    the paper's pool solid, the pool with random-direction runs dashed: (a) the share of
-    random-direction targets (one dot per flow); (b) the share of each built-in source
-    strategy; (c) the selection threshold chi_z; (d) the mean pairwise separation of the
-    targets (L); (e) the mean pairwise correlation of their v_z(t); (f) the paired guided
-    gain (random - paper) per guided strategy, error bars the flow-to-flow SD (thick) and
-    the mean within-flow SE (thin caps). ``populations``, ``guided``: the per-flow tables of
-    :func:`turbnav.study.random_pool.population_row` and
+    """Six panels against v_s, the mean over flows with the flow-to-flow SD as error bars
+    and one dot per flow: (a) the share of random-direction targets; (b) the share of each
+    built-in source strategy, the paper's pool solid, the pool with random-direction runs
+    dashed; the paired change (pool with random runs - paper's pool, per flow) of (c) the
+    selection threshold chi_z, (d) the mean pairwise separation of the targets (eta), (e)
+    the mean pairwise correlation of their v_z(t); (f) the paired guided gain (random pool
+    - paper pool, same initial positions) per guided strategy, error bars the flow-to-flow
+    SD (thick) and the mean within-flow SE (thin, capped). ``populations``, ``guided``: the
+    per-flow tables of :func:`turbnav.study.random_pool.population_row` and
     :func:`turbnav.study.random_pool.guided_rows`."""
     plt = mpl()
     fig, axes = plt.subplots(2, 3, figsize=(14, 7.5))
     ax = axes.ravel()
     rand = populations[populations["population"] == "random"]
-    for _, g in rand.groupby("flow"):
-        ax[0].plot(g["v_s"], g["share_random_dir"], ".", color=_RANDOM_COLOR, alpha=0.5, ms=4)
-    v, m, sd = _over_flows(rand, "share_random_dir")
-    ax[0].errorbar(v, m, yerr=sd, color=_RANDOM_COLOR, marker="s", capsize=3, lw=1)
+    _dots_and_mean(ax[0], rand, "share_random_dir", _RANDOM_COLOR)
     ax[0].set_ylabel("share of random-direction targets")
     for pop, st in _POP_STYLE.items():
         p = populations[populations["population"] == pop]
@@ -52,17 +56,16 @@ def figure_random_pool(populations, guided, stem):
                 **st,
                 label=f"{name}, {pop} pool",
             )
-        for k, col in ((2, "threshold_chi_z"), (3, "sep_L"), (4, "corr_vz")):
-            v, m, sd = _over_flows(p, col)
-            ax[k].errorbar(
-                v, m, yerr=sd, color="k", capsize=2, lw=1, ms=4, **st, label=f"{pop} pool"
-            )
     ax[1].set_ylabel("share of the targets")
     ax[1].legend(fontsize=6, ncol=2)
-    ax[2].set_ylabel(r"threshold $\chi_z$ of the selection")
-    ax[3].set_ylabel(r"mean pairwise separation of the targets ($L$)")
-    ax[4].set_ylabel(r"mean pairwise correlation of $v_z(t)$")
-    ax[2].legend(fontsize=7)
+    for k, col, label in (
+        (2, "threshold_chi_z", r"threshold $\chi_z$"),
+        (3, "sep_eta", r"mean pairwise separation ($\eta$)"),
+        (4, "corr_vz", r"mean pairwise correlation of $v_z(t)$"),
+    ):
+        _dots_and_mean(ax[k], _paired(populations, col), "d", "k")
+        ax[k].axhline(0.0, color="0.5", ls=":", lw=1)
+        ax[k].set_ylabel(f"change of the {label}\n(random pool - paper pool)")
     for strategy, g in guided.groupby("strategy", sort=False):
         st = GUIDED_STYLE.get(strategy, {"color": "0.3", "marker": "o", "label": strategy})
         v, m, sd = _over_flows(g, "diff")
@@ -76,23 +79,33 @@ def figure_random_pool(populations, guided, stem):
             lw=2,
             capsize=0,
             ms=4,
-            label=f"{st['label']} (bars: flow SD)",
+            label=f"{st['label']} (bars: flow SD; capped: within-flow SE)",
         )
         ax[5].errorbar(v, m, yerr=se, color=st["color"], lw=0, elinewidth=0.8, capsize=4)
     ax[5].axhline(0.0, color="0.5", ls=":", lw=1)
     ax[5].set_ylabel(r"guided $\langle\chi_z\rangle$: random pool - paper pool")
     ax[5].legend(fontsize=7)
+    speeds = sorted(set(populations["v_s"]))
     for a, letter in zip(ax, "abcdef"):
         a.set_xscale("log")
+        a.set_xticks(speeds, [f"{v:g}" for v in speeds])
+        a.minorticks_off()
         a.set_xlabel(r"$v_s$ ($u_{\rm rms}$)")
         a.set_title(f"({letter})", loc="left", fontsize=10)
     n_flows = populations["flow"].nunique()
     fig.suptitle(
         f"Random-direction runs in the target pool ({n_flows} flows; mean over flows, "
-        "error bars the flow-to-flow SD)",
+        "error bars the flow-to-flow SD, dots single flows)",
         fontsize=10,
     )
     fig.tight_layout()
     out = save_figure(fig, stem)
     plt.close(fig)
     return out
+
+
+def _dots_and_mean(a, df, value, color):
+    for _, g in df.groupby("flow"):
+        a.plot(g["v_s"], g[value], ".", color=color, alpha=0.4, ms=4)
+    v, m, sd = _over_flows(df, value)
+    a.errorbar(v, m, yerr=sd, color=color, marker="s", capsize=3, lw=1, ms=4)
