@@ -3,17 +3,28 @@ heading mapping, its runs through the one integrator, its place in the registry)
 population metrics against brute-force loops."""
 
 import math
+import sys
 
 import numpy as np
 import pandas as pd
 import pytest
 import xarray as xr
 
-import turbnav.swim.random_direction as RD
 from turbnav.study import random_pool as RP
 from turbnav.swim import registry as R
 
 CARD = dict(u_rms=1.0, eta=0.05, tau_eta=0.1, u_eta=0.5, T_E=0.5, box_size=2 * np.pi)
+
+
+@pytest.fixture(scope="module")
+def RD():
+    """The module, imported (so ``random_dir`` registered) for this file's tests only: other
+    test files see the registry without it (they check its exact plug-in list)."""
+    import turbnav.swim.random_direction as module
+
+    yield module
+    R._UNLISTED.pop("random_dir", None)
+    sys.modules.pop("turbnav.swim.random_direction", None)
 
 
 # --------------------------------------------------------------------------------------
@@ -21,7 +32,7 @@ CARD = dict(u_rms=1.0, eta=0.05, tau_eta=0.1, u_eta=0.5, T_E=0.5, box_size=2 * n
 # --------------------------------------------------------------------------------------
 
 
-def test_heading_mapping_is_isotropic():
+def test_heading_mapping_is_isotropic(RD):
     """Over 1e5 uniform draws, <n> = 0 and <n n^T> = I/3 within 4 sigma of the sample mean
     (per component: Var n_i = 1/3; Var n_i^2 = 1/5 - 1/9 = 4/45; Var n_i n_j = 1/15 for
     i != j, moments of the uniform distribution on the sphere), and the fourth moment
@@ -47,7 +58,7 @@ def test_heading_mapping_is_isotropic():
     assert np.all(np.abs(counts - expect) < 4 * math.sqrt(expect * (1 - 1 / 8)))
 
 
-def test_kernel_heading_equals_the_numpy_formula_and_reads_no_flow():
+def test_kernel_heading_equals_the_numpy_formula_and_reads_no_flow(RD):
     s = np.array([0.0, 1e-9, 0.123456789, 0.5, 0.75, 1.0 - 1e-12])
     ref = RD.direction_of(s)
     out = np.empty(3)
@@ -60,7 +71,7 @@ def test_kernel_heading_equals_the_numpy_formula_and_reads_no_flow():
     np.testing.assert_allclose(ref[:, 3], [1.0, 0.0, 0.0], atol=1e-15)
 
 
-def test_random_dir_is_registered_unlisted():
+def test_random_dir_is_registered_unlisted(RD):
     s = R.local_strategy("random_dir")
     assert s is RD.RANDOM_DIR and R.by_code(RD.RANDOM_DIR_CODE) is s
     assert s in R.plugin_strategies() and not s.listed and not s.swept
@@ -114,13 +125,13 @@ def _spec(strategy, **kw):
 
 
 @pytest.fixture(scope="module")
-def random_run(abc):
+def random_run(RD, abc):
     from turbnav.swim.runs import run_ensemble
 
     return run_ensemble(abc, CARD, _spec("random_dir"), progress=False)
 
 
-def test_random_run_keeps_each_heading_fixed_and_equal_to_the_drawn_one(abc, random_run):
+def test_random_run_keeps_each_heading_fixed_and_equal_to_the_drawn_one(RD, abc, random_run):
     from turbnav.swim.runsetup import initial_positions, run_seed
 
     ds = random_run
@@ -158,7 +169,7 @@ def test_built_in_runs_carry_no_drawn_parameter(abc):
     assert "strategy_param" not in ds and (ds.n_z.values == 1.0).all()
 
 
-def test_targets_from_a_pool_with_random_runs_name_their_source(abc, random_run):
+def test_targets_from_a_pool_with_random_runs_name_their_source(RD, abc, random_run):
     from turbnav.study.targets import build_target_population
     from turbnav.swim.runs import run_ensemble
 
