@@ -1,9 +1,10 @@
 # Study: segments and switching (issue 25, item 2). Per flow, speed, strategy and number of
 # segments n: the guided run against populations of trajectory segments ranked over each
-# of n windows of T/n, switched at the window boundaries (the one guided job with
-# params.n_segments: turbnav.pipeline.guided_job), paired with the ordinary guided run
-# (n = 1) from the same positions. Config key segments_study
-# (config/studies/segments.yaml).
+# of n windows of T/n, switched at the window boundaries (turbnav.pipeline.segments_job, in
+# the frame of the guided job), paired with the ordinary guided run (n = 1) from the same
+# positions. Config key segments_study (config/studies/segments.yaml).
+
+from turbnav.pipeline.segments_job import segments_job
 
 SEG = config["segments_study"]
 SEG_V_S = speed_tokens(SEG["v_s"], "segments_study.v_s") if SEG["v_s"] else GUIDED_V_S
@@ -49,9 +50,9 @@ rule segments_guided_run:
         n_segments=lambda wc: int(wc.n),
         n_target=config["targets"]["n_target"],
         version=VERSION,
-        code=code("guided_run.py"),
+        code=code("segments_guided_run.py"),
     run:
-        run_job(guided_job, "guided_run.py", **locals())
+        run_job(segments_job, "segments_guided_run.py", **locals())
 
 
 rule segments_table:

@@ -16,20 +16,37 @@ from turbnav.pipeline.jobs import (
     verified_text,
 )
 
-__all__ = ["guided_job"]
+__all__ = ["guided_job", "guided_run_job"]
 
 
 def guided_job(input, output, params, wildcards, threads, log, in_process=False):
     """One guided ensemble, greedy or predictive, at one speed (rule ``guided_run``);
-    ``params.replicate`` (0 when absent) picks the initial-position seed.
+    ``params.replicate`` (0 when absent) picks the initial-position seed; the targets are
+    the dataset ``input.targets``."""
+    from turbnav.io.results import open_dataset
 
-    The targets are ``input.targets`` (a targets dataset), or, with ``params.n_segments``
-    (rule ``segments_guided_run``, config/studies/segments.yaml), populations of
-    ``params.n_target`` trajectory segments ranked over each of ``n_segments`` windows from
-    the baseline runs ``input.runs`` (:func:`turbnav.study.targets.segment_populations`)."""
+    return guided_run_job(
+        input,
+        output,
+        params,
+        wildcards,
+        threads,
+        log,
+        in_process,
+        load_targets=lambda: open_dataset(input.targets),
+    )
+
+
+def guided_run_job(
+    input, output, params, wildcards, threads, log, in_process, load_targets, describe=None
+):
+    """The frame of a guided job: ``load_targets()`` returns what
+    :func:`turbnav.swim.guided_runs.run_guided` takes as targets (a dataset, or segment
+    populations), and ``describe(targets)`` (optional) attributes to add to the result.
+    Shared by :func:`guided_job` and the segments study's job
+    (:mod:`turbnav.pipeline.segments_job`), which reach different table code."""
     from turbnav.core.units import Speed
     from turbnav.flows.storeflow import StoreFlow
-    from turbnav.io.results import open_dataset
     from turbnav.io.tables import read_table
     from turbnav.swim.guided_runs import GuidedRunSpec, run_guided
 
@@ -48,14 +65,7 @@ def guided_job(input, output, params, wildcards, threads, log, in_process=False)
         )
         check = verified_store(input.store)
         jl(verified_text("guided", check))
-        n_segments = getattr(params, "n_segments", None)
-        if n_segments:
-            from turbnav.study.targets import segment_populations
-
-            pool = [open_dataset(p) for p in input.runs]
-            targets = segment_populations(pool, int(params.n_target), int(n_segments))
-        else:
-            targets = open_dataset(input.targets)
+        targets = load_targets()
         ds = run_guided(
             StoreFlow(input.store, share_frames=in_process),
             card,
@@ -65,10 +75,8 @@ def guided_job(input, output, params, wildcards, threads, log, in_process=False)
             threads=n_threads,
             progress=job_progress(jl),
         )
-        if n_segments:
-            ds.attrs["segment_thresholds_chi_z"] = [
-                float(d.attrs["threshold_chi_z"]) for _, _, d in targets
-            ]
+        if describe is not None:
+            ds.attrs.update(describe(targets))
         return ds, (
             f"{spec.key()}: <chi_z> = {float(ds.chi_z.mean()):.4f} "
             f"(baseline {ds.attrs['baseline_strategy']})"
