@@ -167,7 +167,7 @@ def main(argv=None) -> int:
     fh.close()
     rec["wall_s"] = round(time.monotonic() - t0, 1)
     text = log.read_text()
-    rec["retried_or_failed_jobs"] = len(re.findall(r"Error in (?:rule|group job)", text))
+    rec["failed_attempts"] = len(re.findall(r"^    message: Error in |^Error in rule ", text, re.M))
     cmp = compare(args.reference, wd)
     rec["compare"] = {k: v for k, v in cmp.items() if k in ("files", "chunks", "identical")}
     rec["compare"].update({k: cmp[k][:10] for k in ("differ", "only_a", "only_b")})

@@ -69,7 +69,8 @@ def test_smoke_through_slurm_equals_local(tmp_path):
     assert _WHY is None, _WHY
     local, cluster = tmp_path / "local", tmp_path / "slurm"
     run_snakemake(local, configs=[SMOKE])
-    r = run_snakemake(cluster, "--profile", PROFILE, configs=[SMOKE], timeout=1800)
+    # cores=1 as in the profile (the CPUs of a group job; --cores on the command line wins)
+    r = run_snakemake(cluster, "--profile", PROFILE, cores=1, configs=[SMOKE], timeout=1800)
     out = r.stdout + r.stderr
 
     # bit-identical result datasets and tables (figures and logs left out)
