@@ -262,7 +262,11 @@ def test_study_tables_by_hand():
         "a": flow("k", 0.4, 0.6, [(0.5, 0.45), (0.25, 0.9), (0.9, 0.5), (1.0, 0.4)]),
         "b": flow("k", 0.5, 0.6, [(0.5, 0.3), (0.9, 0.36), (1.0, 0.5)]),
     }
-    v = flow_values(flows, "paper", [0.5, 0.9], 0.5, 1.0).set_index(["flow", "quantity"])
+    # a horizon outside the set (T_p 0.5) is left out too
+    extra = flows["a"]["swarm"].iloc[[0]].assign(p_target=0.9, T_p_T_E=0.5, mean=0.59)
+    flows["a"]["swarm"] = pd.concat([flows["a"]["swarm"], extra], ignore_index=True)
+    v = flow_values(flows, "paper", [0.5, 0.9], 0.5, 1.0, swarm_T_ps=[1.0])
+    v = v.set_index(["flow", "quantity"])
     assert v.loc[("a", "best_local"), "value"] == 0.4
     assert v.loc[("a", "best_local"), "strategy"] == "surf-1"
     assert v.loc[("a", "pred/best_local"), "value"] == pytest.approx(1.5)

@@ -67,6 +67,7 @@ rule single_scale_study:
         swarm=SS_SWARM,
         swarm_variant=SWARM["variant"],
         swarm_p_targets=[p for p in SWARM["p_target"] if p < 1],
+        swarm_T_ps=list(SWARM["T_p_T_E"]),
         swarm_p=SS.get("swarm_p_target", 0.5),
         swarm_T_p=SS.get("swarm_T_p_T_E", 1.0),
         ladder=SS.get("ladder"),

@@ -42,6 +42,7 @@ with tee_output(snakemake.log[0]):
         swarm_p_targets=list(par.swarm_p_targets),
         swarm_p=par.swarm_p,
         swarm_T_p=par.swarm_T_p,
+        swarm_T_ps=list(par.swarm_T_ps),
     )
     spread = spread_table(values)
     allrows = spread.rename(columns={"mean": "value", "mean_se_within": "se_within"})
@@ -64,9 +65,9 @@ with tee_output(snakemake.log[0]):
                 kind_list,
             )
         )
-        md.append("\n")
-        md.append(study_markdown(spread, ["swarm_best/pred", f"swarm_p{par.swarm_p:g}/pred"],
-                                 variant, kind_list))  # fmt: skip
+        swarm_q = ["swarm_best/pred", f"swarm_p{par.swarm_p:g}/pred"]
+        if ((spread["variant"] == variant) & spread["quantity"].isin(swarm_q)).any():
+            md.append("\n" + study_markdown(spread, swarm_q, variant, kind_list))
     if ladder is not None:
         md.append("\n## Reynolds ladder\n\n" + ladder.to_markdown(index=False, floatfmt=".3f"))
     out = Path(snakemake.output.md)

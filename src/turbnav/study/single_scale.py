@@ -78,6 +78,7 @@ def flow_values(
     swarm_p_targets=(),
     swarm_p: float | None = None,
     swarm_T_p: float | None = None,
+    swarm_T_ps=(),
 ) -> pd.DataFrame:
     """One row per (kind, flow, variant, speed, quantity) with ``value`` and ``se_within``.
 
@@ -87,8 +88,8 @@ def flow_values(
     summary (``results/swarm/<flow>/<variant>-<j_stay>/summary.csv``) or None.
     ``swarm_variant``: the guided variant of the swarm's pursuers (its ``pred`` is the
     denominator); ``swarm_p_targets``: the p_target values (< 1) over which the best swarm is
-    taken (empty: every p_target < 1 of the summary), so that flows with more p_target run
-    compare on the same set; ``swarm_p``, ``swarm_T_p``: the single swarm configuration
+    taken (empty: every p_target < 1 of the summary) and ``swarm_T_ps`` the horizons (empty:
+    every one), so that flows with more configurations run compare on the same set; ``swarm_p``, ``swarm_T_p``: the single swarm configuration
     reported beside it. ``best_local`` has the variant ``""``, the swarm quantities that of
     the pursuers.
     """
@@ -127,6 +128,8 @@ def flow_values(
         w = w[w["p_target"] < 1]
         if swarm_p_targets:
             w = w[np.isclose(w["p_target"].to_numpy(float)[:, None], list(swarm_p_targets)).any(1)]
+        if swarm_T_ps:
+            w = w[np.isclose(w["T_p_T_E"].to_numpy(float)[:, None], list(swarm_T_ps)).any(1)]
         if swarm_variant is not None:
             w = w[w["variant"] == swarm_variant]
         for (variant, speed), ws in w.groupby(["variant", "speed"]):
