@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from turbnav.study.figures.output import mpl, save_figure
+from turbnav.study.figures.style import speed_axis
 
 _STRATEGY_STYLE = {
     "greedy": {"color": "tab:blue", "marker": "o", "label": "greedy"},
@@ -46,8 +47,7 @@ def figure_tint_selection(summary, rows, stem):
         axes[2].plot(g["v_s"], g["T_int_tau_eta"], **kw, label=st["label"])
     axes[1].axhline(0.0, color="0.5", ls=":", lw=1)
     for ax in axes:
-        ax.set_xscale("log")
-        ax.set_xlabel(r"$v_s$ ($u_{\rm rms}$)")
+        speed_axis(ax, summary["v_s"])
     axes[0].set_ylabel(r"guided $\langle\chi_z\rangle$ (mean over flows)")
     axes[1].set_ylabel(r"$\Delta\langle\chi_z\rangle$, [T_int, T] - [0, T] (paired)")
     axes[1].set_title("mean over flows $\\pm$ SE over flows; dots: each flow", fontsize=9)
@@ -86,9 +86,11 @@ def figure_segments(summary, rows, stem):
             bot.plot(g["T_seg_T_E"], g["frac_track_alt"], ls="--", **kw)
         top.axhline(0.0, color="0.5", ls=":", lw=1)
         top.set_title(f"$v_s$ = {v_s:g} $u_{{\\rm rms}}$", fontsize=10)
+        # log axis with ticks at the segment lengths (mean over flows), labelled plainly
+        lengths = np.round(summary["T_seg_T_E"].unique(), 2)
         for ax in (top, bot):
-            ax.set_xscale("log")
-        bot.set_xlabel(r"segment length $T_{\rm seg}$ ($T_E$)")
+            speed_axis(ax, lengths)
+            ax.set_xlabel(r"segment length $T_{\rm seg}$ ($T_E$, mean over flows)")
     axes[0, 0].set_ylabel(r"$\Delta\langle\chi_z\rangle$ vs $T_{\rm seg} = T$ (paired)")
     axes[1, 0].set_ylabel("fraction of time: intercepting (solid), tracking (dashed)")
     axes[0, 0].legend(fontsize=7)
