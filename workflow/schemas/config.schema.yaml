@@ -419,16 +419,3 @@ properties:
       designs: {type: array, minItems: 1, uniqueItems: true, items: {enum: [top, frac]}, default: [top, frac], description: "top: the N best of the ordinary pool; frac: the N best of a pool of N x (pool / targets.n_target) trajectories"}
       variant: {type: string, default: paper, description: "guided variant (a key of guided.variants)"}
       strategies: {type: array, minItems: 1, uniqueItems: true, items: {enum: [greedy, pred]}, default: [greedy, pred], description: "guided strategies run against every population"}
-  density_study:
-    type: ["object", "null"]
-    default: null
-    description: "denser target populations: N_target from the ordinary pool (design top) and from a pool grown by local-run replicates at the paper's selected fraction (design frac) (issue 25 item 4; config/studies/density.yaml; tables results/studies/density/{table,spread}.csv, figure results/figures/studies/density.*)"
-    required: [v_s, n_target]
-    additionalProperties: false
-    properties:
-      v_s: {$ref: "#/$defs/speeds", description: "speeds (each in local.v_s)"}
-      frac_v_s: {oneOf: [{type: "null"}, {$ref: "#/$defs/speeds"}], default: null, description: "speeds of design frac (each in v_s; its pool needs N_target/targets.n_target replicates of every pool run); null: v_s"}
-      n_target: {type: array, minItems: 1, uniqueItems: true, items: {type: integer, minimum: 1}, description: "population sizes; targets.n_target (the ordinary population, the paired reference) is always in the table"}
-      designs: {type: array, minItems: 1, uniqueItems: true, items: {enum: [top, frac]}, default: [top, frac], description: "top: the N best of the ordinary pool; frac: the N best of a pool of N x (pool / targets.n_target) trajectories"}
-      variant: {type: string, default: paper, description: "guided variant (a key of guided.variants)"}
-      strategies: {type: array, minItems: 1, uniqueItems: true, items: {enum: [greedy, pred]}, default: [greedy, pred], description: "guided strategies run against every population"}
