@@ -26,7 +26,6 @@ segments_study:
   n_segments: [8, 4, 2]
   v_s: [0.22 u_rms, 0.89 u_rms, 2 u_rms, 4 u_rms]   # 4 of the 7 speeds
   variant: paper
-  # predictive control only: it is the strategy that weighs an interception against what
-  # the target still gains before the window ends (greedy pursues the nearest target of the
-  # window; add it here, 48 more runs on 4 flows)
-  strategies: [pred]
+  # greedy pursues the nearest target of the active window; predictive control weighs an
+  # interception against what the target still gains before the window ends
+  strategies: [greedy, pred]
