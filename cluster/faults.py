@@ -11,8 +11,8 @@ FAULT is one of
 - ``kill``: once swimmer jobs run, the Snakemake process is killed with SIGKILL (no clean-up
   of its own); its orphaned SLURM jobs are cancelled (``scancel --name=<run id>``, what a
   user does after losing the submit process; a job left to finish would race the rerun for
-  its outputs), the result files are checked, and Snakemake is started again (the profile's
-  ``--rerun-incomplete``).
+  its outputs), the result files are checked, the lock the kill left is removed
+  (``--unlock``) and Snakemake is started again (the profile's ``--rerun-incomplete``).
 
 The run starts from RUN's flow (``--reference``, a finished run of the same config, e.g.
 from ``cluster/bench.py local``), through profiles/slurm-local (grouped; ``--ungrouped``:
@@ -140,7 +140,13 @@ def main(argv=None) -> int:
         ).stdout.strip()
         subprocess.run([*upd, "state=resume"], check=True)
         rec["action"] = f"drain {node} for {args.hold:.0f} s, then resume"
-    else:  # kill
+    else:  # kill, once some swimmer runs are written and another one is being run
+
+        def runs_done_and_one_running():
+            done = list((wd / "results" / "local").rglob("*.zarr"))
+            return len(done) >= 2 and running_swimmer_job(run_id)
+
+        rec["victim"] = wait_for(runs_done_and_one_running, args.timeout, "finished runs")
         proc.send_signal(signal.SIGKILL)
         proc.wait()
         fh.close()
@@ -160,7 +166,9 @@ def main(argv=None) -> int:
         rec["final_names_not_equal_at_kill"] = sorted(k for k, h in here.items() if ref.get(k) != h)
         rec["tmp_at_kill"] = tmp_leftovers(wd)
         with open(log, "a") as f:
-            f.write("\n===== restart after SIGKILL =====\n")
+            f.write("\n===== unlock and restart after SIGKILL =====\n")
+        # a killed Snakemake leaves its lock: --unlock, as its message says, then run again
+        subprocess.run([*cmd, "--unlock"], stdout=subprocess.DEVNULL, env=env, check=True)
         proc, fh = start(cmd, log, env)
 
     rec["rc"] = proc.wait(timeout=args.timeout)
