@@ -82,7 +82,8 @@ def test_smoke_through_slurm_equals_local(tmp_path):
     run_id = re.search(r"SLURM run ID: (\S+)", out).group(1)
     jobs = _slurm_jobs(run_id)
     assert jobs and all(state == "COMPLETED" for state, _ in jobs), jobs
-    assert not re.search(r"^localrule ", out, re.M), "a job ran on the submit host"
+    local = set(re.findall(r"^localrule (\w+):", out, re.M)) - {"all"}  # `all` runs nothing
+    assert not local, f"jobs ran on the submit host: {local}"
     # swimmer jobs in groups: one SLURM job per group, none per swimmer job
     names = [c.removeprefix("rule_").split("_wildcards_")[0] for _, c in jobs]
     assert not set(names) & set(SWIMMER_RULES), names
