@@ -74,11 +74,13 @@ if config.get("segments_study"):
 
 if config.get("random_pool_study"):
 
+    include: "workflow/rules/study_random_pool_paths.smk"
     include: "workflow/rules/study_random_pool.smk"
 
 
 if config.get("density_study"):
 
+    include: "workflow/rules/study_density_paths.smk"
     include: "workflow/rules/study_density.smk"
 
 

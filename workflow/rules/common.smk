@@ -206,3 +206,15 @@ def ensemble_figures(group):
     if any(n in SWARM_FLOWS for n in names):
         ks.append(5)
     return [f"results/figures/{group}/fig{k}.{ext}" for k in ks for ext in ("pdf", "png")]
+
+
+# ---- the Discussion studies (issue 25; rule study_guided_run in study_common.smk) -------
+
+
+def study_guided_path(study, flow, population, variant, vs, strategy, replicate=0):
+    """The guided run of ``strategy`` at speed token ``vs`` against a study's population."""
+    rep = f"-r{int(replicate)}" if replicate else ""
+    return (
+        f"results/studies/{study}/{flow}/{population}/guided/{variant}/vs{vs}/"
+        f"{strategy}{rep}.zarr"
+    )

@@ -27,6 +27,8 @@ if len(SWARM_VARIANTS) > 1 and FLOW in SWARM_FLOWS:
             ),
         log:
             f"{LOGS}/studies/swarm_variants.log",
+        conda:
+            CONDA_ENV
         params:
             reference=SWARM["variant"],
             version=VERSION,
@@ -72,6 +74,8 @@ if SIZE_STUDY and FLOW in SWARM_FLOWS:
             ),
         log:
             f"{LOGS}/studies/swarm_sizes.log",
+        conda:
+            CONDA_ENV
         params:
             reference=SWARM["variant"],
             version=VERSION,

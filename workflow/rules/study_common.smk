@@ -5,16 +5,8 @@
 # guided job (turbnav.pipeline.guided_job, the job of rule guided_run) against it, from the
 # initial positions of the ordinary guided run of that speed and replicate: the difference
 # to results/guided/<flow>/<variant>/vs<v_s>/<strategy>.zarr is paired per swimmer
-# (turbnav.study.population_studies). Included after guided.smk, whose globals it reads.
-
-
-def study_guided_path(study, flow, population, variant, vs, strategy, replicate=0):
-    """The guided run of ``strategy`` at speed token ``vs`` against a study's population."""
-    rep = f"-r{int(replicate)}" if replicate else ""
-    return (
-        f"results/studies/{study}/{flow}/{population}/guided/{variant}/vs{vs}/"
-        f"{strategy}{rep}.zarr"
-    )
+# (turbnav.study.population_studies). Included after guided.smk, whose globals it reads;
+# the path of a run is study_guided_path (workflow/rules/common.smk).
 
 
 rule study_guided_run:

@@ -27,6 +27,8 @@ if TUNING:
             best=f"{TUNING_DIR}/vs{{vs}}/best.json",
         log:
             f"{LOGS}/tuning/{TUNING['name']}/vs{{vs}}/tune.log",
+        conda:
+            "../envs/turbnav-tune.yaml"
         threads: THREADS_SWIM
         params:
             tuning=TUNING,
@@ -51,6 +53,8 @@ if TUNING:
             summary=f"{TUNING_DIR}/vs{{vs}}/holdout.csv",
         log:
             f"{LOGS}/tuning/{TUNING['name']}/vs{{vs}}/holdout.log",
+        conda:
+            "../envs/turbnav-tune.yaml"
         threads: THREADS_SWIM
         params:
             tuning=TUNING,
@@ -86,6 +90,8 @@ if TUNING:
             ),
         log:
             f"{LOGS}/tuning/{TUNING['name']}/figure.log",
+        conda:
+            "../envs/turbnav-tune.yaml"
         params:
             speeds=TUNING_V_S,
             version=VERSION,
