@@ -358,35 +358,12 @@ def make_single_scale_flow(
     ``single_scale`` entry (shell, modes, tau_c, nominal viscosity). Returns the card.
     """
     from turbnav.flows.card import compute_flow_card
-    from turbnav.flows.store import FlowStoreWriter, VerifiedFrames
-    from turbnav.flows.store_card import save_card
+    from turbnav.flows.make import write_generated_flow
 
     params.validate()
-    provenance = {
-        "generator": "turbnav.flows.single_scale",
-        "turbnav_version": __version__,
-        "params": asdict(params),
-    }
-    writer = FlowStoreWriter(
-        store_path,
-        n=params.n,
-        box_size=TWO_PI,
-        viscosity=params.nu,
-        source="single_scale",
-        provenance=provenance,
-        n_frames=params.n_frames,
-    )
-    with writer as w:
-        meta = run_single_scale(
-            params, on_frame=lambda i, t, u: w.write_frame(i, t, u), progress=progress
-        )
-        provenance["single_scale"] = meta
-        if progress:
-            progress(f"[flow] computing the flow card from {len(w.times)} frames")
-        frames = VerifiedFrames(
-            w._tmp, times=w.times, crcs=[w._crc[i] for i in range(len(w.times))]
-        )
-        card = compute_flow_card(frames, w.times, w.box_size, params.nu)
+
+    def card_of(frames, times, box_size, meta):
+        card = compute_flow_card(frames, times, box_size, params.nu)
         # no spin-up to converge: the record is stationary from its first frame
         card["spinup_converged"] = True
         card["single_scale"] = {
@@ -402,7 +379,17 @@ def make_single_scale_flow(
             "scale": meta["scale"],
             "seed": params.seed,
         }
-        card["integrity"] = {"frames_verified": frames.checked, "checksums": True}
-        w.set_attrs(provenance=provenance, flow_card=card)
-    save_card(card, card_json, spectrum_stem)
-    return card
+        return card
+
+    return write_generated_flow(
+        store_path,
+        params,
+        source="single_scale",
+        generator="turbnav.flows.single_scale",
+        run=run_single_scale,
+        card_of=card_of,
+        n_frames=params.n_frames,
+        card_json=card_json,
+        spectrum_stem=spectrum_stem,
+        progress=progress,
+    )
