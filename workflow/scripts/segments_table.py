@@ -10,13 +10,11 @@ with tee_output(snakemake.log[0]):
 
     from turbnav.io.tables import write_csv_atomic
     from turbnav.study.figures.selection_studies import figure_segments
-    from turbnav.study.population_studies import pair_summary, paired_rows
-    from turbnav.study.selection_studies import with_whole_run_rows
+    from turbnav.study.population_studies import pair_summary
+    from turbnav.study.selection_studies import segments_rows
 
     cards = {f: json.load(open(c)) for f, c in zip(snakemake.params.flows, snakemake.input.cards)}
-    rows = paired_rows(snakemake.params.pairs, {f: c["integral_length"] for f, c in cards.items()})
-    rows["v_s"] = rows["v_s"].astype(float)
-    rows = with_whole_run_rows(rows, {f: c["T_E"] for f, c in cards.items()}, cards)
+    rows = segments_rows(snakemake.params.pairs, cards)
     summary = pair_summary(
         rows,
         ["v_s", "strategy", "n_segments"],

@@ -124,13 +124,14 @@ def flow_spread(df, by, value: str, se: str | None = "se_within"):
     return out[[*by, "mean", "sd_flows", "se_flows", "mean_se_within", "n_flows"]]
 
 
-def paired_rows(pairs, integral_length=None):
+def paired_rows(pairs, cards=None):
     """One row per pair of guided runs: ``pairs`` is an iterable of dicts with the keys
-    ``alt`` and ``ref`` (the two datasets, or paths to them) and any labels (flow, v_s,
-    strategy, ...), which are copied into the row. A row holds the labels,
-    :func:`paired_guided_row` and :func:`interception_stats` of both runs (the latter's
-    columns suffixed ``_alt`` and ``_ref``). ``integral_length``: a mapping flow name ->
-    the card's integral length (simulation units), for ``R_first_L``."""
+    ``alt`` and ``ref`` (the two datasets, or paths to them) and labels (flow, v_s,
+    strategy, ...), which are copied into the row (``v_s``, a speed token, as a float in
+    u_rms). A row holds the labels, :func:`paired_guided_row` and
+    :func:`interception_stats` of both runs (the latter's columns suffixed ``_alt`` and
+    ``_ref``). ``cards``: a mapping flow name -> flow card, whose integral length gives
+    ``R_first_L``."""
     import pandas as pd
 
     from turbnav.io.results import open_dataset
@@ -138,8 +139,11 @@ def paired_rows(pairs, integral_length=None):
     rows = []
     for p in pairs:
         labels = {k: v for k, v in p.items() if k not in ("alt", "ref")}
+        if "v_s" in labels:
+            labels["v_s"] = float(labels["v_s"])
         alt, ref = (open_dataset(p[k]) if isinstance(p[k], str) else p[k] for k in ("alt", "ref"))
-        L = (integral_length or {}).get(labels.get("flow"))
+        card = (cards or {}).get(labels.get("flow"))
+        L = card["integral_length"] if card else None
         row = labels | paired_guided_row(alt, ref)
         for name, ds in (("alt", alt), ("ref", ref)):
             row |= {f"{k}_{name}": v for k, v in interception_stats(ds, L).items()}

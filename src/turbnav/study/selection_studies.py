@@ -17,10 +17,16 @@ import math
 
 import numpy as np
 
-from turbnav.study.population_studies import first_tracking_times
+from turbnav.study.population_studies import first_tracking_times, paired_rows
 from turbnav.study.targets import build_target_population
 
-__all__ = ["interception_window", "tint_population", "target_overlap", "with_whole_run_rows"]
+__all__ = [
+    "interception_window",
+    "tint_population",
+    "target_overlap",
+    "tint_rows",
+    "segments_rows",
+]
 
 
 def interception_window(guided_ds, statistic: str = "median"):
@@ -74,18 +80,44 @@ def target_overlap(a, b) -> float:
     return len(ka & keys(b)) / len(ka)
 
 
-def with_whole_run_rows(rows, T_E, cards):
-    """The rows of :func:`turbnav.study.population_studies.paired_rows` of the segments
-    study with the segment length ``T_seg_T_E`` and ``T_seg_tau_eta`` (the run's duration T
-    over ``n_segments``, from the cards: ``duration`` in simulation units, ``tau_eta``),
-    plus one row per flow, speed and strategy for the ordinary population (``n_segments``
-    1, T_seg = T): the reference itself, difference 0, its own interception statistics.
-    ``T_E``: flow name -> T_E (simulation units)."""
+def tint_rows(pairs, cards):
+    """The per-flow rows of the T_int study: :func:`paired_rows` of each pair (keys flow,
+    v_s, strategy, alt, ref: the guided runs; alt_targets, ref_targets: the two
+    populations) with the populations' T_int (``T_int_tau_eta``, ``T_int_T_E``), their
+    :func:`target_overlap`, the selection threshold over [T_int, T]
+    (``threshold_window``) and both populations' mean whole-run chi_z."""
+    from turbnav.io.results import open_dataset
+
+    keep = ("flow", "v_s", "strategy", "alt", "ref")
+    rows = paired_rows([{k: p[k] for k in keep} for p in pairs], cards)
+    extra = []
+    for p in pairs:
+        alt, ref = open_dataset(p["alt_targets"]), open_dataset(p["ref_targets"])
+        extra.append(
+            {
+                "T_int_tau_eta": alt.attrs["T_int_tau_eta"],
+                "T_int_T_E": alt.attrs["T_int_T_E"],
+                "overlap": target_overlap(alt, ref),
+                "threshold_window": alt.attrs["threshold_chi_z"],
+                "mean_chi_targets_alt": float(alt["chi_z"].mean()),
+                "mean_chi_targets_ref": float(ref["chi_z"].mean()),
+            }
+        )
+    for k in extra[0]:
+        rows[k] = [e[k] for e in extra]
+    return rows
+
+
+def segments_rows(pairs, cards):
+    """The per-flow rows of the segments study: :func:`paired_rows` of each pair (keys
+    flow, v_s, strategy, n_segments, alt, ref) with the segment length ``T_seg_T_E`` and
+    ``T_seg_tau_eta`` (the card's ``duration`` over ``n_segments``, in the card's T_E and
+    tau_eta), plus one row per flow, speed and strategy for the ordinary population
+    (``n_segments`` 1, T_seg = T): the reference itself, difference 0, its own interception
+    statistics. ``cards``: flow name -> flow card."""
     import pandas as pd
 
-    rows = rows.copy()
-    T = {f: float(c["duration"]) for f, c in cards.items()}
-    tau = {f: float(c["tau_eta"]) for f, c in cards.items()}
+    rows = paired_rows(pairs, cards)
     keys = ["flow", "v_s", "strategy"]
     whole = rows.drop_duplicates(keys).copy()
     whole["n_segments"] = 1
@@ -95,6 +127,7 @@ def with_whole_run_rows(rows, T_E, cards):
     for c in [c for c in rows.columns if c.endswith("_ref") and c != "mean_ref"]:
         whole[c[: -len("_ref")] + "_alt"] = whole[c]
     out = pd.concat([rows, whole], ignore_index=True)
-    out["T_seg_T_E"] = [T[f] / n / T_E[f] for f, n in zip(out["flow"], out["n_segments"])]
-    out["T_seg_tau_eta"] = [T[f] / n / tau[f] for f, n in zip(out["flow"], out["n_segments"])]
+    seg = [float(cards[f]["duration"]) / n for f, n in zip(out["flow"], out["n_segments"])]
+    out["T_seg_T_E"] = [t / float(cards[f]["T_E"]) for t, f in zip(seg, out["flow"])]
+    out["T_seg_tau_eta"] = [t / float(cards[f]["tau_eta"]) for t, f in zip(seg, out["flow"])]
     return out.sort_values(keys + ["n_segments"]).reset_index(drop=True)
