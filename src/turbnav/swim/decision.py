@@ -48,10 +48,11 @@ from turbnav.swim.search_brute import (
 from turbnav.swim.search_cells import brute_is_faster
 from turbnav.swim.search_lists import (
     count_list_use,
-    list_distances,
+    list_capacity,
+    list_distances_to,
     list_limit,
-    list_search,
-    list_select,
+    list_search_to,
+    list_select_from,
     nearest_kept,
 )
 from turbnav.swim.smoothing import smooth_update
@@ -104,9 +105,11 @@ def decision_scratch(K, M):
     selection (:func:`turbnav.swim.search_brute.selection_counts`), the candidates'
     geometry ``cand (CAND_ROWS, K)`` (rows 0-7: see
     :func:`turbnav.swim.interception.intercept_candidates`; rows 8-9: the ranking of a
-    clump's pursuer), and, where few targets make the brute-force search faster, the
+    clump's pursuer), where few targets make the brute-force search faster, the
     distances ``(M,)`` and the target indices ``0..M-1`` that it selects from (else
-    empty)."""
+    empty), and the distances of a neighbour list's members
+    (:func:`turbnav.swim.search_lists.list_distances_to`; lists of a larger capacity use
+    their own rows)."""
     k2 = max(K, 2)
     n_brute = M if brute_is_faster(M, K) else 0
     return (
@@ -116,6 +119,7 @@ def decision_scratch(K, M):
         np.empty((CAND_ROWS, max(K, 1))),
         np.empty(n_brute),
         np.arange(n_brute),
+        np.empty(list_capacity(K)),
     )
 
 
@@ -168,7 +172,9 @@ def decide(
     # A valid neighbour list answers both searches: its limit bounds every non-member.
     m_near = -1
     K = gp.n_candidates
-    idx, d2, counts, cand, dq_all, order = scratch
+    idx, d2, counts, cand, dq_all, order, dq_list = scratch
+    if dq_list.shape[0] < lists.members.shape[1]:
+        dq_list = lists.dist2[i]
     M = tw.shape[1]
     brute = brute_is_faster(M, K if gp.strategy == PRED else 1)
     if brute and dq_all.shape[0] < M:
@@ -181,7 +187,7 @@ def decide(
         m_near, _ = target_distances(sx, sy, sz, tw, L, gp.image_dz, dq)
     else:
         if limit > 0.0:
-            m_near, q_near = list_distances(lists, i, sx, sy, sz, tw, L, gp.image_dz)
+            m_near, q_near = list_distances_to(lists, i, sx, sy, sz, tw, L, gp.image_dz, dq_list)
             if not (q_near <= limit * limit):
                 limit = -1.0
         if limit <= 0.0:
@@ -244,14 +250,31 @@ def decide(
             # the K nearest in any order (ties in J go to the nearer candidate below)
             cnt = -1
             if limit > 0.0:
-                cnt = list_select(lists, i, K, idx, d2, counts)
+                cnt = list_select_from(lists, i, K, idx, d2, counts, dq_list)
                 if cnt < K or not (d2[K - 1] <= limit * limit):
                     cnt = -1
                 else:
                     count_list_use(lists, i)
             if cnt < 0:
-                cnt = list_search(
-                    lists, i, k, x, y, z, sx, sy, sz, tw, L, gp.image_dz, cells, K, idx, d2, counts
+                cnt = list_search_to(
+                    lists,
+                    i,
+                    k,
+                    x,
+                    y,
+                    z,
+                    sx,
+                    sy,
+                    sz,
+                    tw,
+                    L,
+                    gp.image_dz,
+                    cells,
+                    K,
+                    idx,
+                    d2,
+                    counts,
+                    dq_list,
                 )
         v_s = gp.v_s
         best_j = -math.inf

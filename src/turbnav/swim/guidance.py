@@ -141,9 +141,9 @@ def advance_guided(
     """Guided swimmers over ``n_ctrl`` control intervals from global control index ``k0``.
 
     At each control time ``t_k = t_origin + k dt_ctrl``, per swimmer (independently, in
-    parallel): sample u and A, update the smoothed flow velocity ``ubar (3, N)`` (set to u
-    at k = 0), :func:`turbnav.swim.decision.decide`, record row ``k - k0`` of ``rec``, and
-    (when ``move``) advance one interval. ``targets = (tw, tv, tvb, tz, k_first)``:
+    parallel, in three passes over the swimmers): sample u and A and update the smoothed
+    flow velocity ``ubar (3, N)`` (set to u at k = 0); :func:`turbnav.swim.decision.decide`
+    and record row ``k - k0`` of ``rec``; and (when ``move``) advance one interval. ``targets = (tw, tv, tvb, tz, k_first)``:
     wrapped positions, sampled velocities and smoothed velocities ``(n_t, 3, M)``, and
     unwrapped z paths ``(M, n_t)`` of the precalculated targets at the control times from
     index ``k_first`` (0: from the run's start; a :class:`TargetSegment`'s start); ``cells``: a
@@ -168,11 +168,15 @@ def advance_guided(
         tvb = tvb_all[k - k_first]
         tgt_k = (tw, tv, tvb, tz, t_paths, dt_ctrl)
         fill_target_cells(tw, gp.box_size, cells)
+        # in phases over all swimmers (flow samples, decisions, intervals), so that each
+        # phase finds its own data in the caches: the flow's frames, then the targets'
+        # arrays (every swimmer is independent of the others: same results in any order)
+        for i in prange(n):
+            sample_and_smooth(fb, pos, i, t_k, k, ctrl[i], ubar, gp.alpha)
         for block in prange(n_blocks):
             scratch = decision_scratch(gp.n_candidates, tw.shape[1])
             for i in range(block * SWIMMER_BLOCK, min(n, (block + 1) * SWIMMER_BLOCK)):
                 row = ctrl[i]
-                sample_and_smooth(fb, pos, i, t_k, k, row, ubar, gp.alpha)
                 nb = row[12:15]
                 rec4 = rec4_all[i]
                 mode = decide(
@@ -182,10 +186,11 @@ def advance_guided(
                 hd[1, i] = nb[1]
                 hd[2, i] = nb[2]
                 record_guided(i, kk, pos, row, v_s, nb, mode, rec4, ubar[:, i], rec)
-                if move:
-                    swimmer_interval(
-                        fb, pos, hist, n_hist, i, t_k, t_k1, substeps, v_s, hd, aim, sampling, ctrl
-                    )
+        if move:
+            for i in prange(n):
+                swimmer_interval(
+                    fb, pos, hist, n_hist, i, t_k, t_k1, substeps, v_s, hd, aim, sampling, ctrl
+                )
 
 
 def simulate_guided(

@@ -41,6 +41,11 @@ __all__ = [
     "list_limit",
     "count_list_use",
     "list_distances",
+    "list_distances_to",
+    "list_select_from",
+    "build_list_to",
+    "list_search_to",
+    "list_capacity",
     "list_select",
     "build_list",
     "list_search",
@@ -61,8 +66,9 @@ __all__ = [
 #: ``skin_fraction`` = skin / d_K; ``reuse``: whether a list serves later control times.
 #: ``drift (n_t,)``: ``drift[k] - drift[j]`` bounds the
 #: displacement of every target between control indices ``j <= k``
-#: (:func:`target_drift`). ``dist2 (N, capacity)``: the members' distances at the last
-#: search. ``last_dK (N,)``: the K-th distance at the last build (0: none).
+#: (:func:`target_drift`). ``dist2 (N, capacity)``: rows for the members' distances of the
+#: functions not given a scratch for them (the controllers pass one of their own,
+#: :func:`list_distances_to`). Members are int32 (half the memory a list search reads). ``last_dK (N,)``: the K-th distance at the last build (0: none).
 #: ``uses``/``builds (N,)``: searches answered from the list and lists built, per swimmer.
 #: The members are a set (in no order). ``near``, ``near_runner_up``, ``near_origin``,
 #: ``near_k`` (N,): the nearest target found by the last search of :func:`nearest_kept`,
@@ -112,11 +118,18 @@ def neighbour_lists(
     f = float(skin_fraction)
     if not (math.isfinite(f) and f > 0):
         raise ValueError(f"skin_fraction must be finite and > 0, got {skin_fraction}")
-    capacity = int(math.ceil(4.0 * K * (1.0 + f) ** 3)) + 32
+    capacity = list_capacity(K, f)
     if reuse and drift is None:
         raise ValueError("neighbour lists kept between control times need the targets' drift")
     drift = np.zeros(1) if drift is None else np.ascontiguousarray(drift, dtype=np.float64)
     return _lists(n, capacity, drift, f, bool(reuse))
+
+
+@njit(cache=True)
+def list_capacity(K, skin_fraction=LIST_SKIN):
+    """Members a list of :func:`neighbour_lists` has room for: four times the expected
+    ``(1 + skin_fraction)^3 K``, plus 32."""
+    return int(math.ceil(4.0 * K * (1.0 + skin_fraction) ** 3)) + 32
 
 
 def no_neighbour_lists(n_swimmers: int):
@@ -127,7 +140,7 @@ def no_neighbour_lists(n_swimmers: int):
 
 def _lists(n, capacity, drift, f, reuse):
     return NeighbourLists(
-        members=np.zeros((n, capacity), dtype=np.int64),
+        members=np.zeros((n, capacity), dtype=np.int32),
         dist2=np.zeros((n, capacity)),
         count=np.full(n, -1, dtype=np.int64),
         origin=np.zeros((n, 3)),
@@ -205,9 +218,16 @@ def list_distances(lists, i, sx, sy, sz, tw, L, image_dz):
     """Squared distances from swimmer ``i`` (any finite coordinates) to the members of its
     list into ``lists.dist2[i]``; returns ``(index, squared distance)`` of the nearest
     member (lowest index among equals)."""
+    return list_distances_to(lists, i, sx, sy, sz, tw, L, image_dz, lists.dist2[i])
+
+
+@njit(cache=True)
+def list_distances_to(lists, i, sx, sy, sz, tw, L, image_dz, dq):
+    """:func:`list_distances` into ``dq`` (at least the lists' capacity), a scratch of the
+    caller's in place of ``lists.dist2[i]``: the distances serve the decision that computes
+    them only, and a scratch that every decision reuses stays in the caches."""
     inv_L = 1.0 / L
     members = lists.members[i]
-    dq = lists.dist2[i]
     best = math.inf
     m_best = -1
     for p in range(lists.count[i]):
@@ -227,6 +247,13 @@ def list_select(lists, i, K, idx, d2, counts):
     :func:`~turbnav.swim.search_brute.select_smallest` gives them (the members are left in
     place; ``counts`` its scratch); returns the count."""
     return select_smallest(lists.dist2[i], lists.members[i], lists.count[i], K, idx, d2, counts)
+
+
+@njit(cache=True)
+def list_select_from(lists, i, K, idx, d2, counts, dq):
+    """:func:`list_select` of the distances in ``dq`` (from :func:`list_distances_to` or
+    :func:`build_list_to`)."""
+    return select_smallest(dq, lists.members[i], lists.count[i], K, idx, d2, counts)
 
 
 @njit(cache=True, inline="always")
@@ -256,15 +283,20 @@ def _member_distance2(tx, ty, tz, sx, sy, sz, L, inv_L, image_dz, band, width, m
 
 @njit(cache=True)
 def build_list(lists, i, k, x, y, z, tw, L, image_dz, cells, reach, width):
+    """:func:`build_list_to` with the distances into ``lists.dist2[i]``."""
+    return build_list_to(lists, i, k, x, y, z, tw, L, image_dz, cells, reach, width, lists.dist2[i])
+
+
+@njit(cache=True)
+def build_list_to(lists, i, k, x, y, z, tw, L, image_dz, cells, reach, width, dq):
     """Fill swimmer ``i``'s list at control index ``k`` (unwrapped position ``(x, y, z)``,
     targets ``tw`` in ``cells``) with every target within ``reach``, plus, when the image
     rule is active, those within ``reach`` in the torus metric whose ``R_z`` lies less than
     ``width`` above the threshold (radius search over the cells); their distances go to
-    ``lists.dist2[i]``. Returns the member count, or -1 (no list) when they could exceed the
-    capacity (the members so far plus the next column of cells read). The list is not
-    valid before :func:`set_list_skin`."""
+    ``dq`` (at least the capacity long; see :func:`list_distances_to`). Returns the member
+    count, or -1 (no list) when they could exceed the capacity (the members so far plus the
+    next column of cells read). The list is not valid before :func:`set_list_skin`."""
     members = lists.members[i]
-    dq = lists.dist2[i]
     capacity = members.shape[0]
     lists.count[i] = -1
     start, items, pts, nb = cells.start, cells.items, cells.pts, cells.n_per_axis
@@ -354,9 +386,20 @@ def build_list(lists, i, k, x, y, z, tw, L, image_dz, cells, reach, width):
 
 @njit(cache=True)
 def list_search(lists, i, k, x, y, z, sx, sy, sz, tw, L, image_dz, cells, K, idx, d2, counts):
+    """:func:`list_search_to` with the distances of the list into ``lists.dist2[i]``."""
+    return list_search_to(
+        lists, i, k, x, y, z, sx, sy, sz, tw, L, image_dz, cells, K, idx, d2, counts, lists.dist2[i]
+    )
+
+
+@njit(cache=True)
+def list_search_to(
+    lists, i, k, x, y, z, sx, sy, sz, tw, L, image_dz, cells, K, idx, d2, counts, dq
+):
     """The ``K`` nearest targets of swimmer ``i`` (unwrapped ``(x, y, z)``, wrapped
     ``(sx, sy, sz)``) through a new list (``counts``: the scratch of
-    :func:`~turbnav.swim.search_brute.select_smallest`); returns the count.
+    :func:`~turbnav.swim.search_brute.select_smallest`; ``dq``: the scratch of the list's
+    distances, :func:`list_distances_to`); returns the count.
 
     With a previous ``K``-th distance ``d`` of this swimmer (at its first search, the
     ``K``-th distance of uniformly spread targets, :func:`uniform_kth_distance`), one radius
@@ -374,8 +417,8 @@ def list_search(lists, i, k, x, y, z, sx, sy, sz, tw, L, image_dz, cells, K, idx
     if lists.members.shape[1] > 0 and prev > 0.0:
         reach = (1.0 + f) * prev
         width = f * prev
-        if build_list(lists, i, k, x, y, z, tw, L, image_dz, cells, reach, width) >= K:
-            cnt = list_select(lists, i, K, idx, d2, counts)
+        if build_list_to(lists, i, k, x, y, z, tw, L, image_dz, cells, reach, width, dq) >= K:
+            cnt = list_select_from(lists, i, K, idx, d2, counts, dq)
             d_K = math.sqrt(d2[K - 1])
             if d_K < reach:
                 set_list_skin(lists, i, min(reach - d_K, width), d_K)
@@ -384,7 +427,8 @@ def list_search(lists, i, k, x, y, z, sx, sy, sz, tw, L, image_dz, cells, K, idx
     cnt = cell_search(sx, sy, sz, tw, L, image_dz, cells, K, idx, d2)
     if cnt == K and lists.members.shape[1] > 0:
         d_K = math.sqrt(d2[K - 1])
-        if build_list(lists, i, k, x, y, z, tw, L, image_dz, cells, (1.0 + f) * d_K, f * d_K) >= K:
+        r = (1.0 + f) * d_K
+        if build_list_to(lists, i, k, x, y, z, tw, L, image_dz, cells, r, f * d_K, dq) >= K:
             set_list_skin(lists, i, f * d_K, d_K)
     return cnt
 
