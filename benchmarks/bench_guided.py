@@ -366,16 +366,15 @@ def _crossover(quick):
     taken off), and the M below which brute force is faster, beside the switch of
     ``search_cells.brute_is_faster``."""
     rng = np.random.default_rng(7)
-    N = 500 if quick else 2000
+    N = 1000 if quick else 3000
     grid = (25, 50, 75, 100, 150, 200, 300, 400, 600, 1000, 3000)
     none = np.zeros(0)
     big = rng.uniform(0, 1, 8 << 20)  # 64 MB, beyond the caches
     print(
         f"\ncrossover, brute force against the cell list ({N} random swimmers, uniform "
-        f"targets, us per search, best of 5, CPU clock):"
+        f"targets, us per search, best of 7, CPU clock):"
     )
     for label, buf in (("warm", none), ("in a run", big)):
-        t_stream = best_of(lambda: _stream_only(buf, N), 5, clock=time.process_time) / N * 1e6
         for K in (1, 50):
             rows, cross = [], {}
             for M in grid:
@@ -391,6 +390,7 @@ def _crossover(quick):
                 d2 = np.empty(max(K, 2))
                 counts = SB.selection_counts()
                 fns = {
+                    "stream": lambda: _stream_only(buf, N),
                     "brute": lambda: _brute_path(sw, tw, K, dq, order, idx, d2, counts, buf),
                     "cells": lambda: _cell_path(sw, tw, cells, K, idx, d2, buf),
                 }
@@ -404,8 +404,8 @@ def _crossover(quick):
                     fns["list query"] = lambda: _list_path(
                         sw, tw, cells, lists, K, idx, d2, counts, dql, False, buf
                     )
-                t = interleaved_best(fns, 5, warm=True, clock=time.process_time)
-                t = {k: v / N * 1e6 - t_stream for k, v in t.items()}
+                t = interleaved_best(fns, 7, warm=True, clock=time.process_time)
+                t = {k: (v - t["stream"]) / N * 1e6 for k, v in t.items()}
                 if K > 1:
                     t["guided lists"] = 0.8 * t["list query"] + 0.2 * t["list build"]
                 cols = (

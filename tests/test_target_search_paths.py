@@ -1,8 +1,9 @@
-"""The target searches' newer paths against brute force: the cell list's own copy of the
-targets' coordinates, the neighbour lists with the decision's scratch for their distances
-(``*_to``), a swimmer's first list build from the uniform estimate of its K-th distance, and
-the radius count of de-clumping; random configurations with exact ties, swimmers and targets
-outside the box (wrap-around) and the image rule."""
+"""The target searches' newer paths against brute force: the neighbour lists with the
+decision's scratch for their distances (``*_to``), kept between control times and built for
+one search, a swimmer's first list build from the uniform estimate of its K-th distance and
+its fallbacks, the cell list's fill and the radius count of de-clumping; random
+configurations with exact ties, swimmers and targets outside the box (wrap-around) and the
+image rule."""
 
 import math
 
@@ -17,10 +18,10 @@ from turbnav.swim import search_cells as SC
 from turbnav.swim import search_lists as SL
 
 
-def test_cell_list_holds_the_targets_coordinates_in_cell_order():
-    """After a fill, slot p of the cell list holds target items[p] with its coordinates as
-    given (unwrapped ones too) and lies in the range of the cell of its wrapped position,
-    computed here with numpy; within a cell the targets are in index order."""
+def test_cell_list_fill_sorts_the_targets_into_their_cells():
+    """After a fill, each target (unwrapped ones too) lies in the range of the cell of its
+    wrapped position, computed here with numpy; within a cell the targets are in index
+    order."""
     rng = np.random.default_rng(1)
     Lb = 2.5
     for M, per_cell in ((1, 2.0), (37, 1.0), (2000, 2.0), (2000, 0.3)):
@@ -30,7 +31,6 @@ def test_cell_list_holds_the_targets_coordinates_in_cell_order():
         cells = SC.target_cells(M, Lb, per_cell=per_cell)
         SC.fill_target_cells(tw, Lb, cells)
         nb = cells.n_per_axis
-        assert np.array_equal(cells.pts[:M], tw[:, cells.items[:M]].T)
         w = tw - Lb * np.floor(tw / Lb)
         ijk = np.minimum((w * (nb / Lb)).astype(np.int64), nb - 1)
         cell_of = (ijk[0] * nb + ijk[1]) * nb + ijk[2]

@@ -35,7 +35,6 @@ __all__ = [
     "separation",
     "min_image",
     "separation2",
-    "separation2_to",
     "precedes",
     "insert_nearest",
     "target_distances",
@@ -90,17 +89,9 @@ def separation2(tw, m, sx, sy, sz, L, inv_L, image_dz):
     Callers index targets with ``np.uint64``: numba then omits its negative-index
     wraparound (a shift, a mask and an add per index, in loops of a few dozen
     instructions)."""
-    return separation2_to(tw[0, m], tw[1, m], tw[2, m], sx, sy, sz, L, inv_L, image_dz)
-
-
-@njit(cache=True, inline="always")
-def separation2_to(tx, ty, tz, sx, sy, sz, L, inv_L, image_dz):
-    """:func:`separation2` of a target at ``(tx, ty, tz)``: the one formula of every
-    search's distance (the cell searches read the targets' coordinates from the cell
-    list's own copy, :class:`turbnav.swim.search_cells.TargetCells`)."""
-    dx = min_image(tx - sx, L, inv_L)
-    dy = min_image(ty - sy, L, inv_L)
-    dz = min_image(tz - sz, L, inv_L)
+    dx = min_image(tw[0, m] - sx, L, inv_L)
+    dy = min_image(tw[1, m] - sy, L, inv_L)
+    dz = min_image(tw[2, m] - sz, L, inv_L)
     dz = dz - L if dz > image_dz else dz
     return dx * dx + dy * dy + dz * dz
 

@@ -18,7 +18,7 @@ from numba import njit
 from turbnav.swim.search_brute import (
     insert_nearest,
     nearest_targets,
-    separation2_to,
+    separation2,
     wrap_coordinate,
 )
 
@@ -43,15 +43,12 @@ __all__ = [
 #: Cell list of target positions for :func:`cell_nearest` (build with :func:`target_cells`,
 #: fill per snapshot with :func:`fill_target_cells`). The box is cut into ``n_per_axis^3``
 #: cubic cells; ``start (n_cells + 1,)`` and ``items (M,)`` list the targets of cell ``c`` as
-#: ``items[start[c]:start[c + 1]]``, and ``pts (M, 3)`` holds their positions in the same
-#: slots (a copy of the targets' coordinates in cell order, so that a cell's targets are
-#: read from one run of memory, not from three scattered columns of the targets' arrays;
-#: ``fill`` is scratch of the fill); ``offsets (3, n_cells)``
+#: ``items[start[c]:start[c + 1]]`` (``fill`` is scratch of the fill); ``offsets (3, n_cells)``
 #: are cell offsets, each cell of the periodic box once, ordered by ``loose_bound2``, a
 #: lower bound of the squared distance from any point of the home cell to any point of the
 #: offset cell (box units; lowered by a round-off margin).
 TargetCells = namedtuple(
-    "TargetCells", ["start", "items", "pts", "fill", "n_per_axis", "offsets", "loose_bound2"]
+    "TargetCells", ["start", "items", "fill", "n_per_axis", "offsets", "loose_bound2"]
 )
 
 #: targets per cell of :func:`target_cells` (measured fastest for K = 1 and K = 50 at
@@ -84,7 +81,6 @@ def target_cells(
     return TargetCells(
         start=np.zeros(nb**3 + 1, dtype=np.int64),
         items=np.zeros(max(capacity, 1), dtype=np.int64),
-        pts=np.zeros((max(capacity, 1), 3)),
         fill=np.zeros(nb**3, dtype=np.int64),
         n_per_axis=nb,
         offsets=np.ascontiguousarray(np.stack([ox[order], oy[order], oz[order]]), np.int64),
@@ -124,9 +120,8 @@ def _target_cell(tw, m, L, f, nb):
 def fill_target_cells(tw, L, cells):
     """Sort the targets ``tw (3, M)`` (any finite coordinates; a target's cell is that of its
     position wrapped into the box) into ``cells`` (counting sort; within a cell in index
-    order), their coordinates as given into ``cells.pts``. ``M`` must not exceed
-    ``cells.items.size``."""
-    start, items, pts, fill, nb = cells.start, cells.items, cells.pts, cells.fill, cells.n_per_axis
+    order). ``M`` must not exceed ``cells.items.size``."""
+    start, items, fill, nb = cells.start, cells.items, cells.fill, cells.n_per_axis
     if tw.shape[1] > items.shape[0]:
         raise ValueError("fill_target_cells: more targets than the cell list has room for")
     f = nb / L
@@ -138,12 +133,8 @@ def fill_target_cells(tw, L, cells):
         fill[c] = start[c]
     for m in range(tw.shape[1]):
         c = _target_cell(tw, m, L, f, nb)
-        p = fill[c]
-        items[p] = m
-        pts[p, 0] = tw[0, m]
-        pts[p, 1] = tw[1, m]
-        pts[p, 2] = tw[2, m]
-        fill[c] = p + 1
+        items[fill[c]] = m
+        fill[c] += 1
 
 
 @njit(cache=True, inline="always")
@@ -229,12 +220,10 @@ def cell_nearest(sx, sy, sz, tw, L, image_dz, cells, K, idx, d2):
 
 @njit(cache=True)
 def cell_search(sx, sy, sz, tw, L, image_dz, cells, K, idx, d2):
-    """The cell-list search of :func:`cell_nearest` whatever the number of targets (``tw``
-    is read through ``cells``' copy of it)."""
-    start, items, pts, nb, offsets, loose = (
+    """The cell-list search of :func:`cell_nearest` whatever the number of targets."""
+    start, items, nb, offsets, loose = (
         cells.start,
         cells.items,
-        cells.pts,
         cells.n_per_axis,
         cells.offsets,
         cells.loose_bound2,
@@ -257,9 +246,8 @@ def cell_search(sx, sy, sz, tw, L, image_dz, cells, K, idx, d2):
             continue
         c = _offset_cell(ix, iy, iz, jx, jy, jz, nb)
         for p in range(start[c], start[c + 1]):
-            pu = np.uint64(p)
-            m = items[pu]
-            q = separation2_to(pts[pu, 0], pts[pu, 1], pts[pu, 2], sx, sy, sz, L, inv_L, image_dz)
+            m = items[np.uint64(p)]
+            q = separation2(tw, np.uint64(m), sx, sy, sz, L, inv_L, image_dz)
             if cnt == K and (q > worst or (q == worst and m > worst_m)):
                 continue
             cnt = insert_nearest(idx, d2, cnt, K, q, m)
@@ -277,10 +265,9 @@ def count_within(sx, sy, sz, tw, L, cells, r, below):
     ``(sx, sy, sz)`` (any finite coordinates; minimum image, no image rule; ``<= r``),
     through the cell list ``cells`` of ``tw`` (:func:`fill_target_cells`): the cells whose
     exact bound lies within ``r`` (plus a round-off margin) are read."""
-    start, items, pts, nb, offsets, loose = (
+    start, items, nb, offsets, loose = (
         cells.start,
         cells.items,
-        cells.pts,
         cells.n_per_axis,
         cells.offsets,
         cells.loose_bound2,
@@ -302,12 +289,9 @@ def count_within(sx, sy, sz, tw, L, cells, r, below):
             continue
         c = _offset_cell(ix, iy, iz, jx, jy, jz, nb)
         for p in range(start[c], start[c + 1]):
-            pu = np.uint64(p)
-            if items[pu] >= below:
+            m = items[np.uint64(p)]
+            if m >= below:
                 continue
-            if (
-                separation2_to(pts[pu, 0], pts[pu, 1], pts[pu, 2], sx, sy, sz, L, inv_L, math.inf)
-                <= r2
-            ):
+            if separation2(tw, np.uint64(m), sx, sy, sz, L, inv_L, math.inf) <= r2:
                 cnt += 1
     return cnt

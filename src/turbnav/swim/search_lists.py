@@ -299,7 +299,7 @@ def build_list_to(lists, i, k, x, y, z, tw, L, image_dz, cells, reach, width, dq
     members = lists.members[i]
     capacity = members.shape[0]
     lists.count[i] = -1
-    start, items, pts, nb = cells.start, cells.items, cells.pts, cells.n_per_axis
+    start, items, nb = cells.start, cells.items, cells.n_per_axis
     margin = CELL_MARGIN * L
     # members are taken up to a margin beyond the reach; extra members are harmless
     r_in = reach + margin
@@ -353,12 +353,12 @@ def build_list_to(lists, i, k, x, y, z, tw, L, image_dz, cells, reach, width, dq
                     return -1
                 # written unconditionally, kept by the count: the test is unpredictable
                 for p in range(p0, p1):
-                    pu = np.uint64(p)
-                    m = items[pu]
+                    m = items[np.uint64(p)]
+                    mu = np.uint64(m)
                     q, inside = _member_distance2(
-                        pts[pu, 0],
-                        pts[pu, 1],
-                        pts[pu, 2],
+                        tw[0, mu],
+                        tw[1, mu],
+                        tw[2, mu],
                         sx,
                         sy,
                         sz,
