@@ -137,7 +137,7 @@ def observe_swimmer(
     inv_time = sc[5]
     K = gp.n_candidates
     choice, mn, cnt = evaluate(pos, ubar, i, t, k, targets, cells, lists, gp, scratch, rank, True)
-    idx, d2, _, cand, _, _ = scratch
+    idx, d2, _, cand, _, _, _ = scratch
     tw = targets[0]
     tvb = targets[2]
     tracking = 0.0
