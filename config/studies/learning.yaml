@@ -1,12 +1,16 @@
-# Study: learned local navigation policies against the paper's local strategies (issue 26,
-# items 2 and 3). Per speed, CMA-ES (package cma, extra [rl]) trains a linear heading of the
+# Study: learned navigation policies against the paper's strategies (issue 26, items 2
+# and 3). Policy "local" (kind local_linear): per speed, CMA-ES (package cma, extra [rl]) trains a linear heading of the
 # local observation (u, A, the surfing and CGA headings; family "symmetric": the 10
 # coefficients that respect the task's symmetry about z, turbnav.rl.policies) on the
 # training flows, starting from the better of surfing and CGA there; the trained policy, the
 # surfing and the CGA heading (each at its parameter chosen on the training flows) then swim
 # from the same 1000 swimmers over the whole stored flow on every flow, and the table pairs
-# learned - baseline per swimmer. The flows' local runs must exist (their summaries give the
-# baseline). Merged over config/config.yaml:
+# learned - baseline per swimmer. Policy "switch" (kind guided_switch): per speed, CMA-ES
+# trains when guided swimmers intercept, abandon or switch targets, starting from the
+# predictive rule, against each training flow's own targets; the learned policy, the start
+# and pred (the kernel's rule) then swim from the same 1000 swimmers on every flow. The
+# flows' local runs must exist (their summaries give the baseline; their targets and optima
+# the switching policy's). Merged over config/config.yaml:
 #   pip install -e ".[rl]"
 #   snakemake --cores 2 learning_study --configfile config/studies/learning.yaml
 # Outputs results/studies/learning/{table,flows}.csv, table.md, per speed
@@ -40,4 +44,19 @@ learning_study:
         sigma0: 0.3          # initial step; the start (surf or CGA) has unit coefficients
         n_swimmers: 400      # per candidate and training flow; new positions each generation
         duration_tau_eta: 12  # training episode (evaluation: the whole stored flow)
+      eval_swimmers: 1000
+    switch:
+      kind: guided_switch
+      v_s: [0.89 u_rms, 4 u_rms]
+      variant: paper         # guided.variants entry; pred is compared in the same variant
+      # 11 coefficients (turbnav.rl.switching) from the predictive rule itself: which
+      # candidate (J plus terms in tau/T, |R|, vbar_z, R_z), when to intercept, when to
+      # abandon the tracked target, when to switch away from it. Episodes: the targets'
+      # whole span (the flow's, as the guided runs). CPU: 20 generations x (11 + 2) x 2
+      # flows x 250 swimmers x 6480 steps = 8.4e8 guided swimmer-steps per speed
+      budget:
+        generations: 20
+        popsize: null        # null: 4 + 3 ln(11) = 11
+        sigma0: 0.2          # in L (J and the score) and L per u_rms; gates' offsets -1
+        n_swimmers: 250
       eval_swimmers: 1000

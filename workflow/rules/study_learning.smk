@@ -1,16 +1,18 @@
-# Study: learned navigation policies against the paper's local strategies (issue 26, items 2
-# and 3). Config config/studies/learning.yaml (key learning_study): each entry of
-# learning_study.policies is a policy kind (kind local_linear: CMA-ES over a linear heading
-# of the local observation, turbnav.rl.train) trained per speed on the training flows,
-# evaluated beside its baseline on every flow from the same swimmers, then one table and one
-# figure. A further kind (the switching policy of guided navigation) is one more entry of
-# policies: and of turbnav.pipeline.learning_job.KINDS. The flows' local runs must exist
-# (their summaries give the baseline); the rules here run only swimmers of the study.
+# Study: learned navigation policies against the paper's strategies (issue 26, items 2 and
+# 3). Config config/studies/learning.yaml (key learning_study): each entry of
+# learning_study.policies is a policy kind trained per speed on the training flows (kind
+# local_linear: CMA-ES over a linear heading of the local observation, turbnav.rl.train,
+# against the better of surf and CGA; kind guided_switch: CMA-ES over when guided swimmers
+# intercept, abandon or switch targets, turbnav.rl.switching, against pred), evaluated
+# beside its baseline on every flow from the same swimmers, then one table and one figure.
+# A further kind is one more entry of policies: and of turbnav.pipeline.learning_job.KINDS.
+# The flows' local runs must exist (their summaries give the local baseline, their targets
+# and optima the guided kinds'); the rules here run only swimmers of the study.
 # Included only when the key is given (Snakefile), after local.smk.
-from turbnav.pipeline.learning_job import check_learning
+from turbnav.pipeline.learning_job import check_learning, guided_inputs
 
 LS = config["learning_study"]
-check_learning(LS, FLOWS, V_S, speed_tokens)
+check_learning(LS, FLOWS, V_S, speed_tokens, config["guided"]["variants"])
 LS_DIR = "results/studies/learning"
 LS_TRAIN = list(LS["train_flows"])
 LS_EVAL = LS_TRAIN + list(LS["test_flows"])
@@ -59,7 +61,12 @@ rule learning_train:
     input:
         stores=[flow_store(n) for n in LS_TRAIN],
         cards=[card_of(n) for n in LS_TRAIN],
-        baseline=f"{LS_DIR}/{{policy}}/vs{{vs}}/baseline.json",
+        # guided kinds: no baseline job (theirs is pred), the flows' targets and optima
+        baseline=lambda wc: guided_inputs(
+            LS_POLICIES[wc.policy], LS_TRAIN, wc.vs, f"{LS_DIR}/{wc.policy}/vs{wc.vs}"
+        )[0],
+        targets=lambda wc: guided_inputs(LS_POLICIES[wc.policy], LS_TRAIN, wc.vs, "")[1],
+        optima=lambda wc: guided_inputs(LS_POLICIES[wc.policy], LS_TRAIN, wc.vs, "")[2],
     output:
         policy=f"{LS_DIR}/{{policy}}/vs{{vs}}/policy.json",
         curve=f"{LS_DIR}/{{policy}}/vs{{vs}}/curve.csv",
@@ -74,6 +81,7 @@ rule learning_train:
         flows=LS_TRAIN,
         speed=lambda wc: LS_SPEEDS[wc.policy][wc.vs],
         swimmers=config["swimmers"],
+        variants=config["guided"]["variants"],
         version=VERSION,
         code=code("learning_train.py"),
     script:
@@ -85,6 +93,8 @@ rule learning_evaluate:
         store=store_input,
         card=card_input,
         policy=f"{LS_DIR}/{{policy}}/vs{{vs}}/policy.json",
+        targets=lambda wc: guided_inputs(LS_POLICIES[wc.policy], [wc.flow], wc.vs, "")[1],
+        optimum=lambda wc: guided_inputs(LS_POLICIES[wc.policy], [wc.flow], wc.vs, "")[2],
     output:
         chi=f"{LS_DIR}/{{policy}}/vs{{vs}}/eval/{{flow}}/chi.csv",
         info=f"{LS_DIR}/{{policy}}/vs{{vs}}/eval/{{flow}}/eval.json",
@@ -97,6 +107,7 @@ rule learning_evaluate:
         study=LS,
         policy=lambda wc: LS_POLICIES[wc.policy],
         swimmers=config["swimmers"],
+        variants=config["guided"]["variants"],
         version=VERSION,
         code=code("learning_evaluate.py"),
     script:

@@ -439,9 +439,10 @@ properties:
           required: [kind, v_s, budget]
           additionalProperties: false
           properties:
-            kind: {enum: [local_linear], description: "local_linear: CMA-ES over a linear heading of the local observation (turbnav.rl.train), against the better of surf and CGA"}
+            kind: {enum: [local_linear, guided_switch], description: "local_linear: CMA-ES over a linear heading of the local observation (turbnav.rl.train), against the better of surf and CGA; guided_switch: CMA-ES over when to intercept, abandon or switch targets (turbnav.rl.switching), against predictive guidance (pred) from the same swimmers and targets"}
+            variant: {type: string, default: paper, description: "guided_switch: the guided variant of the swimmers (a key of guided.variants; the pred it is compared with runs the same)"}
             v_s: {$ref: "#/$defs/speeds", description: "speeds, each trained on its own (each in local.v_s: the baseline comes from there)"}
-            family: {enum: [symmetric, full], default: symmetric, description: "policy family (turbnav.rl.policies): symmetric (10 coefficients respecting the symmetry about z) or full (W and b, 57)"}
+            family: {enum: [symmetric, full], default: symmetric, description: "local_linear's policy family (turbnav.rl.policies): symmetric (10 coefficients respecting the symmetry about z) or full (W and b, 57); guided_switch has one family (11 coefficients, turbnav.rl.switching) and ignores the key"}
             eval_swimmers: {type: integer, minimum: 2, default: 1000, description: "swimmers per evaluation (the same for the policy and the baseline), over the whole stored flow"}
             budget:
               type: object
@@ -452,7 +453,7 @@ properties:
                 popsize: {type: ["integer", "null"], minimum: 2, default: null, description: "candidates per generation (null: CMA-ES's 4 + 3 ln dim)"}
                 sigma0: {type: number, exclusiveMinimum: 0, default: 0.3, description: "initial step size (parameter units)"}
                 n_swimmers: {type: integer, minimum: 2, description: "swimmers per candidate and training flow (new positions each generation)"}
-                duration_tau_eta: {type: ["number", "null"], exclusiveMinimum: 0, default: null, description: "training episode (null: the paper's, 5 T_L or the whole flow)"}
+                duration_tau_eta: {type: ["number", "null"], exclusiveMinimum: 0, default: null, description: "local_linear: training episode (null: the paper's, 5 T_L or the whole flow); guided_switch: must be null (an episode is the targets' whole span)"}
   density_study:
     type: ["object", "null"]
     default: null

@@ -58,6 +58,8 @@ __all__ = [
     "TrainingFlow",
     "TrainResult",
     "stream",
+    "fingerprint",
+    "cma_train",
     "train_local_policy",
     "evaluate_policies",
     "whole_flow_tau_eta",
@@ -155,7 +157,10 @@ def _cma():
     return cma
 
 
-def _fingerprint(**kw) -> str:
+def fingerprint(**kw) -> str:
+    """A short digest of a training's arguments (its checkpoint is resumed only by a call
+    with the same digest)."""
+
     def conv(v):
         if isinstance(v, np.ndarray):
             return v.tolist()
@@ -197,7 +202,7 @@ def train_local_policy(
     tests of the resume. ``log``: a callable for the per-generation progress line (None:
     silent).
     """
-    cma = _cma()
+    _cma()  # without the extra, fail before any set-up
     fam = policy_family(family) if isinstance(family, str) else family
     flows = list(flows)
     if not flows:
@@ -225,7 +230,7 @@ def train_local_policy(
         ).setup
         for tf in flows
     }
-    fp = _fingerprint(
+    fp = fingerprint(
         flows=[tf.name for tf in flows],
         v_s=v_s,
         budget=budget,
@@ -235,6 +240,81 @@ def train_local_policy(
         reference=ref,
         batch=batch,
     )
+
+    def objective(cands, g):
+        Ws, bs = zip(*(fam.linear(x) for x in cands))
+        Ws, bs = np.stack(Ws), np.stack(bs)
+        chi = []
+        steps = 0
+        for tf in flows:
+            c = evaluate_linear_policy(
+                Ws,
+                bs,
+                tf.flow,
+                tf.card,
+                n_swimmers=n,
+                seed=stream(seed, f"train/g{g}/{tf.name}"),
+                threads=threads,
+                v_s=v_s,
+                duration_tau_eta=budget.duration_tau_eta,
+                **batch,
+            )
+            chi.append(c)
+            s = setups[tf.name]
+            steps += len(cands) * n * s.n_steps * s.substeps
+        return np.stack(chi), steps
+
+    theta, state, popsize = cma_train(
+        objective,
+        start=start,
+        reference=ref,
+        budget=budget,
+        seed=seed,
+        fp=fp,
+        checkpoint=checkpoint,
+        log=log,
+        stop_after=stop_after,
+    )
+    W, b = fam.linear(theta)
+    return TrainResult(
+        family=fam.name,
+        theta=theta,
+        W=W,
+        b=b,
+        curve=list(state["rows"]),
+        evaluations=int(state["evaluations"]),
+        swimmer_steps=int(state["swimmer_steps"]),
+        wall_s=float(state["wall_s"]),
+        generations=int(state["generation"]),
+        popsize=popsize,
+    )
+
+
+def cma_train(
+    objective,
+    *,
+    start,
+    reference,
+    budget: Budget,
+    seed: int,
+    fp: str,
+    checkpoint=None,
+    log=print,
+    stop_after: int | None = None,
+):
+    """The CMA-ES loop of every policy kind (module docstring): per generation
+    ``objective(cands, g)`` swims ``cands`` (the ``popsize`` candidates asked, then the
+    distribution mean and ``reference``, parameter vectors) from the same swimmers and
+    returns ``(chi (flows, len(cands), n_swimmers), swimmer_steps)``; the objective of a
+    candidate is its mean chi_z over swimmers and flows (maximised). ``fp``: the digest of
+    the training's arguments (:func:`fingerprint`), under which ``checkpoint`` is resumed.
+    Returns ``(theta, state, popsize)``: the distribution mean after the last generation,
+    the state (``rows`` of the learning curve, ``evaluations``, ``swimmer_steps``,
+    ``wall_s``, ``generation``) and the population size."""
+    cma = _cma()
+    start = np.asarray(start, dtype=np.float64)
+    ref = np.asarray(reference, dtype=np.float64)
+    n = int(budget.n_swimmers)
     state = _load(checkpoint, fp, log)
     if state is None:
         saved = np.random.get_state()
@@ -270,27 +350,8 @@ def train_local_policy(
         np.random.set_state(state["np_state"])
         X = [np.asarray(x, dtype=np.float64) for x in es.ask()]
         cands = X + [np.asarray(es.mean, dtype=np.float64), ref]
-        Ws, bs = zip(*(fam.linear(x) for x in cands))
-        Ws, bs = np.stack(Ws), np.stack(bs)
-        chi = []
-        steps = 0
-        for tf in flows:
-            c = evaluate_linear_policy(
-                Ws,
-                bs,
-                tf.flow,
-                tf.card,
-                n_swimmers=n,
-                seed=stream(seed, f"train/g{g}/{tf.name}"),
-                threads=threads,
-                v_s=v_s,
-                duration_tau_eta=budget.duration_tau_eta,
-                **batch,
-            )
-            chi.append(c)
-            s = setups[tf.name]
-            steps += len(cands) * n * s.n_steps * s.substeps
-        chi = np.stack(chi)  # (flows, policies, swimmers)
+        chi, steps = objective(cands, g)  # (flows, policies, swimmers)
+        n_flows = chi.shape[0]
         f = chi.mean(axis=2).mean(axis=0)  # objective per policy
         es.tell(X, [-float(v) for v in f[:popsize]])  # cma minimises
         state["np_state"] = np.random.get_state()
@@ -298,8 +359,8 @@ def train_local_policy(
         blob = pickle.dumps(es)
         es = pickle.loads(blob)  # the live run continues from what a resume would load
         d = chi[:, -2, :] - chi[:, -1, :]  # centre - reference, paired per swimmer
-        se = math.sqrt(float(np.sum(d.var(axis=1, ddof=1) / n))) / len(flows) if n > 1 else math.nan
-        state["evaluations"] += len(cands) * len(flows)
+        se = math.sqrt(float(np.sum(d.var(axis=1, ddof=1) / n))) / n_flows if n > 1 else math.nan
+        state["evaluations"] += len(cands) * n_flows
         state["swimmer_steps"] += steps
         state["generation"] = g + 1
         state["wall_s"] = wall0 + (time.perf_counter() - t_call)
@@ -331,19 +392,7 @@ def train_local_policy(
                 f"elapsed {_hms(row['wall_s'])}, ETA {_hms(dt * (G - g - 1))}"
             )
     theta = np.asarray(es.mean, dtype=np.float64).copy()
-    W, b = fam.linear(theta)
-    return TrainResult(
-        family=fam.name,
-        theta=theta,
-        W=W,
-        b=b,
-        curve=list(state["rows"]),
-        evaluations=int(state["evaluations"]),
-        swimmer_steps=int(state["swimmer_steps"]),
-        wall_s=float(state["wall_s"]),
-        generations=int(state["generation"]),
-        popsize=popsize,
-    )
+    return theta, state, popsize
 
 
 def _load(path, fp, log):

@@ -10,7 +10,11 @@ from turbnav.study.figures.style import speed_label
 
 _POLICY_STYLE = {
     "learned": {"color": "tab:red", "marker": "o", "label": "learned"},
-    "baseline": {"color": "0.35", "marker": "s", "label": "baseline (best of surf, CGA)"},
+    "baseline": {
+        "color": "0.35",
+        "marker": "s",
+        "label": "baseline (local: best of surf, CGA; switching: pred)",
+    },
 }
 _SPLIT_STYLE = {"test": {"marker": "o", "fill": True}, "train": {"marker": "^", "fill": False}}
 

@@ -1,0 +1,305 @@
+"""A switching policy for guided navigation: when to intercept, abandon or switch targets,
+read off what the predictive controller evaluates, and its training and evaluation on the
+guided batch engine (:class:`turbnav.rl.guided_batch.GuidedBatch`).
+
+The paper's predictive rule (Eq. 10; :func:`turbnav.rl.guided_features.paper_action`)
+tracks the nearest target whenever it is within ``r_track``, and otherwise intercepts the
+valid candidate of the largest ``J`` if that beats ``J_stay``, else swims the baseline. The
+:class:`SwitchingLinear` family (:data:`NAMES`, 11 parameters) widens each of its three
+choices by a linear term, and contains the rule exactly at :data:`START`:
+
+* *which target*: the candidate of the largest score
+  ``s_j = J_j + w_tau tau_j / T + w_dist |R_j| + w_vz vbar_z,j + w_Rz R_z,j`` (ties: the
+  nearer, as the rule), among the valid ones;
+* *whether to intercept* (not tracking): ``s_j* > J_stay + c_0 + c_tleft t_left``;
+* *abandon* (tracking): swim the baseline instead when
+  ``a_0 + a_vz vbar_z,0 + a_J J_stay > 0`` (``vbar_z,0``: the tracked, nearest target's
+  smoothed vertical velocity);
+* *switch* (tracking, not abandoning): intercept the best candidate instead when
+  ``s_0 + s_gain (s_j* - J_stay) > 0``.
+
+At :data:`START` (``a_0 = s_0 = -1``, all else 0) the gates never open and every score is
+``J_j`` exactly (a zero times a finite number adds exactly 0), so the policy's action is
+the rule's read off the observation, bit for bit (which equals the kernel's own choice
+except where two ``J`` differ by about one unit in the last place after the division by L,
+:func:`turbnav.rl.guided_features.paper_action`). Units as the observation: lengths
+(``J``, ``|R|``, ``R_z``) in L, velocities in u_rms, ``tau / T`` and ``t_left`` fractions of
+the episode; the parameters are therefore in L, L / u_rms and 1 / L.
+
+Training (:func:`train_switching_policy`): CMA-ES through :func:`turbnav.rl.train.cma_train`,
+the loop of the local policies (common random numbers per generation, fresh positions each
+generation, the distribution mean as the result, checkpoint and resume), from
+:data:`START`; every candidate swims from the same positions against each training flow's
+targets over the targets' whole span, each flow with the baseline of its own local runs (as
+the workflow's ``pred`` runs). Evaluation (:func:`evaluate_switching`): the learned policy,
+the start policy and the kernel's own rule (``pred``) from the same swimmers.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from turbnav.rl.guided_features import (
+    CAND_J,
+    CAND_R,
+    CAND_TAU,
+    CAND_VALID,
+    CAND_VBAR,
+    J_STAY,
+    ROLE,
+    T_LEFT,
+    TRACK,
+    TRACKING,
+    candidates,
+)
+
+__all__ = [
+    "NAMES",
+    "START",
+    "SwitchingLinear",
+    "GuidedFlow",
+    "switching_actions",
+    "swim_switching",
+    "train_switching_policy",
+    "evaluate_switching",
+]
+
+NAMES = (
+    "w_tau",  # score: interception time / T
+    "w_dist",  # score: distance |R| (L)
+    "w_vz",  # score: the target's smoothed vertical velocity (u_rms)
+    "w_Rz",  # score: the target's height above the swimmer R_z (L)
+    "c_0",  # intercept (not tracking) when the best score beats J_stay + c_0 + ...
+    "c_tleft",  # ... + c_tleft t_left
+    "a_0",  # abandon the tracked target when a_0 + a_vz vbar_z + a_J J_stay > 0
+    "a_vz",
+    "a_J",
+    "s_0",  # switch from tracking to the best candidate when s_0 + s_gain (s* - J_stay) > 0
+    "s_gain",
+)
+_I = {n: i for i, n in enumerate(NAMES)}
+#: the paper's predictive rule
+START = np.zeros(len(NAMES))
+START[_I["a_0"]] = -1.0
+START[_I["s_0"]] = -1.0
+
+
+class SwitchingLinear:
+    """The family of the module docstring, in the interface of
+    :mod:`turbnav.rl.policies` (``name``, ``names``, ``dim``; ``of_strategy("pred")`` the
+    start)."""
+
+    name = "switching"
+    names = NAMES
+    dim = len(NAMES)
+
+    @staticmethod
+    def of_strategy(name: str) -> np.ndarray:
+        if name != "pred":
+            raise ValueError(f"the switching family contains 'pred' only, not {name!r}")
+        return START.copy()
+
+
+def switching_actions(theta, obs, K: int, T_tau_eta: float) -> np.ndarray:
+    """Actions ``(N,)`` (int64; :mod:`turbnav.rl.guided_features`) of the policy ``theta``
+    (``(dim,)``, or ``(N, dim)``: one row per swimmer) on observations ``(N, obs_dim(K))``;
+    ``T_tau_eta`` the episode's duration in tau_eta (the scale of ``tau``)."""
+    obs = np.asarray(obs, dtype=np.float64)
+    n = obs.shape[0]
+    th = np.broadcast_to(np.asarray(theta, dtype=np.float64), (n, len(NAMES)))
+    c = candidates(obs, K)
+    valid = c[..., CAND_VALID] == 1.0
+    R = c[..., CAND_R]
+    col = {k: th[:, i : i + 1] for k, i in _I.items()}
+    score = (
+        c[..., CAND_J]
+        + col["w_tau"] * (c[..., CAND_TAU] / float(T_tau_eta))
+        + col["w_dist"] * np.sqrt(np.sum(R * R, axis=-1))
+        + col["w_vz"] * c[..., CAND_VBAR][..., 2]
+        + col["w_Rz"] * R[..., 2]
+    )
+    score = np.where(valid, score, -np.inf)
+    best = np.argmax(score, axis=-1)  # the first maximum: the nearest among equal scores
+    s_best = np.take_along_axis(score, best[:, None], axis=-1)[:, 0]
+    j_stay = obs[:, J_STAY]
+    th0 = {k: v[:, 0] for k, v in col.items()}
+    base = K + 1
+    intercept = 1 + best
+    free = np.where(s_best > j_stay + th0["c_0"] + th0["c_tleft"] * obs[:, T_LEFT], intercept, base)
+    vz0 = c[:, 0, CAND_VBAR][:, 2]
+    abandon = th0["a_0"] + th0["a_vz"] * vz0 + th0["a_J"] * j_stay > 0.0
+    # no valid candidate (s_best = -inf): nothing to switch to
+    has = np.isfinite(s_best)
+    gain = np.where(has, s_best - j_stay, 0.0)
+    switch = has & (th0["s_0"] + th0["s_gain"] * gain > 0.0)
+    tracked = np.where(abandon, base, np.where(switch, intercept, TRACK))
+    act = np.where(obs[:, TRACKING] == 1.0, tracked, free)
+    return np.where(obs[:, ROLE] == 0.0, act, base).astype(np.int64)
+
+
+@dataclass(frozen=True)
+class GuidedFlow:
+    """A flow to train or evaluate a switching policy on: name (part of the seed streams),
+    flow, card, the targets of the speed (a targets dataset or
+    :class:`turbnav.swim.guidance.TargetPaths`) and the baseline local strategy of its
+    guided swimmers (name, parameter in its paper unit: the flow's ``optimum.csv``)."""
+
+    name: str
+    flow: object
+    card: dict
+    targets: object
+    baseline: str
+    baseline_param: float
+
+
+def _batch(gf: GuidedFlow, n: int, v_s, variant, threads, batch_kw):
+    from turbnav.rl.guided_batch import GuidedBatch
+
+    return GuidedBatch(
+        gf.flow,
+        gf.card,
+        n_swimmers=n,
+        targets=gf.targets,
+        threads=threads,
+        v_s=v_s,
+        variant=variant,
+        baseline=gf.baseline,
+        baseline_param=gf.baseline_param,
+        **batch_kw,
+    )
+
+
+def swim_switching(batch, policies, positions) -> np.ndarray:
+    """chi_z ``(P, n)`` of ``P`` policies on a batch of ``P n`` swimmers (``P`` blocks of
+    ``n``), each block from the same ``positions (3, n)`` (simulation units); a policy is a
+    parameter vector of :class:`SwitchingLinear` or the string ``"pred"`` (the kernel's own
+    rule, ``batch.paper_action``)."""
+    P = len(policies)
+    n = positions.shape[1]
+    if batch.n != P * n:
+        raise ValueError(f"the batch has {batch.n} swimmers, not {P} x {n}")
+    rows = np.zeros((P * n, len(NAMES)))
+    kernel = np.zeros(P * n, dtype=bool)
+    for p, pol in enumerate(policies):
+        if isinstance(pol, str):
+            if pol != "pred":
+                raise ValueError(f"policy {pol!r}: a parameter vector or 'pred'")
+            kernel[p * n : (p + 1) * n] = True
+        else:
+            rows[p * n : (p + 1) * n] = np.asarray(pol, dtype=np.float64)
+    T_tau = batch.setup.T / batch.setup.units.tau_eta
+    obs = batch.reset(positions=np.tile(positions, (1, P)))
+    done = batch.n_steps == 0
+    while not done:
+        a = switching_actions(rows, obs, batch.K, T_tau)
+        if kernel.any():
+            a = np.where(kernel, batch.paper_action, a)
+        obs, _, done = batch.step(a)
+    return batch.chi_z().reshape(P, n)
+
+
+def train_switching_policy(
+    flows,
+    *,
+    v_s,
+    variant: dict,
+    budget,
+    seed: int,
+    checkpoint=None,
+    threads=None,
+    log=print,
+    stop_after: int | None = None,
+    **batch_kw,
+):
+    """Train a :class:`SwitchingLinear` policy from :data:`START` on ``flows``
+    (:class:`GuidedFlow` list) with CMA-ES (:func:`turbnav.rl.train.cma_train`); ``v_s`` in
+    u_rms, ``variant`` a ``guided.variants`` entry, ``budget`` a
+    :class:`turbnav.rl.train.Budget` (its ``duration_tau_eta`` is ignored: an episode is
+    the targets' whole span), ``batch_kw`` the other :class:`GuidedBatch` arguments
+    (``dt_ctrl_tau_eta``, ``substeps``, ``sampling``). Returns a
+    :class:`turbnav.rl.train.TrainResult` (``W``, ``b`` empty)."""
+    from turbnav.rl.train import TrainResult, cma_train, fingerprint, stream
+    from turbnav.swim.runsetup import initial_positions
+
+    flows = list(flows)
+    if not flows:
+        raise ValueError("train_switching_policy: at least one training flow")
+    n = int(budget.n_swimmers)
+    batches: dict = {}
+
+    def objective(cands, g):
+        P = len(cands)
+        chi, steps = [], 0
+        for gf in flows:
+            b = batches.get((gf.name, P))
+            if b is None:
+                b = batches[(gf.name, P)] = _batch(gf, P * n, v_s, variant, threads, batch_kw)
+            rng = np.random.default_rng(stream(seed, f"train/g{g}/{gf.name}"))
+            pos = initial_positions(n, b.setup.box_size, rng)
+            chi.append(swim_switching(b, list(cands), pos))
+            steps += P * n * b.n_steps * b.setup.substeps
+        return np.stack(chi), steps
+
+    fp = fingerprint(
+        kind="switching",
+        flows=[(gf.name, gf.baseline, gf.baseline_param) for gf in flows],
+        v_s=v_s,
+        variant=variant,
+        budget=budget,
+        seed=seed,
+        x0=START,
+        batch=batch_kw,
+    )
+    theta, state, popsize = cma_train(
+        objective,
+        start=START,
+        reference=START,
+        budget=budget,
+        seed=seed,
+        fp=fp,
+        checkpoint=checkpoint,
+        log=log,
+        stop_after=stop_after,
+    )
+    return TrainResult(
+        family=SwitchingLinear.name,
+        theta=theta,
+        W=np.zeros((0,)),
+        b=np.zeros((0,)),
+        curve=list(state["rows"]),
+        evaluations=int(state["evaluations"]),
+        swimmer_steps=int(state["swimmer_steps"]),
+        wall_s=float(state["wall_s"]),
+        generations=int(state["generation"]),
+        popsize=popsize,
+    )
+
+
+def evaluate_switching(
+    policies: dict, gf: GuidedFlow, *, v_s, variant, n_swimmers, seed, threads=None, **batch_kw
+):
+    """chi_z per swimmer of each policy of ``policies`` (name -> parameter vector or
+    ``"pred"``) on ``gf`` from the same ``n_swimmers`` initial positions (drawn from
+    ``seed``) over the targets' whole span; returns ``(name -> chi (n,), info)``."""
+    from turbnav.swim.runsetup import initial_positions
+
+    names = list(policies)
+    n = int(n_swimmers)
+    t = time.perf_counter()
+    b = _batch(gf, len(names) * n, v_s, variant, threads, batch_kw)
+    pos = initial_positions(n, b.setup.box_size, np.random.default_rng(seed))
+    chi = swim_switching(b, [policies[k] for k in names], pos)
+    s = b.setup
+    info = {
+        "t_start": float(b.t_start),
+        "n_steps": int(s.n_steps),
+        "substeps": int(s.substeps),
+        "duration_tau_eta": float(s.T / s.units.tau_eta),
+        "swimmer_steps": int(len(names) * n * s.n_steps * s.substeps),
+        "baseline_local": {"strategy": gf.baseline, "param": gf.baseline_param},
+        "wall_s": time.perf_counter() - t,
+    }
+    return {k: chi[i] for i, k in enumerate(names)}, info
