@@ -189,7 +189,7 @@ def test_in_process_job_waits_for_the_background_warmup(store, tmp_path, monkeyp
 
     monkeypatch.setitem(warmup_wait.BACKGROUND, "thread", None)
     monkeypatch.setattr(warmup, "compile_dns", lambda: None)
-    monkeypatch.setattr(warmup, "compile_swimmers", lambda: time.sleep(0.6))
+    monkeypatch.setattr(warmup, "compile_swimmers", lambda **kw: time.sleep(0.6))
     assert warmup.wait_ready() == 0.0  # none started: nothing to wait for
     warmup.start_background(verbose=False)
     local_job(**job_args(store, tmp_path, "surf", 2), in_process=True)
@@ -199,7 +199,7 @@ def test_in_process_job_waits_for_the_background_warmup(store, tmp_path, monkeyp
     assert "waited" in log.read_text() and "background numba warm-up" in log.read_text()
     assert warmup.wait_ready() < 0.05  # finished: later jobs do not wait
 
-    def broken():
+    def broken(**kw):
         raise ValueError("no compiler")
 
     monkeypatch.setattr(warmup, "compile_swimmers", broken)

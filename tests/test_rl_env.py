@@ -298,9 +298,11 @@ def test_rl_is_a_layer_nothing_else_imports():
             continue
         if f == pkg / "pipeline" / "learning_job.py":  # the learning study (issue 26)
             for m in imports(f):
-                assert m in ("turbnav.rl.train", "turbnav.rl.policies") or not (
-                    m.startswith("turbnav.rl") or m.startswith("gymnasium")
-                ), f"{f}: {m}"
+                assert m in (
+                    "turbnav.rl.train",
+                    "turbnav.rl.policies",
+                    "turbnav.rl.switching",
+                ) or not (m.startswith("turbnav.rl") or m.startswith("gymnasium")), f"{f}: {m}"
             continue
         for m in imports(f):
             assert not (m.startswith("turbnav.rl") or m.startswith("gymnasium")), f"{f}: {m}"

@@ -52,11 +52,12 @@ learning_study:
       # 11 coefficients (turbnav.rl.switching) from the predictive rule itself: which
       # candidate (J plus terms in tau/T, |R|, vbar_z, R_z), when to intercept, when to
       # abandon the tracked target, when to switch away from it. Episodes: the targets'
-      # whole span (the flow's, as the guided runs). CPU: 20 generations x (11 + 2) x 2
-      # flows x 250 swimmers x 6480 steps = 8.4e8 guided swimmer-steps per speed
+      # whole span (the flow's, as the guided runs). CPU: 16 generations x (11 + 2) x 2
+      # flows x 200 swimmers x 6480 steps = 5.4e8 guided swimmer-steps per speed (a guided
+      # batch step observes every candidate, 2-4x a pred step: docs/studies/learning.md)
       budget:
-        generations: 20
+        generations: 16
         popsize: null        # null: 4 + 3 ln(11) = 11
         sigma0: 0.2          # in L (J and the score) and L per u_rms; gates' offsets -1
-        n_swimmers: 250
+        n_swimmers: 200
       eval_swimmers: 1000

@@ -244,16 +244,15 @@ def _guided_flows(names, stores, cards, targets, optima, speed):
     """:class:`turbnav.rl.switching.GuidedFlow` per flow: its targets at ``speed`` (a config
     speed text or u_rms) and the baseline of its own local runs (as the workflow's guided
     runs take it)."""
-    from turbnav.core.units import Units
+    from turbnav.core.units import Speed, Units
     from turbnav.io.results import open_dataset
     from turbnav.io.tables import read_table
-    from turbnav.rl.episodes import speed_in_u_rms
     from turbnav.rl.switching import GuidedFlow
     from turbnav.swim.guided_common import baseline_of
 
     out = []
     for tf, t, o in zip(_flows(names, stores, cards), targets, optima, strict=True):
-        v = speed_in_u_rms(speed, tf.card)
+        v = Speed.parse(speed, "v_s").in_u_rms(tf.card) if isinstance(speed, str) else speed
         _, _, name, param = baseline_of(read_table(o), v, Units.from_card(tf.card))
         out.append(GuidedFlow(tf.name, tf.flow, tf.card, open_dataset(t), name, param))
     return out

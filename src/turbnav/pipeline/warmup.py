@@ -54,9 +54,13 @@ def _guided_and_swarm(flow, pos0) -> None:
     simulate_swarm(flow, pos0, 0.5, 0.2, 0.1, params, p_target=0.5, T_p=0.2, **kw)
 
 
-def compile_swimmers() -> None:
+def compile_swimmers(evaluate: bool = True) -> None:
     """Compile (or load) the kernels of local, guided and swarm runs, and those of the
-    registered plug-in strategies (config ``plugins``, loaded before)."""
+    registered plug-in strategies (config ``plugins``, loaded before); with ``evaluate``
+    also the public many-point evaluation (``Flow.evaluate``), which no store-flow job of
+    the workflow calls (the lockstep drivers of point-query flows do), so the background
+    warm-up leaves it out: in that case nothing but the Snakemake process compiles, and a
+    caller that needs it compiles it there under numba's compiler lock."""
     from turbnav.flows.analytic import random_modes, sample_on_grid
     from turbnav.flows.fields import GridFlow, ModeFlow
     from turbnav.swim.integrate import simulate
@@ -73,7 +77,8 @@ def compile_swimmers() -> None:
         codes.append(np.array([plugins[i % len(plugins)].code for i in range(4)]))
     param = np.array([0.0, 0.5, 0.1, 0.0])
     for flow in (grid, ModeFlow(modes, L)):
-        flow.evaluate(0.05, pos0[0], pos0[1], pos0[2])
+        if evaluate:
+            flow.evaluate(0.05, pos0[0], pos0[1], pos0[2])
         for code in codes:
             for sampling in ("every_step", "paper"):
                 simulate(
@@ -123,7 +128,7 @@ def start_background(verbose: bool = True) -> threading.Thread:
     def run():
         t1 = time.perf_counter()
         try:
-            compile_swimmers()
+            compile_swimmers(evaluate=False)
         except BaseException as e:  # noqa: BLE001 - handed to every waiting job
             BACKGROUND["error"] = e
             if verbose:

@@ -37,23 +37,27 @@ the start policy and the kernel's own rule (``pred``) from the same swimmers.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit, prange
 
+from turbnav.rl.batch import _threads
 from turbnav.rl.guided_features import (
+    CAND_DIM,
     CAND_J,
     CAND_R,
     CAND_TAU,
     CAND_VALID,
     CAND_VBAR,
+    HEAD_DIM,
     J_STAY,
     ROLE,
     T_LEFT,
     TRACK,
     TRACKING,
-    candidates,
 )
 
 __all__ = [
@@ -81,7 +85,12 @@ NAMES = (
     "s_gain",
 )
 _I = {n: i for i, n in enumerate(NAMES)}
+# the first entry of a candidate's separation and smoothed velocity (numba reads ints)
+CAND_R0 = CAND_R.start
+CAND_VBAR0 = CAND_VBAR.start
 #: the paper's predictive rule
+# the kernel reads the parameters by position
+assert NAMES.index("w_tau") == 0 and NAMES.index("s_gain") == 10 and NAMES.index("a_0") == 6
 START = np.zeros(len(NAMES))
 START[_I["a_0"]] = -1.0
 START[_I["s_0"]] = -1.0
@@ -103,41 +112,64 @@ class SwitchingLinear:
         return START.copy()
 
 
-def switching_actions(theta, obs, K: int, T_tau_eta: float) -> np.ndarray:
+def switching_actions(theta, obs, K: int, T_tau_eta: float, threads=None) -> np.ndarray:
     """Actions ``(N,)`` (int64; :mod:`turbnav.rl.guided_features`) of the policy ``theta``
     (``(dim,)``, or ``(N, dim)``: one row per swimmer) on observations ``(N, obs_dim(K))``;
-    ``T_tau_eta`` the episode's duration in tau_eta (the scale of ``tau``)."""
-    obs = np.asarray(obs, dtype=np.float64)
+    ``T_tau_eta`` the episode's duration in tau_eta (the scale of ``tau``). One numba call
+    over the swimmers (``threads``: numba threads, None for numba's setting)."""
+    obs = np.ascontiguousarray(obs, dtype=np.float64)
     n = obs.shape[0]
-    th = np.broadcast_to(np.asarray(theta, dtype=np.float64), (n, len(NAMES)))
-    c = candidates(obs, K)
-    valid = c[..., CAND_VALID] == 1.0
-    R = c[..., CAND_R]
-    col = {k: th[:, i : i + 1] for k, i in _I.items()}
-    score = (
-        c[..., CAND_J]
-        + col["w_tau"] * (c[..., CAND_TAU] / float(T_tau_eta))
-        + col["w_dist"] * np.sqrt(np.sum(R * R, axis=-1))
-        + col["w_vz"] * c[..., CAND_VBAR][..., 2]
-        + col["w_Rz"] * R[..., 2]
-    )
-    score = np.where(valid, score, -np.inf)
-    best = np.argmax(score, axis=-1)  # the first maximum: the nearest among equal scores
-    s_best = np.take_along_axis(score, best[:, None], axis=-1)[:, 0]
-    j_stay = obs[:, J_STAY]
-    th0 = {k: v[:, 0] for k, v in col.items()}
+    th = np.ascontiguousarray(np.broadcast_to(np.asarray(theta, dtype=np.float64), (n, len(NAMES))))
+    out = np.empty(n, dtype=np.int64)
+    with _threads(threads):
+        _actions_kernel(th, obs, int(K), float(T_tau_eta), out)
+    return out
+
+
+@njit(parallel=True, cache=True, nogil=True)
+def _actions_kernel(th, obs, K, T, out):
+    """The family's choice per swimmer (module docstring); ``th (N, 11)`` in :data:`NAMES`
+    order. A candidate's slot ``j`` starts at ``HEAD_DIM + CAND_DIM j``; the first of equal
+    scores (the nearer) wins, as in the rule."""
     base = K + 1
-    intercept = 1 + best
-    free = np.where(s_best > j_stay + th0["c_0"] + th0["c_tleft"] * obs[:, T_LEFT], intercept, base)
-    vz0 = c[:, 0, CAND_VBAR][:, 2]
-    abandon = th0["a_0"] + th0["a_vz"] * vz0 + th0["a_J"] * j_stay > 0.0
-    # no valid candidate (s_best = -inf): nothing to switch to
-    has = np.isfinite(s_best)
-    gain = np.where(has, s_best - j_stay, 0.0)
-    switch = has & (th0["s_0"] + th0["s_gain"] * gain > 0.0)
-    tracked = np.where(abandon, base, np.where(switch, intercept, TRACK))
-    act = np.where(obs[:, TRACKING] == 1.0, tracked, free)
-    return np.where(obs[:, ROLE] == 0.0, act, base).astype(np.int64)
+    for i in prange(obs.shape[0]):
+        o = obs[i]
+        t = th[i]
+        if o[ROLE] != 0.0:
+            out[i] = base
+            continue
+        best = -1
+        s_best = -np.inf
+        for j in range(K):
+            c0 = HEAD_DIM + CAND_DIM * j
+            if o[c0 + CAND_VALID] != 1.0:
+                continue
+            rx = o[c0 + CAND_R0]
+            ry = o[c0 + CAND_R0 + 1]
+            rz = o[c0 + CAND_R0 + 2]
+            s = (
+                o[c0 + CAND_J]
+                + t[0] * (o[c0 + CAND_TAU] / T)
+                + t[1] * math.sqrt(rx * rx + ry * ry + rz * rz)
+                + t[2] * o[c0 + CAND_VBAR0 + 2]
+                + t[3] * rz
+            )
+            if s > s_best:
+                best = j
+                s_best = s
+        j_stay = o[J_STAY]
+        if o[TRACKING] == 1.0:
+            vz0 = o[HEAD_DIM + CAND_VBAR0 + 2]
+            if t[6] + t[7] * vz0 + t[8] * j_stay > 0.0:
+                out[i] = base
+            elif best >= 0 and t[9] + t[10] * (s_best - j_stay) > 0.0:
+                out[i] = 1 + best
+            else:
+                out[i] = TRACK
+        elif best >= 0 and s_best > j_stay + t[4] + t[5] * o[T_LEFT]:
+            out[i] = 1 + best
+        else:
+            out[i] = base
 
 
 @dataclass(frozen=True)
@@ -194,7 +226,7 @@ def swim_switching(batch, policies, positions) -> np.ndarray:
     obs = batch.reset(positions=np.tile(positions, (1, P)))
     done = batch.n_steps == 0
     while not done:
-        a = switching_actions(rows, obs, batch.K, T_tau)
+        a = switching_actions(rows, obs, batch.K, T_tau, threads=batch.threads)
         if kernel.any():
             a = np.where(kernel, batch.paper_action, a)
         obs, _, done = batch.step(a)
