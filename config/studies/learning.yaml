@@ -54,7 +54,7 @@ learning_study:
       # abandon the tracked target, when to switch away from it. Episodes: the targets'
       # whole span (the flow's, as the guided runs). CPU: 16 generations x (11 + 2) x 2
       # flows x 200 swimmers x 6480 steps = 5.4e8 guided swimmer-steps per speed (a guided
-      # batch step observes every candidate, 2-4x a pred step: docs/studies/learning.md)
+      # batch step observes every candidate, 2-3x a pred step: docs/studies/learning.md)
       budget:
         generations: 16
         popsize: null        # null: 4 + 3 ln(11) = 11

@@ -40,9 +40,9 @@ def figure_learning(flows, table, curves: dict, stem):
     keys = list(dict.fromkeys(zip(flows["policy"], flows["speed"])))
     multi = len({p for p, _ in keys}) > 1
 
-    def label(key):
+    def label(key, sep=" "):
         p, s = key
-        return f"{p} {speed_label(s)}" if multi else speed_label(s)
+        return f"{p}{sep}{speed_label(s)}" if multi else speed_label(s)
 
     x = np.arange(len(keys))
     ax = axes[0]
@@ -65,7 +65,7 @@ def figure_learning(flows, table, curves: dict, stem):
                 capsize=3,
                 label=st["label"] if i == 0 else None,
             )
-    ax.set_xticks(x, [label(k) for k in keys])
+    ax.set_xticks(x, [label(k, "\n") for k in keys])
     ax.set_ylabel(r"held-out $\langle\chi_z\rangle$")
     ax.set_title("(a) held-out flows: mean, flow-to-flow SD", fontsize=10)
     ax.legend(fontsize=8)
@@ -102,7 +102,7 @@ def figure_learning(flows, table, curves: dict, stem):
                 capsize=3,
                 label="held-out mean (flow-to-flow SD)" if i == 0 else None,
             )
-    ax.set_xticks(x, [label(k) for k in keys])
+    ax.set_xticks(x, [label(k, "\n") for k in keys])
     ax.set_ylabel(r"$\langle\chi_z\rangle_{\rm learned} - \langle\chi_z\rangle_{\rm baseline}$")
     ax.set_title("(b) paired difference, same swimmers", fontsize=10)
     ax.legend(fontsize=8)
