@@ -36,7 +36,7 @@ from turbnav.swim.chi import chi_z
 from turbnav.swim.driver_support import NonFiniteFlowError
 from turbnav.swim.stepping import SCRATCH_COLS
 
-__all__ = ["LocalBatch", "evaluate_linear_policy", "linear_policy_arrays"]
+__all__ = ["EpisodeClock", "LocalBatch", "evaluate_linear_policy", "linear_policy_arrays"]
 
 
 @contextlib.contextmanager
@@ -66,7 +66,39 @@ def flow_and_card(flow, card):
     return flow, card
 
 
-class LocalBatch:
+class EpisodeClock:
+    """The episode state the batches share (:class:`LocalBatch`, the guided and swarm
+    batches): they hold ``setup`` (a :class:`turbnav.rl.episodes.LocalSetup`), ``k`` (control
+    intervals done), ``t_origin`` (the episode's start, simulation units), ``_windows``
+    (None before the first ``reset``), ``pos (3, N)``, ``flow``."""
+
+    @property
+    def n_steps(self) -> int:
+        """Control intervals per episode."""
+        return self.setup.n_steps
+
+    @property
+    def t(self) -> float:
+        """The current control time (simulation units)."""
+        return self.t_origin + self.k * self.setup.dt_ctrl
+
+    @property
+    def done(self) -> bool:
+        return self._windows is not None and self.k >= self.setup.n_steps
+
+    def _check(self, obs):
+        """Raise :class:`NonFiniteFlowError` naming the first swimmer whose observation row
+        ``obs[i]`` or position is not finite."""
+        if np.isfinite(obs).all() and np.isfinite(self.pos).all():
+            return
+        bad = ~(np.isfinite(obs).all(axis=1) & np.isfinite(self.pos).all(axis=0))
+        raise NonFiniteFlowError(
+            f"not finite at t = {self.t:.9g} (simulation time) for swimmer "
+            f"{int(np.argmax(bad))}; flow: {self.flow!r}"
+        )
+
+
+class LocalBatch(EpisodeClock):
     """``n_swimmers`` local swimmers on ``flow`` (module docstring).
 
     ``flow``: any turbnav flow with a kernel-level evaluation (``StoreFlow`` of a DNS or a
@@ -123,21 +155,7 @@ class LocalBatch:
         self.t_origin = 0.0
         self._windows = None
 
-    # -- episode state ---------------------------------------------------------------------
-    @property
-    def n_steps(self) -> int:
-        """Control intervals per episode."""
-        return self.setup.n_steps
-
-    @property
-    def t(self) -> float:
-        """The current control time (simulation units)."""
-        return self.t_origin + self.k * self.setup.dt_ctrl
-
-    @property
-    def done(self) -> bool:
-        return self._windows is not None and self.k >= self.setup.n_steps
-
+    # -- episode state (n_steps, t, done: EpisodeClock) --------------------------------------
     def reset(self, seed=None, *, rng=None, t_start=None, positions=None):
         """Start an episode; returns the observations ``(N, OBS_DIM)`` (a view).
 
@@ -226,16 +244,6 @@ class LocalBatch:
         self.k = k + 1
         self._check(self.obs)
         return self.obs, self.reward, self.k >= s.n_steps
-
-    def _check(self, obs):
-        if np.isfinite(obs).all() and np.isfinite(self.pos).all():
-            return
-        bad = ~(np.isfinite(obs).all(axis=1) & np.isfinite(self.pos).all(axis=0))
-        i = int(np.argmax(bad))
-        raise NonFiniteFlowError(
-            f"flow sample not finite at t = {self.t:.9g} (simulation time) for swimmer {i}; "
-            f"flow: {self.flow!r}"
-        )
 
     def chi_z(self) -> np.ndarray:
         """chi_z (paper Eq. 5) of every swimmer over the finished episode, exactly as the

@@ -31,14 +31,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from turbnav.rl.batch import _threads, flow_and_card
+from turbnav.rl.batch import EpisodeClock, _threads, flow_and_card
 from turbnav.rl.default_flow import default_flow
 from turbnav.rl.episodes import FlowWindows, LocalSetup
 from turbnav.rl.guided_features import obs_dim
 from turbnav.rl.guided_kernels import guided_act, guided_observe, scales
 from turbnav.swim.chi import chi_z
 from turbnav.swim.drive import GUIDED_RECORD, record_arrays
-from turbnav.swim.driver_support import NonFiniteFlowError
 from turbnav.swim.guidance import TargetPaths, check_time_axes
 from turbnav.swim.guided_params import GuidedParams
 from turbnav.swim.modes import PRED
@@ -216,7 +215,7 @@ def target_paths(targets) -> TargetPaths:
     return TargetPaths.from_dataset(targets)
 
 
-class GuidedBatch:
+class GuidedBatch(EpisodeClock):
     """``n_swimmers`` guided swimmers on ``flow`` against ``targets`` (module docstring).
 
     ``flow``, ``card``, ``v_s``, ``dt_ctrl_tau_eta``, ``substeps``, ``sampling``,
@@ -303,19 +302,11 @@ class GuidedBatch:
         self.k = 0
         self._windows = None
 
-    # -- episode state ---------------------------------------------------------------------
+    # -- episode state (n_steps, t, done: EpisodeClock) --------------------------------------
     @property
-    def n_steps(self) -> int:
-        return self.setup.n_steps
-
-    @property
-    def t(self) -> float:
-        """The current control time (simulation units)."""
-        return self.t_start + self.k * self.setup.dt_ctrl
-
-    @property
-    def done(self) -> bool:
-        return self._windows is not None and self.k >= self.setup.n_steps
+    def t_origin(self) -> float:
+        """The episode's start: the targets' first time."""
+        return self.t_start
 
     def targets_at(self, k: int):
         """The kernels' target tuple at control index ``k``."""
@@ -366,16 +357,7 @@ class GuidedBatch:
                 self.m_near,
                 self.paper,
             )
-        self._check()
-
-    def _check(self):
-        if np.isfinite(self.obs).all() and np.isfinite(self.pos).all():
-            return
-        bad = ~(np.isfinite(self.obs).all(axis=1) & np.isfinite(self.pos).all(axis=0))
-        raise NonFiniteFlowError(
-            f"not finite at t = {self.t:.9g} (simulation time) for swimmer "
-            f"{int(np.argmax(bad))}; flow: {self.flow!r}"
-        )
+        self._check(self.obs)
 
     def check_actions(self, actions) -> np.ndarray:
         """``actions`` as the kernels take them (:func:`check_actions`)."""

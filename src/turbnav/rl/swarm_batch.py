@@ -25,14 +25,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from turbnav.rl.batch import _threads
+from turbnav.rl.batch import EpisodeClock, _threads
 from turbnav.rl.episodes import FlowWindows, draw_start
 from turbnav.rl.guided_batch import check_actions, guided_config
 from turbnav.rl.guided_features import obs_dim
 from turbnav.rl.guided_kernels import scales, swarm_act, swarm_observe
 from turbnav.swim.chi import chi_z
 from turbnav.swim.drive import GUIDED_RECORD, record_arrays
-from turbnav.swim.driver_support import NonFiniteFlowError, positive_float
+from turbnav.swim.driver_support import positive_float
 from turbnav.swim.modes import J_SWARM, PRED, ROLE_PURSUER, STAY_READINGS
 from turbnav.swim.search_cells import target_cells
 from turbnav.swim.search_lists import neighbour_lists
@@ -49,7 +49,7 @@ from turbnav.swim.swarm import (
 __all__ = ["SwarmBatch"]
 
 
-class SwarmBatch:
+class SwarmBatch(EpisodeClock):
     """A swarm of ``n_swimmers`` on ``flow`` (module docstring).
 
     ``p_target``: the fraction of targets; ``T_p_T_E``: the horizon in T_E (the card's);
@@ -145,19 +145,7 @@ class SwarmBatch:
             stay=self.stay,
         )
 
-    # -- episode state ---------------------------------------------------------------------
-    @property
-    def n_steps(self) -> int:
-        return self.setup.n_steps
-
-    @property
-    def t(self) -> float:
-        return self.t_origin + self.k * self.setup.dt_ctrl
-
-    @property
-    def done(self) -> bool:
-        return self._windows is not None and self.k >= self.setup.n_steps
-
+    # -- episode state (n_steps, t, done: EpisodeClock) --------------------------------------
     def reset(self, seed=None, *, rng=None, t_start=None, positions=None):
         """Start an episode (as :meth:`turbnav.rl.batch.LocalBatch.reset`: positions and
         start time drawn from ``rng`` or ``numpy.random.default_rng(seed)``, or given);
@@ -253,12 +241,7 @@ class SwarmBatch:
                 self.m_near,
                 self.paper,
             )
-        if not (np.isfinite(self.obs).all() and np.isfinite(self.pos).all()):
-            bad = ~(np.isfinite(self.obs).all(axis=1) & np.isfinite(self.pos).all(axis=0))
-            raise NonFiniteFlowError(
-                f"not finite at t = {self.t:.9g} (simulation time) for swimmer "
-                f"{int(np.argmax(bad))}; flow: {self.flow!r}"
-            )
+        self._check(self.obs)
 
     def check_actions(self, actions) -> np.ndarray:
         """``actions`` as the kernels take them
