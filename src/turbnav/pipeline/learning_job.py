@@ -263,15 +263,6 @@ def _single(v):
     return v if isinstance(v, (str, Path)) else v[0]
 
 
-def _switch_kwargs(params) -> dict:
-    sw = params.swimmers
-    return {
-        "dt_ctrl_tau_eta": float(sw["dt_ctrl_tau_eta"]),
-        "substeps": int(sw["substeps"]),
-        "sampling": sw["sampling"],
-    }
-
-
 def _variant(params) -> tuple[str, dict]:
     name = params.policy.get("variant", "paper")
     return name, dict(params.variants[name])
@@ -312,7 +303,7 @@ def _train_guided_switch(input, output, params, wildcards, threads):
         seed=seed,
         checkpoint=Path(output.policy).with_name("checkpoint.pkl"),
         threads=threads,
-        **_switch_kwargs(params),
+        **_batch_args(params.swimmers, {}),
     )
     doc = {
         "kind": pol["kind"],
@@ -334,7 +325,7 @@ def _train_guided_switch(input, output, params, wildcards, threads):
         "evaluations": result.evaluations,
         "swimmer_steps": result.swimmer_steps,
         "wall_s": result.wall_s,
-        "swimmers": _switch_kwargs(params),
+        "swimmers": _batch_args(params.swimmers, {}),
     }
     write_csv_atomic(pd.DataFrame(result.curve, columns=list(CURVE_COLUMNS)), output.curve)
     _write_json(doc, output.policy)
@@ -375,7 +366,7 @@ def _evaluate_guided_switch(input, output, params, wildcards, threads):
         n_swimmers=int(params.policy["eval_swimmers"]),
         seed=seed,
         threads=threads,
-        **_switch_kwargs(params),
+        **_batch_args(params.swimmers, {}),
     )
     # the start policy is the rule read off the observation: its largest difference to the
     # kernel's own rule, per swimmer (0 unless two J tie to the last place)
