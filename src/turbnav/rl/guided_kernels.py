@@ -59,8 +59,9 @@ from turbnav.swim.decision import (
 from turbnav.swim.drive import record_guided
 from turbnav.swim.modes import ROLE_PURSUER
 from turbnav.swim.search_brute import precedes, separation, wrap_coordinate
-from turbnav.swim.search_cells import count_within, fill_target_cells
+from turbnav.swim.search_cells import fill_target_cells
 from turbnav.swim.stepping import swimmer_interval
+from turbnav.swim.swarm import clump_rank
 
 __all__ = [
     "scales",
@@ -388,26 +389,13 @@ def swarm_observe(
     n = pos.shape[1]
     n_blocks = (n + SWIMMER_BLOCK - 1) // SWIMMER_BLOCK
     m = targets[0].shape[1]
-    declump = gp.declump_r > 0.0
     for block in prange(n_blocks):
         scratch = decision_scratch(gp.n_candidates, m)
         slot = np.empty(max(gp.n_candidates, 1), dtype=np.int64)
         for i in range(block * SWIMMER_BLOCK, min(n, (block + 1) * SWIMMER_BLOCK)):
             row = ctrl[i]
             if role[i] == ROLE_PURSUER:
-                rank = 0
-                if declump:
-                    p = pidx[i]
-                    rank = count_within(
-                        pw[0, p],
-                        pw[1, p],
-                        pw[2, p],
-                        pw[:, :n_p],
-                        gp.box_size,
-                        pcells,
-                        gp.declump_r,
-                        p,
-                    )
+                rank = clump_rank(i, gp, pw, pidx, n_p, pcells)
                 observe_swimmer(
                     pos,
                     row,

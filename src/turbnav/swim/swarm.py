@@ -256,7 +256,6 @@ def advance_swarm(
     ttw, ttv, ttvb, tmap, dummy_tz, rec4_all, mode_all, bstart = tt
     n_blocks = (n + SWIMMER_BLOCK - 1) // SWIMMER_BLOCK
     n_keep = n_keep_of(gp.hyst_keep, n_target, n)
-    declump = gp.declump_r > 0.0
     for kk in range(n_ctrl):
         k = k0 + kk
         t_k = t_origin + k * dt_ctrl
@@ -293,19 +292,7 @@ def advance_swarm(
                     row = ctrl[i]
                     nb = row[12:15]
                     rec4 = rec4_all[i]
-                    rank = 0
-                    if declump:
-                        p = pidx[i]
-                        rank = count_within(
-                            pw[0, p],
-                            pw[1, p],
-                            pw[2, p],
-                            pw[:, :n_p],
-                            gp.box_size,
-                            pcells,
-                            gp.declump_r,
-                            p,
-                        )
+                    rank = clump_rank(i, gp, pw, pidx, n_p, pcells)
                     mode_all[i] = decide(
                         pos,
                         row,
@@ -351,6 +338,20 @@ def advance_swarm(
             rec_role,
             move,
         )
+
+
+@njit(cache=True)
+def clump_rank(i, gp, pw, pidx, n_p, pcells):
+    """Pursuer ``i``'s rank in its clump: the pursuers of lower index within
+    ``gp.declump_r`` (:func:`turbnav.swim.search_cells.count_within` over the compacted
+    pursuers ``pw[:, :n_p]`` and their cells ``pcells``; ``pidx``: swimmer -> pursuer
+    index); 0 without de-clumping."""
+    if gp.declump_r <= 0.0:
+        return 0
+    p = pidx[i]
+    return count_within(
+        pw[0, p], pw[1, p], pw[2, p], pw[:, :n_p], gp.box_size, pcells, gp.declump_r, p
+    )
 
 
 @njit(cache=True)
