@@ -47,7 +47,13 @@ from turbnav.rl.guided_features import (
     obs_dim,
 )
 
-__all__ = ["GuidedEnv", "GuidedVectorEnv", "observation_space", "action_space"]
+__all__ = [
+    "DecisionVectorEnv",
+    "GuidedEnv",
+    "GuidedVectorEnv",
+    "observation_space",
+    "action_space",
+]
 
 
 def observation_space(K: int) -> spaces.Box:
@@ -124,15 +130,19 @@ class GuidedEnv(gym.Env):
         return obs[0].copy(), float(reward[0]), False, bool(done), info
 
 
-class GuidedVectorEnv(VectorEnv):
-    """``num_envs`` guided swimmers against one target population, stepped together
-    (module docstring); keyword arguments as :class:`GuidedEnv`.
-    ``gymnasium.make_vec("turbnav/Guided-v0", num_envs=N)`` makes one."""
+class DecisionVectorEnv(VectorEnv):
+    """The vector environment of a batch of deciding swimmers (guided or swarm): the batch
+    class :attr:`batch_class` (``n_swimmers`` = ``num_envs``), the record fields
+    :attr:`record_keys` in ``info`` after a step, ``reset`` options as
+    :meth:`_reset_kwargs` reads them; ``NEXT_STEP`` autoreset, ``info["chi_z"]`` at the
+    truncation."""
 
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
+    batch_class = None
+    record_keys: tuple = ()
 
     def __init__(self, num_envs: int = 1, flow=None, card=None, **config):
-        self.batch = GuidedBatch(flow, card, n_swimmers=num_envs, **config)
+        self.batch = self.batch_class(flow, card, n_swimmers=num_envs, **config)
         self.num_envs = self.batch.n
         self.single_observation_space = observation_space(self.batch.K)
         self.single_action_space = action_space(self.batch.K)
@@ -142,6 +152,10 @@ class GuidedVectorEnv(VectorEnv):
         self._zeros = np.zeros(self.num_envs)
         self._false = np.zeros(self.num_envs, dtype=bool)
         self._true = np.ones(self.num_envs, dtype=bool)
+
+    def _reset_kwargs(self, options) -> dict:
+        """The batch's ``reset`` arguments of ``reset(options=...)``."""
+        raise NotImplementedError
 
     def _infos(self, stepped: bool) -> dict:
         b = self.batch
@@ -153,16 +167,16 @@ class GuidedVectorEnv(VectorEnv):
         }
         if stepped:
             rec = b.record
-            for key in ("mode", "target"):
+            for key in self.record_keys:
                 infos[key] = rec[key].astype(np.int64)
                 infos[f"_{key}"] = self._true.copy()
         return infos
 
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
-        positions = _reset_options(options)
+        kwargs = self._reset_kwargs(options)
         self._autoreset = False
-        obs = self.batch.reset(rng=self.np_random, positions=positions)
+        obs = self.batch.reset(rng=self.np_random, **kwargs)
         return obs.copy(), self._infos(False)
 
     def step(self, actions):
@@ -181,5 +195,17 @@ class GuidedVectorEnv(VectorEnv):
         return obs.copy(), reward.copy(), self._false.copy(), trunc, infos
 
     def step_arrays(self, actions):
-        """:meth:`turbnav.rl.guided_batch.GuidedBatch.step` (no copies, no autoreset)."""
+        """The batch's own ``step`` (no copies, no autoreset)."""
         return self.batch.step(actions)
+
+
+class GuidedVectorEnv(DecisionVectorEnv):
+    """``num_envs`` guided swimmers against one target population, stepped together
+    (module docstring); keyword arguments as :class:`GuidedEnv`.
+    ``gymnasium.make_vec("turbnav/Guided-v0", num_envs=N)`` makes one."""
+
+    batch_class = GuidedBatch
+    record_keys = ("mode", "target")
+
+    def _reset_kwargs(self, options) -> dict:
+        return {"positions": _reset_options(options)}

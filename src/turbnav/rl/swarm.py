@@ -28,10 +28,8 @@ from __future__ import annotations
 
 import gymnasium as gym
 import numpy as np
-from gymnasium.vector import AutoresetMode, VectorEnv
-from gymnasium.vector.utils import batch_space
 
-from turbnav.rl.guided import action_space, observation_space
+from turbnav.rl.guided import DecisionVectorEnv, action_space, observation_space
 from turbnav.rl.swarm_batch import SwarmBatch
 
 __all__ = ["SwarmEnv", "SwarmVectorEnv"]
@@ -91,62 +89,17 @@ class SwarmEnv(gym.Env):
         return obs[i].copy(), float(reward[i]), False, bool(done), info
 
 
-class SwarmVectorEnv(VectorEnv):
+class SwarmVectorEnv(DecisionVectorEnv):
     """The ``num_envs`` swimmers of one swarm, one sub-environment each (module docstring);
     keyword arguments as :class:`SwarmEnv` less ``learner``.
     ``gymnasium.make_vec("turbnav/SwarmGuided-v0", num_envs=N)`` makes one."""
 
-    metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
+    batch_class = SwarmBatch
+    record_keys = ("mode", "target", "role")
 
     def __init__(self, num_envs: int = 1000, flow=None, card=None, **config):
-        self.batch = SwarmBatch(flow, card, n_swimmers=num_envs, **config)
-        self.num_envs = self.batch.n
-        self.single_observation_space = observation_space(self.batch.K)
-        self.single_action_space = action_space(self.batch.K)
-        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
-        self.action_space = batch_space(self.single_action_space, self.num_envs)
-        self._autoreset = False
-        self._zeros = np.zeros(self.num_envs)
-        self._false = np.zeros(self.num_envs, dtype=bool)
-        self._true = np.ones(self.num_envs, dtype=bool)
+        super().__init__(num_envs, flow, card, **config)
 
-    def _infos(self, stepped: bool) -> dict:
-        b = self.batch
-        infos = {
-            "paper_action": b.paper_action.copy(),
-            "_paper_action": self._true.copy(),
-            "action_mask": b.action_mask(),
-            "_action_mask": self._true.copy(),
-        }
-        if stepped:
-            rec = b.record
-            for key in ("mode", "target", "role"):
-                infos[key] = rec[key].astype(np.int64)
-                infos[f"_{key}"] = self._true.copy()
-        return infos
-
-    def reset(self, *, seed=None, options=None):
-        super().reset(seed=seed)
+    def _reset_kwargs(self, options) -> dict:
         t_start, positions = _reset_options(options)
-        self._autoreset = False
-        obs = self.batch.reset(rng=self.np_random, t_start=t_start, positions=positions)
-        return obs.copy(), self._infos(False)
-
-    def step(self, actions):
-        if self._autoreset:
-            self._autoreset = False
-            obs = self.batch.reset(rng=self.np_random)
-            infos = self._infos(False)
-            return obs.copy(), self._zeros.copy(), self._false.copy(), self._false.copy(), infos
-        obs, reward, done = self.batch.step(actions)
-        infos = self._infos(True)
-        if done:
-            self._autoreset = True
-            infos["chi_z"] = self.batch.chi_z()
-            infos["_chi_z"] = self._true.copy()
-        trunc = np.full(self.num_envs, done)
-        return obs.copy(), reward.copy(), self._false.copy(), trunc, infos
-
-    def step_arrays(self, actions):
-        """:meth:`turbnav.rl.swarm_batch.SwarmBatch.step` (no copies, no autoreset)."""
-        return self.batch.step(actions)
+        return {"t_start": t_start, "positions": positions}
