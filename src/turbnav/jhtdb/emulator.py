@@ -68,6 +68,10 @@ that is wrong: a missing row, the service's missing-value placeholder, an HTML p
 Faults and the throughput limit (``points_per_s``) apply to data requests only, except
 ``metadata_faults``: kinds (``503``, ``drop``) for the first metadata requests in turn.
 
+The service's numerics are :mod:`turbnav.jhtdb.emulator_service`, the faults
+:mod:`turbnav.jhtdb.emulator_faults`; this module is the server and re-exports their public
+names.
+
 Counters (:meth:`JHTDBEmulator.stats`, ``GET /stats``, ``stats_path``): requests, points
 requested and served, intact answers, distinct and duplicate answers (an answer to a request
 already answered intact), faults injected by kind, rate-limited and refused requests.
@@ -82,22 +86,37 @@ import json
 import logging
 import math
 import os
-import random
 import socket
 import threading
 import time
-from collections import OrderedDict
-from dataclasses import dataclass, field
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
 from urllib.parse import parse_qs, urlsplit
 
 import numpy as np
 
-from turbnav.flows.fields import grid_eval
 from turbnav.flows.store import read_flow_card
-from turbnav.flows.storeflow import StoreFlow
 from turbnav.jhtdb.cache import key_of_text
+from turbnav.jhtdb.emulator_faults import (
+    FAULT_KINDS,
+    MALFORMED_KINDS,
+    METADATA_FAULT_KINDS,
+    SPREAD_KINDS,
+    FaultPlan,
+    TokenBucket,
+    malformed_answer,
+)
+from turbnav.jhtdb.emulator_service import (
+    FIELD_METHODS,
+    GRADIENT_METHODS,
+    GRADIENT_SCHEMES,
+    MISSING,
+    TESTING_TOKEN,
+    TIME_SNAP,
+    TWO_PI,
+    StoreService,
+    metadata_json,
+)
 from turbnav.jhtdb.errors import REDACTED, redact
 
 __all__ = [
@@ -106,387 +125,17 @@ __all__ = [
     "MALFORMED_KINDS",
     "METADATA_FAULT_KINDS",
     "METADATA_PATH",
+    "SPREAD_KINDS",
     "FaultPlan",
     "JHTDBEmulator",
     "StoreService",
     "metadata_json",
 ]
 
-TWO_PI = 2.0 * math.pi
-#: the client's placeholder for a value the service did not fill
-MISSING = -999.9
-TESTING_TOKEN = "edu.jhu.pha.turbulence.testing-201406"
 METADATA_PATH = "/metadata/jhtdb_config.json"
 VALUES_PATH = "/turbulence-svc/values"
 STATS_PATH = "/stats"
-#: per-request fault kinds, in the order their probabilities are stacked
-FAULT_KINDS = ("503", "500", "429", "timeout", "drop", "truncate", "malformed")
-MALFORMED_KINDS = ("rows", "placeholder", "html", "nan")
-#: the kinds a bare ``--fault-rate P`` spreads P over (no timeout: it holds a thread)
-SPREAD_KINDS = ("503", "429", "drop", "truncate", "malformed")
-#: kinds of ``FaultPlan.metadata_faults``
-METADATA_FAULT_KINDS = ("503", "drop")
-#: how sop=gradient is answered: the service's finite differences, or (rehearsals) the
-#: derivative of the lag4 interpolant
-GRADIENT_SCHEMES = ("fd4", "lag4")
-FIELD_METHODS = ("none", "lag4")
-GRADIENT_METHODS = ("fd4noint", "fd4lag4")
-#: within this many frame intervals of a frame, a time is that frame (turbnav's TIME_SNAP)
-TIME_SNAP = 1e-9
 _log = logging.getLogger("turbnav.jhtdb.emulator")
-
-# the methods and limits of isotropic1024coarse as in the client's metadata (sciserver/giverny
-# metadata/configs/jhtdb_config.json); bucket indices: grid points left and right of the cell
-_SPATIAL_METHODS = {
-    "none": [0, 1],
-    "lag4": [1, 2],
-    "lag6": [2, 3],
-    "lag8": [3, 4],
-    "m1q4": [1, 2],
-    "m2q8": [3, 4],
-    "fd4noint": [2, 3],
-    "fd6noint": [3, 4],
-    "fd8noint": [4, 5],
-    "fd4lag4": [3, 4],
-}
-_OPERATOR_METHODS = {
-    "field": ["none", "lag4", "lag6", "lag8", "m1q4", "m2q8"],
-    "gradient": ["m1q4", "m2q8", "fd4noint", "fd6noint", "fd8noint", "fd4lag4"],
-}
-
-
-def metadata_json(dataset: str, n: int, t_lo: float, t_hi: float, n_frames: int) -> dict:
-    """The client's metadata for one dataset: velocity on an ``n^3`` periodic 2 pi grid, times
-    ``[t_lo, t_hi]`` (``n_frames`` frames), the isotropic1024coarse methods and limits."""
-    feat = lambda code, name=None: {"code": code, "name": name or code, "description": None}  # noqa: E731
-    space = {
-        "lower": "0",
-        "upper": "2pi",
-        "n": int(n),
-        "isPeriodic": True,
-        "spacing": TWO_PI / int(n),
-    }
-    return {
-        "name": "JHTDB (turbnav emulator: one dataset served from a flow store)",
-        "description": "methods and limits of isotropic1024coarse, grid and times of the store",
-        "pickled_metadata_filepath": "/nonexistent",
-        "variables": [
-            {
-                **feat("velocity", "Velocity"),
-                "component_codes": ["ux", "uy", "uz"],
-                "cardinality": 3,
-            }
-        ],
-        "spatial_operators": [
-            feat(c, c.capitalize()) for c in ("field", "gradient", "hessian", "laplacian")
-        ],
-        "spatial_methods": [{**feat(c), "bucketIndices": b} for c, b in _SPATIAL_METHODS.items()],
-        "temporal_methods": [feat("none"), feat("pchip")],
-        "giverny_constants": {
-            "maximum_processes": 128,
-            "missing_value_placeholder": MISSING,
-            "bytes_per_datapoint": 4,
-            "max_cutout_size": 16.0,
-            "max_local_cutout_size": 3072.0,
-            "max_data_points": 2_000_000,
-            "max_num_chunks": 262144,
-            "decimals": 7,
-            "pyJHTDB_testing_token": TESTING_TOKEN,
-            "turbulence_email_address": "turbulence@lists.johnshopkins.edu",
-        },
-        "datasets": [
-            {
-                **feat(dataset),
-                "storage": {"filepath": "/nonexistent/emulated.zarr", "chunks": [64, 64, 64]},
-                "simulation": {
-                    "tlims": {
-                        "lower": repr(float(t_lo)),
-                        "upper": repr(float(t_hi)),
-                        "n": int(n_frames),
-                        "isPeriodic": False,
-                        "isDiscrete": False,
-                        "timeIndexShift": {"getcutout": -1, "getdata": 0},
-                    },
-                    "xlims": dict(space),
-                    "ylims": dict(space),
-                    "zlims": dict(space),
-                },
-                "physicalVariables": [
-                    {
-                        **feat("velocity", "Velocity"),
-                        "isPersistent": True,
-                        "offsets": [{"code": "velocity", "coordinate": [0, 0, 0]}],
-                        "spatialOperatorMethods": [
-                            {"operator": op, "methods": m} for op, m in _OPERATOR_METHODS.items()
-                        ],
-                        "temporalMethods": ["none", "pchip"],
-                    }
-                ],
-            }
-        ],
-    }
-
-
-# ---------------------------------------------------------------------------------------------
-# the service's numerics over a store
-# ---------------------------------------------------------------------------------------------
-
-
-class StoreService:
-    """The answers of the service from a flow store (see the module docstring for the methods
-    and the coordinate and time mapping). Not thread-safe: the emulator serialises calls.
-
-    ``store``: a store path or an opened store (:func:`turbnav.flows.store.open_flow_store`).
-    ``gradient_scheme``: ``"fd4"`` (the service's) or ``"lag4"`` (the rehearsal option of the
-    module docstring).
-    """
-
-    def __init__(
-        self, store, time_offset: float = 0.0, max_cached: int = 8, gradient_scheme: str = "fd4"
-    ):
-        if gradient_scheme not in GRADIENT_SCHEMES:
-            raise ValueError(
-                f"gradient_scheme {gradient_scheme!r}: one of {', '.join(GRADIENT_SCHEMES)}"
-            )
-        self.gradient_scheme = gradient_scheme
-        self.flow = StoreFlow(store, max_cached_frames=max(8, int(max_cached)))
-        self.n = self.flow.n
-        self.m = int(self.flow.times.size)
-        self.L = self.flow.box_size
-        self.dt = float(self.flow.dt_frame)
-        self.t_first = float(self.flow.t_first)
-        self.time_offset = float(time_offset)
-        #: store length units per dataset length unit
-        self.scale = self.L / TWO_PI
-        self._fd: OrderedDict[int, np.ndarray] = OrderedDict()
-        self._max_cached = max(4, int(max_cached))
-        self.frames_used = 0
-
-    @property
-    def t_range(self) -> tuple[float, float]:
-        """Dataset times ``(first frame, last frame)``."""
-        lo = self.t_first - self.time_offset
-        return (lo, lo + (self.m - 1) * self.dt)
-
-    # -- time ------------------------------------------------------------------------------
-    def time_weights(self, tint: str, t: float) -> list[tuple[int, float]]:
-        """``[(frame index, weight), ...]`` whose weighted sum of frames is the answer at
-        dataset time ``t`` (``tint`` none or pchip)."""
-        s = (float(t) + self.time_offset - self.t_first) / self.dt
-        last = self.m - 1
-        if tint == "none":
-            return [(min(max(int(math.floor(s + 0.5)), 0), last), 1.0)]
-        k = round(s)
-        if abs(s - k) < TIME_SNAP or self.m == 1:
-            return [(min(max(int(k), 0), last), 1.0)]
-        j = min(max(int(math.floor(s)), 0), last - 1)
-        w = s - j
-        w2c = w * w * (w - 1.0)
-        # weights of f_{j-1}, f_j, f_{j+1}, f_{j+2} in a + b w + c w^2 + d w^2 (w - 1)
-        cm = -0.5 * w + 0.5 * w * w - 0.5 * w2c
-        c0 = 1.0 - w * w + 1.5 * w2c
-        c1 = 0.5 * w + 0.5 * w * w - 1.5 * w2c
-        c2 = 0.5 * w2c
-        if j == 0:  # f_{-1} = 2 f_0 - f_1
-            c0, c1, cm = c0 + 2.0 * cm, c1 - cm, 0.0
-        if j + 1 == last:  # f_{m} = 2 f_{m-1} - f_{m-2}
-            c1, c0, c2 = c1 + 2.0 * c2, c0 - c2, 0.0
-        out = []
-        for jj, c in ((j - 1, cm), (j, c0), (j + 1, c1), (j + 2, c2)):
-            if c != 0.0:
-                out.append((jj, c))
-        return out
-
-    # -- space -----------------------------------------------------------------------------
-    def _fd4(self, j: int) -> np.ndarray:
-        """float32 (3 directions, 3 components, n, n, n): 4th-order centred differences
-        ``d u_i / d x_d`` of frame ``j`` (store units), cached for a few frames."""
-        if j in self._fd:
-            self._fd.move_to_end(j)
-            return self._fd[j]
-        u = np.asarray(self.flow.frame(j), dtype=np.float64)
-        dx = self.L / self.n
-        out = np.empty((3, 3, self.n, self.n, self.n), dtype=np.float32)
-        # frame axes (component, z, y, x): direction d = x, y, z is array axis 3, 2, 1
-        for d, ax in enumerate((3, 2, 1)):
-            p1, m1 = np.roll(u, -1, axis=ax), np.roll(u, 1, axis=ax)
-            p2, m2 = np.roll(u, -2, axis=ax), np.roll(u, 2, axis=ax)
-            out[d] = (8.0 * (p1 - m1) - (p2 - m2)) / (12.0 * dx)
-        self._fd[j] = out
-        while len(self._fd) > self._max_cached:
-            self._fd.popitem(last=False)
-        return out
-
-    def _lag4(self, frame: np.ndarray, xs: np.ndarray) -> np.ndarray:
-        # a one-frame window evaluated at its own time is the spatial scheme alone
-        u, _ = grid_eval(
-            np.ascontiguousarray(frame)[None],
-            0.0,
-            1.0,
-            self.L,
-            0.0,
-            xs[:, 0],
-            xs[:, 1],
-            xs[:, 2],
-            want_grad=False,
-        )
-        return u  # (3, N)
-
-    def _lag4_gradient(self, frame: np.ndarray, xs: np.ndarray) -> np.ndarray:
-        """(N, 9) row-major ``A_ij = du_i/dx_j`` of the lag4 interpolant (store units)."""
-        _, A = grid_eval(
-            np.ascontiguousarray(frame)[None],
-            0.0,
-            1.0,
-            self.L,
-            0.0,
-            xs[:, 0],
-            xs[:, 1],
-            xs[:, 2],
-            want_grad=True,
-        )
-        return A.reshape(9, -1).T
-
-    def _nearest(self, xs: np.ndarray):
-        i = np.floor(xs * (self.n / self.L) + 0.5).astype(np.int64) % self.n
-        return i[:, 2], i[:, 1], i[:, 0]
-
-    def spatial(self, j: int, sop: str, sint: str, xs: np.ndarray) -> np.ndarray:
-        """float64 (N, 3 or 9) of frame ``j`` at store positions ``xs`` (N, 3), store units."""
-        self.frames_used += 1
-        if sop == "field":
-            frame = self.flow.frame(j)
-            if sint == "lag4":
-                return self._lag4(frame, xs).T
-            iz, iy, ix = self._nearest(xs)
-            return np.asarray(frame[:, iz, iy, ix], dtype=np.float64).T
-        if self.gradient_scheme == "lag4":
-            if sint == "fd4noint":
-                iz, iy, ix = self._nearest(xs)
-                xs = np.stack([ix, iy, iz], axis=1) * (self.L / self.n)
-            return self._lag4_gradient(self.flow.frame(j), xs)
-        fd = self._fd4(j)
-        out = np.empty((xs.shape[0], 9))
-        if sint == "fd4lag4":
-            for d in range(3):
-                out[:, d::3] = self._lag4(fd[d], xs).T
-        else:
-            iz, iy, ix = self._nearest(xs)
-            for d in range(3):
-                out[:, d::3] = np.asarray(fd[d][:, iz, iy, ix], dtype=np.float64).T
-        return out
-
-    def answer(self, sop: str, sint: str, tint: str, t: float, points) -> np.ndarray:
-        """float32 (N, 3) velocity or (N, 9) gradient at dataset time ``t`` and dataset points
-        (N, 3) (any values: taken modulo 2 pi), in dataset units."""
-        pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-        xs = np.mod(pts, TWO_PI) * self.scale
-        acc = None
-        for j, wgt in self.time_weights(tint, t):
-            v = self.spatial(j, sop, sint, xs)
-            acc = v * wgt if acc is None else acc + v * wgt
-        if sop == "field":
-            acc = acc / self.scale  # store velocity -> dataset velocity
-        return acc.astype(np.float32)
-
-
-# ---------------------------------------------------------------------------------------------
-# faults
-# ---------------------------------------------------------------------------------------------
-
-
-@dataclass
-class FaultPlan:
-    """Faults the emulator injects (all off by default); see the module docstring.
-
-    ``rates``: ``{kind: probability per data request}`` for kinds of :data:`FAULT_KINDS`
-    (their sum at most 1); ``schedule``: ``{data request index: kind}`` (0-based, in order of
-    arrival; overrides ``rates`` there). The draw for request ``i`` uses a generator seeded
-    with ``(seed, i)``, so a run with the same request order gets the same faults.
-    ``latency_ms`` + uniform ``[0, jitter_ms)`` before every data request is handled.
-    ``rate_limit_rps``: a token bucket of that many data requests per second (``burst``
-    tokens deep, default ``max(1, rate)``); a request finding it empty is answered
-    ``rate_limit_status`` (429 or 503) with ``Retry-After`` (whole seconds, at least
-    ``retry_after_s``). ``timeout_sleep_s``: how long a ``timeout`` fault holds the request
-    before closing (longer than the client's timeout). ``malformed``: the variants a
-    ``malformed`` fault picks from (:data:`MALFORMED_KINDS`). ``points_per_s``: the service's
-    throughput per slot (a request of N points is held N / points_per_s seconds in one of
-    ``slots`` slots; None: as fast as the store answers). ``metadata_faults``: kinds of
-    :data:`METADATA_FAULT_KINDS` answering the first metadata requests in turn (``503``: a
-    plain-text error page, ``drop``: the connection closed without an answer).
-    """
-
-    seed: int = 0
-    latency_ms: float = 0.0
-    jitter_ms: float = 0.0
-    rates: dict = field(default_factory=dict)
-    schedule: dict = field(default_factory=dict)
-    rate_limit_rps: float | None = None
-    burst: float | None = None
-    rate_limit_status: int = 429
-    retry_after_s: int = 1
-    timeout_sleep_s: float = 30.0
-    malformed: tuple = ("rows", "placeholder", "html")
-    points_per_s: float | None = None
-    slots: int = 1
-    metadata_faults: tuple = ()
-
-    def __post_init__(self):
-        self.metadata_faults = tuple(str(k) for k in self.metadata_faults)
-        if set(self.metadata_faults) - set(METADATA_FAULT_KINDS):
-            raise ValueError(f"metadata faults must be among {METADATA_FAULT_KINDS}")
-        self.rates = {str(k): float(v) for k, v in (self.rates or {}).items()}
-        self.schedule = {int(k): str(v) for k, v in (self.schedule or {}).items()}
-        self.malformed = tuple(self.malformed)
-        bad = sorted(set(self.rates) - set(FAULT_KINDS)) + sorted(
-            set(self.schedule.values()) - set(FAULT_KINDS)
-        )
-        if bad:
-            raise ValueError(f"unknown fault kind(s) {bad}; known: {', '.join(FAULT_KINDS)}")
-        if any(v < 0 for v in self.rates.values()) or sum(self.rates.values()) > 1.0 + 1e-12:
-            raise ValueError(f"fault rates must be >= 0 with a sum <= 1, got {self.rates}")
-        if not self.malformed or set(self.malformed) - set(MALFORMED_KINDS):
-            raise ValueError(f"malformed variants must be among {MALFORMED_KINDS}")
-        if self.rate_limit_status not in (429, 503):
-            raise ValueError("rate_limit_status must be 429 or 503")
-        if self.rate_limit_rps is not None and not self.rate_limit_rps > 0:
-            raise ValueError("rate_limit_rps must be > 0 (None: no limit)")
-        if self.points_per_s is not None and not self.points_per_s > 0:
-            raise ValueError("points_per_s must be > 0 (None: no limit)")
-        if int(self.slots) < 1 or self.latency_ms < 0 or self.jitter_ms < 0:
-            raise ValueError("slots must be >= 1 and latency_ms, jitter_ms >= 0")
-
-    def draw(self, index: int) -> tuple[str | None, random.Random]:
-        """``(fault kind or None, generator)`` of data request ``index``."""
-        rng = random.Random(f"turbnav-emulator:{self.seed}:{index}")
-        u = rng.random()  # drawn always, so the generator's later draws do not depend on rates
-        if index in self.schedule:
-            return self.schedule[index], rng
-        acc = 0.0
-        for kind in FAULT_KINDS:
-            acc += self.rates.get(kind, 0.0)
-            if u < acc:
-                return kind, rng
-        return None, rng
-
-
-class _TokenBucket:
-    def __init__(self, rate: float, burst: float):
-        self.rate, self.cap = float(rate), float(burst)
-        self.tokens = self.cap
-        self.t = time.monotonic()
-        self.lock = threading.Lock()
-
-    def take(self) -> float:
-        """0 if a token was taken, else the seconds until one is available."""
-        with self.lock:
-            now = time.monotonic()
-            self.tokens = min(self.cap, self.tokens + (now - self.t) * self.rate)
-            self.t = now
-            if self.tokens >= 1.0:
-                self.tokens -= 1.0
-                return 0.0
-            return (1.0 - self.tokens) / self.rate
 
 
 # ---------------------------------------------------------------------------------------------
@@ -579,7 +228,7 @@ class JHTDBEmulator:
         self._bucket = (
             None
             if self.faults.rate_limit_rps is None
-            else _TokenBucket(
+            else TokenBucket(
                 self.faults.rate_limit_rps,
                 self.faults.burst or max(1.0, self.faults.rate_limit_rps),
             )
@@ -958,7 +607,7 @@ class JHTDBEmulator:
                 variant = ""
                 if kind == "malformed":
                     variant = plan.malformed[rng.randrange(len(plan.malformed))]
-                    payload, ctype = _malformed(vals, variant, rng)
+                    payload, ctype = malformed_answer(vals, variant, rng)
                 else:
                     payload, ctype = _encode(vals), "application/json"
                 if kind == "truncate":
@@ -1009,18 +658,3 @@ def _encode(vals: np.ndarray) -> bytes:
     # float32 -> float64 is exact and so is repr's round trip: the client's float32 cast of
     # the parsed numbers gives back these float32 values bit for bit
     return json.dumps(np.asarray(vals, dtype=np.float64).tolist()).encode()
-
-
-def _malformed(vals: np.ndarray, variant: str, rng: random.Random) -> tuple[bytes, str]:
-    """A complete, parseable answer that is wrong in the way ``variant`` says."""
-    if variant == "html":
-        page = "<html><body><h1>502 Bad Gateway</h1></body></html>"
-        return page.encode(), "text/html"
-    bad = np.asarray(vals, dtype=np.float64).copy()
-    if variant == "rows":
-        bad = bad[:-1]
-    elif variant == "placeholder":
-        bad.flat[rng.randrange(bad.size)] = MISSING
-    elif variant == "nan":
-        bad.flat[rng.randrange(bad.size)] = float("nan")
-    return json.dumps(bad.tolist()).encode(), "application/json"
