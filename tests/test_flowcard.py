@@ -121,6 +121,25 @@ def test_gaussian_field_skewness_and_point_subsample():
     assert card["T_E_points"] == 8**3  # stride 3 gives 8^3 <= 512 points
 
 
+def test_card_same_for_any_thread_count_and_frames_read_in_order():
+    # frames analysed in a thread pool are summed in frame order: the card is bit for bit
+    # the serial one, and the frames are still read one at a time, in order
+    n, nt = 16, 9
+    frames = np.stack(
+        [spectral.random_bandlimited_field(n, 5.0, seed=s, slope=-5 / 3) for s in range(nt)]
+    )
+    times = np.arange(nt) * 0.1
+    serial = flowcard.compute_flow_card(CountingSeries(frames), times, TWO_PI, 0.01, threads=1)
+    series = CountingSeries(frames)
+    pooled = flowcard.compute_flow_card(series, times, TWO_PI, 0.01, threads=3)
+    assert pooled == serial
+    assert series.reads == list(range(nt))
+    bad = frames.copy()
+    bad[5, 1, 2, 3, 4] = np.nan
+    with pytest.raises(ValueError, match=r"frame 5 .* 1 non-finite"):
+        flowcard.compute_flow_card(bad, times, TWO_PI, 0.01, threads=3)
+
+
 def test_integral_time_without_zero_crossing():
     dt, T = 0.05, 0.7
     s = np.arange(40) * dt

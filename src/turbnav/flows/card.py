@@ -87,6 +87,39 @@ def integral_time(R: np.ndarray, dt: float) -> tuple[float, float, bool]:
     return float(np.trapezoid(R, dx=dt)), (R.size - 1) * dt, False
 
 
+def _card_threads(threads) -> int:
+    if threads is None:
+        import numba
+
+        threads = numba.get_num_threads()
+    return max(1, int(threads))
+
+
+def _in_order(work, items, threads: int):
+    """``(key, work(key, value))`` for the ``(key, value)`` pairs of ``items``, in their
+    order, with up to ``threads`` calls running at once in a thread pool (numpy's and
+    scipy.fft's array work releases the GIL) and at most ``2 threads`` items taken ahead,
+    so that only a few frames are in memory. An exception of ``work`` is raised here, for
+    the first item that failed."""
+    if threads <= 1:
+        for key, value in items:
+            yield key, work(key, value)
+        return
+    from collections import deque
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(threads, thread_name_prefix="flowcard") as pool:
+        pending = deque()
+        for key, value in items:
+            pending.append((key, pool.submit(work, key, value)))
+            if len(pending) >= 2 * threads:
+                k, fut = pending.popleft()
+                yield k, fut.result()
+        while pending:
+            k, fut = pending.popleft()
+            yield k, fut.result()
+
+
 def compute_flow_card(
     velocity,
     times,
@@ -97,6 +130,7 @@ def compute_flow_card(
     k_force: float = 2.0,
     max_points: int = 8192,
     progress=None,
+    threads: int | None = None,
 ) -> dict:
     """The flow card of a velocity series.
 
@@ -108,6 +142,9 @@ def compute_flow_card(
     (the Eulerian autocorrelation used for T_E, lists). ``k_force`` (rad per length unit):
     the forcing band ``|k| <= k_force`` whose share of the rms of grad u_z is reported
     (``graduz_rms_share_forced``); default 2, the shells JHTDB and the embedded DNS force.
+    ``threads``: frames analysed at once (default: the numba thread count, which the
+    workflow sets to the job's ``threads``); frames are still read one at a time, in order,
+    and their statistics summed in frame order, so the card is the same for any count.
     """
     times = np.asarray(times, dtype=np.float64)
     nt = times.size
@@ -140,8 +177,8 @@ def compute_flow_card(
     }
     col_series = None
     E_sum = None
-    for it in range(nt):
-        u = first if it == 0 else _frame(velocity, it)
+
+    def analyse(it, u):
         if u.shape != first.shape:
             raise ValueError(f"frame {it} has shape {u.shape}, expected {first.shape}")
         if not np.all(np.isfinite(u)):
@@ -157,19 +194,26 @@ def compute_flow_card(
         column = np.mean(u[2], axis=0, dtype=np.float64)
         st["column_uz2"] = float(np.mean(column**2))
         st["graduz2_forced"], st["graduz2"] = gradient_power_split(u[2], L, k_force)
-        col_sub = column[::stride, ::stride]
+        st["column_sub"] = column[::stride, ::stride].ravel()
+        sub = u[:, ::stride, ::stride, ::stride]
+        sub = sub - u.mean(axis=(1, 2, 3))[:, None, None, None]
+        st["sub"] = sub.ravel()
+        return st
+
+    def frames_read():
+        for it in range(nt):
+            yield it, (first if it == 0 else _frame(velocity, it))
+
+    for it, st in _in_order(analyse, frames_read(), _card_threads(threads)):
         if col_series is None:
-            col_series = np.empty((nt, col_sub.size))
-        col_series[it] = col_sub.ravel()
+            col_series = np.empty((nt, st["column_sub"].size))
+        col_series[it] = st["column_sub"]
         for key in sums:
             sums[key] += st[key]
         E_sum = st["E"].copy() if E_sum is None else E_sum + st["E"]
-        sub = u[:, ::stride, ::stride, ::stride]
-        sub = sub - u.mean(axis=(1, 2, 3))[:, None, None, None]
-        series[it] = sub.ravel()
+        series[it] = st["sub"]
         if progress is not None and (it % 50 == 0 or it == nt - 1):
             progress(f"[flowcard] frame {it + 1}/{nt}")
-        del u
     m = {k: v / nt for k, v in sums.items()}
     k_shell = np.arange(E_sum.size) * (TWO_PI / L)
     E_mean = E_sum / nt
