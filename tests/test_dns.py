@@ -182,6 +182,59 @@ def test_dt_store_explicit_and_tau_eta_duration():
         assert m * (0.1 / m) == pytest.approx(0.1)
 
 
+def test_thread_count_changes_nothing(tmp_path, monkeypatch):
+    # a solver whose thread count changes between steps (as run_dns does while a
+    # compilation runs beside it) gives the same state bit for bit as one that keeps it
+    import numba
+
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("needs 2 numba threads")
+
+    def run(switch_at):
+        ns = SpectralNS(16, 0.06, 0.1, threads=2)
+        ns.set_random_initial(3, 0.5, 2.5)
+        for i in range(12):
+            if i in switch_at:
+                assert ns.set_threads(switch_at[i]) == switch_at[i] == ns.fft.threads
+            ns.step_cfl(0.5)
+            if i % 5 == 0:
+                ns.cfl_dt(0.5)  # the cached first stage carried over a switch
+        return ns.uh.copy()
+
+    ref = run({})
+    for switch in ({3: 1}, {0: 1, 6: 2}, {5: 1, 6: 2}):
+        assert np.array_equal(run(switch), ref)
+
+    # run_dns: one thread while the marker file exists, its own threads once it is gone
+    p = DNSParams(
+        n=16,
+        nu=0.06,
+        spinup_min_T_L=0.3,
+        spinup_max_T_L=0.3,
+        duration=2.0,
+        duration_unit="tau_eta",
+        log_interval_s=1e9,
+        threads=2,
+    )
+    t_ref, f_ref, m_ref = run_dns_arrays(p)
+    marker = tmp_path / "compiling"
+    marker.touch()
+    monkeypatch.setenv(dns.COMPILING_BESIDE_ENV, str(marker))
+    lines, frames = [], []
+
+    def on_frame(i, t, u):
+        frames.append(u.copy())
+        if i == 2:
+            marker.unlink()  # the compilation ends during the recording
+
+    meta = run_dns(p, on_frame, progress=lines.append)
+    assert np.array_equal(np.stack(frames), f_ref)
+    assert meta["series_energy"] == m_ref["series_energy"]
+    assert meta["provenance"]["threads"] == 2
+    assert any("1 thread while" in s for s in lines)
+    assert any("compilation done: 2 threads" in s for s in lines)
+
+
 def test_progress_lines():
     lines = []
     p = DNSParams(

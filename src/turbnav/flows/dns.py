@@ -42,6 +42,7 @@ Initial field, spin-up, recording
 from __future__ import annotations
 
 import math
+import os
 import time as _time
 from dataclasses import asdict
 from typing import Callable
@@ -52,7 +53,46 @@ from turbnav import __version__
 from turbnav.flows.dns_params import TWO_PI, DNSParams, dealias_k_max
 from turbnav.flows.dns_solver import SpectralNS
 
-__all__ = ["DNSParams", "SpectralNS", "run_dns", "run_dns_arrays", "dealias_k_max", "TWO_PI"]
+__all__ = [
+    "COMPILING_BESIDE_ENV",
+    "DNSParams",
+    "SpectralNS",
+    "run_dns",
+    "run_dns_arrays",
+    "dealias_k_max",
+    "TWO_PI",
+]
+
+#: environment variable naming a file that exists while the workflow compiles the swimmer
+#: kernels in a background thread beside the flow job (``turbnav.pipeline.warmup``)
+COMPILING_BESIDE_ENV = "TURBNAV_COMPILING_BESIDE"
+
+
+class _CoresShared:
+    """The DNS on one thread while a compilation runs beside it, on its own threads after.
+
+    On this project's 2-core machine the second FFT thread costs 25-40 % more CPU per step
+    for 0-15 % less wall, and beside the compilation one thread stepped faster than two
+    (docs/history/2026-12-25-cold-workflow-states.md): the core is better left to the
+    compilation. The results do not depend on the thread count
+    (:meth:`SpectralNS.set_threads`)."""
+
+    def __init__(self, ns: SpectralNS, log):
+        self.ns, self.log, self.threads = ns, log, ns.threads
+        self.marker = os.environ.get(COMPILING_BESIDE_ENV, "")
+        self.reduced = self.threads > 1 and self._compiling()
+        if self.reduced:
+            ns.set_threads(1)
+            log("[dns] 1 thread while the swimmer kernels compile beside this job")
+
+    def _compiling(self) -> bool:
+        return bool(self.marker) and os.path.exists(self.marker)
+
+    def check(self, steps: int) -> None:
+        if self.reduced and not self._compiling():
+            self.ns.set_threads(self.threads)
+            self.reduced = False
+            self.log(f"[dns] compilation done: {self.threads} threads from step {steps}")
 
 
 def _window_mean(t, y, t0, t1):
@@ -100,10 +140,11 @@ def run_dns(
         params.fft_backend,
         k_force_min=params.k_force_min,
     )
+    cores = _CoresShared(ns, log)
     ns.set_random_initial(params.seed, params.init_energy, params.init_k0)
     log(
         f"[dns] n={params.n}^3 nu={params.nu} P={params.power} cfl={params.cfl} "
-        f"fft={ns.fft.backend} threads={ns.threads} seed={params.seed}"
+        f"fft={ns.fft.backend} threads={cores.threads} seed={params.seed}"
     )
 
     ts, Es, eps_s, inj_s, TLs = [], [], [], [], []
@@ -125,6 +166,7 @@ def run_dns(
     last_log = _time.perf_counter()
     W = params.spinup_window_T_L
     while True:
+        cores.check(steps)
         h = ns.step_cfl(params.cfl)
         steps += 1
         TL_prev = d["T_L"]
@@ -195,6 +237,7 @@ def run_dns(
             m = max(1, math.ceil(dt_store / h_cfl * (1.0 - 1e-12)))
             h = dt_store / m
             for _ in range(m):
+                cores.check(steps + rec_steps)
                 ns.step(h)
                 record_diag()
             rec_steps += m
@@ -230,7 +273,7 @@ def run_dns(
                 else f"constant power P={params.power} on {params.k_force_min}<=|k|<={params.k_force}"
             ),
             "fft_backend": ns.fft.backend,
-            "threads": ns.threads,
+            "threads": cores.threads,
             "spinup_time": t_rec0,
             "spinup_T_L": turnovers,
             "spinup_converged": converged,
@@ -253,7 +296,7 @@ def run_dns(
                 "seed": params.seed,
                 "turbnav_version": __version__,
                 "fft_backend": ns.fft.backend,
-                "threads": ns.threads,
+                "threads": cores.threads,
             },
             "frame_times": frame_times,
             "steps_per_frame": steps_per_frame,

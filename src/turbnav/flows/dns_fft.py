@@ -72,6 +72,7 @@ class BatchedFFT:
 
     def __init__(self, n: int, threads: int, backend: str, k_cut: float | None = None):
         self.n, self.nh, self.threads = n, n // 2 + 1, int(threads)
+        self._k_cut = k_cut
         if backend == "auto":
             backend = "pyfftw" if have_pyfftw() else "scipy"
         self.backend = backend
@@ -164,6 +165,18 @@ class BatchedFFT:
             )
             for b in blocks
         ]
+
+    def with_threads(self, threads: int) -> "BatchedFFT":
+        """The same transforms planned for ``threads`` threads, every buffer a copy of this
+        one's (a solver keeps state in them between steps: ``spec6`` after an RK4 step).
+        The plans split the same 1-D transforms over the threads, so the results do not
+        change with the count (a whole default DNS on 1 and on 2 threads wrote the same
+        store bit for bit, docs/history/2026-12-25-cold-workflow-states.md)."""
+        new = BatchedFFT(self.n, threads, self.backend, self._k_cut)
+        for name, value in vars(self).items():
+            if isinstance(value, np.ndarray):
+                np.copyto(vars(new)[name], value)
+        return new
 
     def inv6(self) -> np.ndarray:
         if self.backend == "pyfftw":

@@ -216,6 +216,15 @@ class SpectralNS:
             "band_energy": e_band,
         }
 
+    def set_threads(self, threads: int) -> int:
+        """Run from now on with ``threads`` FFT and numba threads (clipped as
+        :func:`turbnav._numba.set_threads` does); returns the count. The results do not
+        depend on it (the state and the transforms held between steps are carried over)."""
+        self.threads = set_threads(threads)
+        if self.fft.threads != self.threads:
+            self.fft = self.fft.with_threads(self.threads)
+        return self.threads
+
     # --- time stepping ---------------------------------------------------------------------
     def invalidate(self) -> None:
         """Call after changing ``uh`` by hand: zeroes the modes outside the truncation sphere

@@ -17,9 +17,13 @@ that case, so nothing races for the cache.
 
 from __future__ import annotations
 
+import atexit
+import os
+import tempfile
 import threading
 import time
 import traceback
+from pathlib import Path
 
 import numpy as np
 
@@ -117,6 +121,20 @@ def compile_all(verbose: bool = True) -> float:
     return dt
 
 
+def _compiling_marker() -> Path:
+    """A file that exists while the background compilation runs, named to the flow jobs
+    (processes started by this one) by :data:`turbnav.flows.dns.COMPILING_BESIDE_ENV`: a
+    DNS steps on one thread meanwhile. Removed when the compilation ends, or at exit."""
+    from turbnav.flows.dns import COMPILING_BESIDE_ENV
+
+    fd, name = tempfile.mkstemp(prefix="turbnav-compiling-")
+    os.close(fd)
+    marker = Path(name)
+    os.environ[COMPILING_BESIDE_ENV] = name
+    atexit.register(marker.unlink, missing_ok=True)
+    return marker
+
+
 def start_background(verbose: bool = True) -> threading.Thread:
     """Compile the DNS kernels now and the swimmer kernels in a daemon thread (see the
     module docstring for when that is safe); :func:`wait_ready` waits for the thread."""
@@ -124,6 +142,8 @@ def start_background(verbose: bool = True) -> threading.Thread:
     compile_dns()
     if verbose:
         print(f"[warmup] DNS kernels ready in {time.perf_counter() - t0:.1f} s", flush=True)
+
+    marker = _compiling_marker()
 
     def run():
         t1 = time.perf_counter()
@@ -135,6 +155,8 @@ def start_background(verbose: bool = True) -> threading.Thread:
                 print("[warmup] compiling the swimmer kernels failed:", flush=True)
                 traceback.print_exc()
             return
+        finally:
+            marker.unlink(missing_ok=True)
         if verbose:
             dt = time.perf_counter() - t1
             print(f"[warmup] swimmer kernels ready in {dt:.1f} s (background)", flush=True)
