@@ -19,8 +19,10 @@ Initial field, spin-up, recording
 ---------------------------------
 - Initial field: a random solenoidal field from ``numpy.random.default_rng(seed)`` (white
   noise, projected, each shell rescaled to ``E0(k) ~ k^4 exp(-2 (k/k0)^2)``), with total
-  energy ``init_energy``. Same seed, same FFT backend and same thread count give bit-identical
-  frames.
+  energy ``init_energy``. Same seed and same FFT backend give bit-identical frames, also
+  across thread counts (the default store on 1 and on 2 threads, and thread switches
+  mid-run, ``tests/test_dns.py``: the transforms split the same 1-D lines over threads,
+  the numba kernels never reduce across threads).
 - Spin-up criterion (``spinup_*`` parameters): the elapsed number of large-eddy times is
   ``int dt / T_L(t)`` with ``T_L = L_int/u'`` from the instantaneous spectrum. After at least
   ``spinup_min_T_L`` of them, the flow is declared stationary at the first step where, with a
