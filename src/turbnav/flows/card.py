@@ -87,18 +87,23 @@ def integral_time(R: np.ndarray, dt: float) -> tuple[float, float, bool]:
     return float(np.trapezoid(R, dx=dt)), (R.size - 1) * dt, False
 
 
-def _card_threads(threads) -> int:
+#: bytes of frames (as float64) that the default thread count of :func:`compute_flow_card`
+#: lets be analysed at once: each costs several times its size in transforms
+CARD_FRAME_BUDGET = 2**28
+
+
+def _card_threads(threads, frame_bytes: int) -> int:
     if threads is None:
         import numba
 
-        threads = numba.get_num_threads()
+        threads = min(numba.get_num_threads(), CARD_FRAME_BUDGET // max(1, frame_bytes))
     return max(1, int(threads))
 
 
 def _in_order(work, items, threads: int):
     """``(key, work(key, value))`` for the ``(key, value)`` pairs of ``items``, in their
     order, with up to ``threads`` calls running at once in a thread pool (numpy's and
-    scipy.fft's array work releases the GIL) and at most ``2 threads`` items taken ahead,
+    scipy.fft's array work releases the GIL) and at most ``threads`` items taken ahead,
     so that only a few frames are in memory. An exception of ``work`` is raised here, for
     the first item that failed."""
     if threads <= 1:
@@ -112,7 +117,7 @@ def _in_order(work, items, threads: int):
         pending = deque()
         for key, value in items:
             pending.append((key, pool.submit(work, key, value)))
-            if len(pending) >= 2 * threads:
+            if len(pending) >= threads:
                 k, fut = pending.popleft()
                 yield k, fut.result()
         while pending:
@@ -143,8 +148,10 @@ def compute_flow_card(
     the forcing band ``|k| <= k_force`` whose share of the rms of grad u_z is reported
     (``graduz_rms_share_forced``); default 2, the shells JHTDB and the embedded DNS force.
     ``threads``: frames analysed at once (default: the numba thread count, which the
-    workflow sets to the job's ``threads``); frames are still read one at a time, in order,
-    and their statistics summed in frame order, so the card is the same for any count.
+    workflow sets to the job's ``threads``, at most as many frames as make
+    :data:`CARD_FRAME_BUDGET` bytes: one at a time from 256^3 up); frames are still read one
+    at a time, in order, and their statistics summed in frame order, so the card is the same
+    for any count.
     """
     times = np.asarray(times, dtype=np.float64)
     nt = times.size
@@ -204,7 +211,8 @@ def compute_flow_card(
         for it in range(nt):
             yield it, (first if it == 0 else _frame(velocity, it))
 
-    for it, st in _in_order(analyse, frames_read(), _card_threads(threads)):
+    threads = _card_threads(threads, 8 * first.size)
+    for it, st in _in_order(analyse, frames_read(), threads):
         if col_series is None:
             col_series = np.empty((nt, st["column_sub"].size))
         col_series[it] = st["column_sub"]
