@@ -7,11 +7,12 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 # CI time limit: start the step only if it can finish within CI_SLURM_BUDGET_S of CI's start
-# (default 1560 s: the step takes ~6 min, CI must stay under 30 min)
+# (default 1500 s: the step takes 6-7 min, CI must stay well under 30 min)
 elapsed=${CI_ELAPSED_S:-0}
-budget=${CI_SLURM_BUDGET_S:-1560}
-if (( elapsed + 360 > budget )); then
-    echo "ci-slurm: SKIPPED the SLURM test: CI has run ${elapsed} s, the step needs ~360 s of a ${budget} s budget" >&2
+budget=${CI_SLURM_BUDGET_S:-1500}
+need=420
+if (( elapsed + need > budget )); then
+    echo "ci-slurm: SKIPPED the SLURM test: CI has run ${elapsed} s, the step needs ~${need} s of a ${budget} s budget" >&2
     exit 0
 fi
 python -m pip install --quiet -e ".[slurm]"
@@ -23,4 +24,5 @@ if [[ $rc == 3 ]]; then
 fi
 [[ $rc == 0 ]] || { echo "ci-slurm: the SLURM cluster did not start (exit $rc)" >&2; exit 1; }
 trap 'bash cluster/slurm-local.sh stop' EXIT
-TURBNAV_REQUIRE_SLURM=1 python -m pytest -q -p no:cacheprovider -m slurm tests/test_slurm.py
+# one process (-n 0): the module's one cluster test needs no workers beside it
+TURBNAV_REQUIRE_SLURM=1 python -m pytest -q -n 0 -p no:cacheprovider -m slurm tests/test_slurm.py

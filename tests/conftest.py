@@ -19,6 +19,24 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 SNAKEFILE = ROOT / "Snakefile"
 
+#: bounds of the worker count of ``-n auto`` (pyproject addopts): the suite waits more than
+#: it computes (Snakemake starts, the emulator's retry delays; docs/results.md, "Test
+#: suite"), so at least two workers; past a few the largest files (the rehearsal's workflow
+#: runs) set the wall time, and each worker's Snakemake runs take 2 cores
+XDIST_WORKERS = (2, 8)
+
+
+def pytest_xdist_auto_num_workers(config):
+    """Workers for ``-n auto``: the CPUs this process may use, within :data:`XDIST_WORKERS`
+    (``PYTEST_XDIST_AUTO_NUM_WORKERS`` overrides it)."""
+    env = os.environ.get("PYTEST_XDIST_AUTO_NUM_WORKERS")
+    if env:
+        return int(env)
+    lo, hi = XDIST_WORKERS
+    usable = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else None  # not macOS
+    cpus = len(usable) if usable else (os.cpu_count() or 1)
+    return max(lo, min(hi, cpus))
+
 
 def run_snakemake(
     workdir,
